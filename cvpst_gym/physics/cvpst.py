@@ -1,0 +1,126 @@
+"""CVPST kinematics, power split, belt loading and efficiency (thesis chapter 4 and eq. 5-17).
+
+The Continuously Variable Power Split Transmission is an input-coupled power split: the input
+shaft drives the sun gear and the primary pulley; the secondary pulley drives the counter-shaft
+gear, which drives the control gear on the ring; the carrier is the output. Symbols (eq. 4-1):
+
+* ``rg  = rs / rri``  sun-to-ring radius ratio of the planetary gear train,
+* ``rcg = ro / rro``  counter-shaft-to-control gear ratio,
+* ``rc  = rpo / rps`` variator (belt CVT) ratio, secondary over primary pitch radius.
+
+All functions are batch-first: ``rc`` may be a scalar or an array and the result has its shape.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True, slots=True)
+class CVPSTParams:
+    """Parameters of the CVPST and its two-ratio step-up gearbox.
+
+    The defaults are the thesis's *overdrive redesign* (section 4.3.3): rg 0.19, rcg 0.71,
+    variator 2.5 … 0.5, step-up ratios 1.55 and 0.46. That is the only set in the thesis whose
+    numbers are mutually consistent (CVPST ratio 2.51 … 0.74, the "2.5 ~ 0.75" of table 6-1, and
+    step-up continuity 0.46 · 2.51 ≥ 1.55 · 0.74). The table 6-3 gear set (rg 0.28, rcg 0.571)
+    is shipped as ``configs/cvpst_table63.yml``; see ``docs/thesis-differences.md``.
+    """
+
+    rg: float = 0.19
+    """Sun/ring radius ratio rg (eq. 4-1); thesis 4.3.3 overdrive redesign."""
+    rcg: float = 0.71
+    """Counter-shaft/control gear ratio rcg (eq. 4-1); thesis 4.3.3 overdrive redesign."""
+    rc_max: float = 2.5
+    """Largest variator ratio (thesis table 6-1)."""
+    rc_min: float = 0.5
+    """Smallest variator ratio (thesis 4.3.3, fig. 5-2)."""
+    step_up_ratios: tuple[float, float] = (1.55, 0.46)
+    """Step-up gearbox ratios rst1, rst2 (thesis table 6-1, eq. 4-28 and 4-32)."""
+    step_up_efficiency: float = 0.98
+    """Efficiency of the step-up gear mesh; not given by the thesis (provisional, see calibration)."""
+    efficiency_low: tuple[float, float, float] = (-36.091, 69.84, 59.47)
+    """Quadratic (percent) of CVPST efficiency for 0.5 <= rc <= 1.0 (eq. 5-17)."""
+    efficiency_high: tuple[float, float, float] = (-4.2592, 7.9364, 89.54)
+    """Quadratic (percent) of CVPST efficiency for 1.0 <= rc <= 2.0 (eq. 5-17)."""
+    efficiency_outside: str = "extrapolate"
+    """Outside the fitted 0.5 … 2.0: ``"extrapolate"`` the quadratics (what the thesis's program
+    does up to rc = 2.5, giving 82.8 %) or ``"clamp"`` rc to the fitted range first."""
+    belt_torque_capacity: float = 150.0
+    """Belt torque capacity at the primary pulley, N·m. The thesis designs with it but gives no
+    number for the simulated car; 150 N·m is a small-car metal V-belt rating (assumed)."""
+    rc_rate_max: float = 4.0
+    """Largest variator ratio rate |d rc/dt|, 1/s: the full 2.5 → 0.5 span in 0.5 s, the fast end
+    of hydraulic pulley actuation in production metal-belt CVTs (assumed, documented in docs)."""
+
+
+def cvpst_ratio(rc, rg, rcg):
+    """CVPST speed ratio ``rt = ω_in / ω_out = rc (1 + rg) / (rc rg + rcg)`` (eq. 4-4)."""
+    return rc * (1.0 + rg) / (rc * rg + rcg)
+
+
+def cvpst_ratio_derivative(rc, rg, rcg):
+    """``d rt / d rc = (1 + rg) rcg / (rc rg + rcg)^2`` (from eq. 4-4); always positive."""
+    den = rc * rg + rcg
+    return (1.0 + rg) * rcg / (den * den)
+
+
+def variator_ratio_for(rt, rg, rcg):
+    """Variator ratio that gives CVPST ratio ``rt``: ``rc = rcg rt / (1 + rg − rg rt)`` (inverse of 4-4)."""
+    return rcg * rt / (1.0 + rg * (1.0 - rt))
+
+
+def circulating_power_ratio(rc, rg, rcg):
+    """Circulating power ratio ``γ = −rcg / (rc rg + rcg)`` (eq. 4-8); negative: power splits."""
+    return -rcg / (rc * rg + rcg)
+
+
+def belt_power_share(rc, rg, rcg):
+    """Fraction of input power (and torque) through the belt, ``P_CVT/P_in = rcg/(rc rg + rcg)`` (4-9)."""
+    return rcg / (rc * rg + rcg)
+
+
+def gear_power_share(rc, rg, rcg):
+    """Fraction of input power through the gears, ``P_PGT/P_in = rc rg/(rc rg + rcg)`` (4-10)."""
+    return rc * rg / (rc * rg + rcg)
+
+
+def belt_torque(input_torque, rc, rg, rcg):
+    """Torque on the primary pulley ``T_CVT = T_in rcg / (rc rg + rcg)`` (eq. 4-11), N·m."""
+    return input_torque * belt_power_share(rc, rg, rcg)
+
+
+def output_torque(input_torque, rc, rg, rcg):
+    """Loss-free output torque ``T_out = T_in · rt`` (eq. 4-12, 4-13), N·m."""
+    return input_torque * cvpst_ratio(rc, rg, rcg)
+
+
+def belt_tension(belt_torque_nm, primary_radius):
+    """Belt tension ``F_belt = T_CVT / rps`` (eq. 4-17), N, for primary pitch radius ``rps`` (m)."""
+    return belt_torque_nm / primary_radius
+
+
+def crossover_variator_ratio(c0, rc_max, rc_min):
+    """Crossover variator ratio ``rcm = c0 (rcmax − rcmin) + rcmin`` (eq. 4-20)."""
+    return c0 * (rc_max - rc_min) + rc_min
+
+
+def cvpst_efficiency(rc, params: CVPSTParams = CVPSTParams()):
+    """CVPST efficiency (fraction) vs variator ratio, the two quadratics of eq. 5-17.
+
+    The fit covers 0.5 ≤ rc ≤ 2.0 (fig. 5-2). Outside it the quadratics are extrapolated
+    (``efficiency_outside="extrapolate"``, the thesis's own practice, 82.8 % at rc = 2.5) or rc is
+    clamped to the fitted range first (``"clamp"``). The result is kept within [0.05, 1] so that a
+    wild extrapolation can never make a negative or super-unity efficiency.
+    """
+    rc = np.asarray(rc, dtype=float)
+    if params.efficiency_outside == "clamp":
+        rc = np.clip(rc, 0.5, 2.0)
+    lo = params.efficiency_low
+    hi = params.efficiency_high
+    eta_lo = (lo[0] * rc + lo[1]) * rc + lo[2]
+    eta_hi = (hi[0] * rc + hi[1]) * rc + hi[2]
+    eta = np.where(rc <= 1.0, eta_lo, eta_hi) * 0.01
+    return np.clip(eta, 0.05, 1.0)

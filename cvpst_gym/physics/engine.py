@@ -1,0 +1,285 @@
+"""Spark-ignition engine: torque curve, part throttle, friction, fuel rate, BSFC, best-efficiency line.
+
+Torque (thesis eq. 3-4 and 6-1): the wide-open-throttle (WOT) curve is the thesis's quadratic in
+rpm, ``Te = a N² + b N + c`` with a = −0.000004, b = 0.0329, c = 92.5 (N in rpm, valid 1000 …
+3500 rpm), or a table. Part throttle interpolates linearly between the motoring (friction)
+torque and the WOT curve: ``Te = −Tf(ω) + u (T_wot(ω) + Tf(ω))`` for throttle ``u`` in [0, 1].
+
+Fuel (the thesis has no fuel data, so this is the project's documented choice): a **Willans-line**
+model, Guzzella & Sciarretta, *Vehicle Propulsion Systems*, 3rd ed., Springer 2013, §2.3 and
+§3.2. Fuel power is proportional to indicated power,
+``ṁf · H_l · e(ω) = (Te + Tf(ω)) ω``, with
+
+* ``H_l = 42.5 MJ/kg`` lower heating value of gasoline (Heywood, *Internal Combustion Engine
+  Fundamentals*, 1988, app. D),
+* ``e(ω)`` the Willans (indicated) efficiency, 0.39 at its best speed, falling quadratically to
+  either side (heat losses at low speed, shorter combustion time at high speed),
+* ``Tf(ω)`` friction torque from the Barnes-Moss total friction mean effective pressure for SI
+  engines, ``fmep = 97 + 15 (N/1000) + 5 (N/1000)²`` kPa (Heywood 1988, eq. 13.15), over a
+  1.6 L displacement (sized so that the thesis's 158.65 N·m is a 12.5 bar BMEP),
+* full-load enrichment: above 85 % of WOT torque the fuel rate rises linearly to +15 % at WOT
+  (component protection, λ ≈ 0.87),
+* idle: at or below idle speed the engine burns at least ``idle_fuel_rate`` (0.15 g/s ≈ 0.75 L/h),
+* fuel cut on overrun (throttle closed above idle) and above the redline.
+
+The resulting map has a minimum BSFC of about 250 g/kWh near 2000–2500 rpm and 80–85 % load,
+rising to 330–400 g/kWh at 20 % load and to ~280 g/kWh at full load (``cvpst fuel-map`` draws it).
+A tabulated map (CSV grid of rpm × N·m → g/s) can be used instead: see :class:`FuelMapTable`.
+"""
+
+from __future__ import annotations
+
+import csv
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from cvpst_gym.units import RAD_S_PER_RPM
+
+_RPM = RAD_S_PER_RPM
+
+
+@dataclass(frozen=True, slots=True)
+class FuelMapTable:
+    """Fuel rate tabulated on a grid of engine speed × brake torque, bilinearly interpolated.
+
+    Attributes:
+        speeds: Engine speeds of the grid, rad/s, strictly increasing.
+        torques: Brake torques of the grid, N·m, strictly increasing.
+        fuel_rate: Fuel mass flow, kg/s, shape ``(len(speeds), len(torques))``.
+    """
+
+    speeds: tuple[float, ...]
+    torques: tuple[float, ...]
+    fuel_rate: tuple[tuple[float, ...], ...]
+
+    @classmethod
+    def from_csv(cls, path: str | Path) -> FuelMapTable:
+        """Read a CSV whose header is ``rpm,<torque N·m>,...`` and whose cells are fuel rate g/s.
+
+        Each row is one engine speed (rpm, first column); each further column one brake torque.
+        """
+        path = Path(path)
+        with path.open(newline="", encoding="utf-8-sig") as fh:
+            rows = [r for r in csv.reader(fh) if r and not r[0].startswith("#")]
+        if len(rows) < 3 or len(rows[0]) < 3:
+            raise ValueError(f"{path}: a fuel map needs a header row and >= 2 rows and >= 2 torque columns")
+        try:
+            torques = tuple(float(x) for x in rows[0][1:])
+            speeds = tuple(float(r[0]) * _RPM for r in rows[1:])
+            grid = tuple(tuple(float(x) / 1000.0 for x in r[1:]) for r in rows[1:])
+        except ValueError as exc:
+            raise ValueError(f"{path}: every cell must be a number ({exc})") from None
+        table = cls(speeds, torques, grid)
+        table.validate(str(path))
+        return table
+
+    def validate(self, where: str = "fuel map") -> None:
+        """Check the grid is monotonic, rectangular, finite and non-negative."""
+        s, t, f = np.asarray(self.speeds), np.asarray(self.torques), np.asarray(self.fuel_rate)
+        if np.any(np.diff(s) <= 0):
+            raise ValueError(f"{where}: speeds must be strictly increasing, got {self.speeds}")
+        if np.any(np.diff(t) <= 0):
+            raise ValueError(f"{where}: torques must be strictly increasing, got {self.torques}")
+        if f.shape != (s.size, t.size):
+            raise ValueError(f"{where}: fuel_rate must have shape {(s.size, t.size)}, got {f.shape}")
+        if not np.all(np.isfinite(f)) or np.any(f < 0):
+            raise ValueError(f"{where}: fuel_rate must be finite and >= 0")
+
+    def __call__(self, speed, torque):
+        """Fuel rate (kg/s) at engine speed (rad/s) and brake torque (N·m), clamped to the grid."""
+        s = np.asarray(self.speeds)
+        t = np.asarray(self.torques)
+        f = np.asarray(self.fuel_rate)
+        x = np.clip(np.asarray(speed, dtype=float), s[0], s[-1])
+        y = np.clip(np.asarray(torque, dtype=float), t[0], t[-1])
+        i = np.clip(np.searchsorted(s, x) - 1, 0, s.size - 2)
+        j = np.clip(np.searchsorted(t, y) - 1, 0, t.size - 2)
+        wx = (x - s[i]) / (s[i + 1] - s[i])
+        wy = (y - t[j]) / (t[j + 1] - t[j])
+        return (
+            f[i, j] * (1 - wx) * (1 - wy)
+            + f[i + 1, j] * wx * (1 - wy)
+            + f[i, j + 1] * (1 - wx) * wy
+            + f[i + 1, j + 1] * wx * wy
+        )
+
+
+@dataclass(frozen=True, slots=True)
+class EngineParams:
+    """Engine parameters. SI units; rpm only in the names of the thesis's coefficients."""
+
+    idle_speed: float = 1000.0 * _RPM
+    """Idle speed ωe0, rad/s (thesis 6.1: 1000 rpm)."""
+    max_speed: float = 3500.0 * _RPM
+    """Maximum operating speed ("redline") ωemax, rad/s (thesis 6.1: 3500 rpm)."""
+    torque_coefficients_rpm: tuple[float, float, float] = (-0.000004, 0.0329, 92.5)
+    """WOT torque quadratic (a, b, c) in N·m with engine speed in rpm (thesis eq. 6-1)."""
+    torque_table: tuple[tuple[float, ...], tuple[float, ...]] | None = None
+    """Optional WOT curve as (speeds rad/s, torques N·m), linearly interpolated; replaces the
+    quadratic when given."""
+    displacement: float = 1.6e-3
+    """Swept volume, m³ (assumed: makes 158.65 N·m a 12.5 bar BMEP, typical of a 1990s NA SI
+    engine). Scales the friction torque."""
+    fmep_coefficients_kpa: tuple[float, float, float] = (97.0, 15.0, 5.0)
+    """Total friction mep ``k0 + k1 (N/1000) + k2 (N/1000)²`` in kPa (Barnes-Moss, Heywood 1988
+    eq. 13.15)."""
+    willans_efficiency: float = 0.39
+    """Peak Willans (indicated) efficiency e (Guzzella & Sciarretta 2013, §3.2: 0.35–0.42 for SI)."""
+    willans_best_speed: float = 2200.0 * _RPM
+    """Engine speed of peak Willans efficiency, rad/s (assumed)."""
+    willans_speed_drop: float = 0.12
+    """Relative drop of e at ±100 % speed deviation from the best speed (quadratic, assumed)."""
+    lower_heating_value: float = 42.5e6
+    """Fuel lower heating value, J/kg (gasoline; Heywood 1988, app. D)."""
+    enrichment_onset: float = 0.85
+    """Fraction of WOT torque above which the mixture is enriched (assumed)."""
+    enrichment_max: float = 0.15
+    """Extra fuel fraction at WOT (λ ≈ 0.87; assumed)."""
+    idle_fuel_rate: float = 0.15e-3
+    """Minimum fuel rate at idle speed, kg/s (0.15 g/s ≈ 0.75 L/h, typical for 1.6 L)."""
+    fuel_map: FuelMapTable | None = None
+    """Optional tabulated fuel map; replaces the Willans model when given."""
+    inertia: float = 0.12
+    """Engine + flywheel polar inertia Ie, kg·m² (used in the inertia model; see vehicle.py)."""
+
+
+def wot_torque(speed, params: EngineParams = EngineParams()):
+    """Wide-open-throttle torque (N·m) at engine speed ``speed`` (rad/s); eq. 3-4 / 6-1.
+
+    Below idle the quadratic is extrapolated, as the thesis's program does for its rigid launch;
+    the table, if given, is held at its end values.
+    """
+    speed = np.asarray(speed, dtype=float)
+    if params.torque_table is not None:
+        ws, ts = params.torque_table
+        return np.interp(speed, ws, ts)
+    a, b, c = params.torque_coefficients_rpm
+    n = speed / _RPM
+    return (a * n + b) * n + c
+
+
+def friction_torque(speed, params: EngineParams = EngineParams()):
+    """Friction (motoring) torque Tf ≥ 0, N·m, from the Barnes-Moss fmep (Heywood eq. 13.15)."""
+    k0, k1, k2 = params.fmep_coefficients_kpa
+    n = np.maximum(np.asarray(speed, dtype=float), 0.0) / _RPM / 1000.0
+    fmep = ((k2 * n + k1) * n + k0) * 1000.0
+    return fmep * params.displacement / (4.0 * np.pi)
+
+
+def engine_torque(speed, throttle, params: EngineParams = EngineParams()):
+    """Brake torque (N·m) at ``speed`` (rad/s) and ``throttle`` in [0, 1].
+
+    ``Te = −Tf + u (T_wot + Tf)``: the motoring torque at closed throttle, WOT at full throttle.
+    Above the redline fuel is cut and the engine only motors (``Te = −Tf``).
+    """
+    speed = np.asarray(speed, dtype=float)
+    u = np.clip(throttle, 0.0, 1.0)
+    tf = friction_torque(speed, params)
+    te = -tf + u * (wot_torque(speed, params) + tf)
+    return np.where(speed > params.max_speed * (1.0 + 1e-9), -tf, te)
+
+
+def willans_efficiency(speed, params: EngineParams = EngineParams()):
+    """Willans (indicated) efficiency e(ω), quadratic in speed about its best point."""
+    dev = (np.asarray(speed, dtype=float) - params.willans_best_speed) / params.willans_best_speed
+    return params.willans_efficiency * (1.0 - params.willans_speed_drop * dev * dev)
+
+
+def fuel_rate(speed, torque, throttle=None, params: EngineParams = EngineParams()):
+    """Fuel mass flow (kg/s) at engine speed (rad/s) and brake torque (N·m).
+
+    Args:
+        speed: Engine speed, rad/s.
+        torque: Brake torque, N·m (negative when motoring).
+        throttle: Throttle in [0, 1], or None when only a steady operating point is asked for
+            (then the throttle is taken as open). A closed throttle above idle is overrun: fuel cut.
+        params: Engine parameters.
+    """
+    speed = np.asarray(speed, dtype=float)
+    torque = np.asarray(torque, dtype=float)
+    w = np.maximum(speed, 0.0)
+    if params.fuel_map is not None:
+        mf = params.fuel_map(w, torque)
+    else:
+        tf = friction_torque(w, params)
+        indicated = np.maximum(torque + tf, 0.0) * w
+        mf = indicated / (willans_efficiency(w, params) * params.lower_heating_value)
+        t_wot = wot_torque(w, params)
+        load = torque / np.maximum(t_wot, 1e-6)
+        onset = params.enrichment_onset
+        enrich = np.clip((load - onset) / (1.0 - onset), 0.0, 1.0) * params.enrichment_max
+        mf = mf * (1.0 + enrich)
+    at_idle = w <= params.idle_speed * 1.02
+    mf = np.where(at_idle, np.maximum(mf, params.idle_fuel_rate), mf)
+    cut = w > params.max_speed * (1.0 + 1e-9)
+    if throttle is not None:
+        cut = cut | ((np.asarray(throttle) <= 0.0) & ~at_idle)
+    return np.where(cut, 0.0, mf)
+
+
+def bsfc(speed, torque, params: EngineParams = EngineParams()):
+    """Brake specific fuel consumption, g/kWh, where the engine delivers power (else ``inf``)."""
+    speed = np.asarray(speed, dtype=float)
+    torque = np.asarray(torque, dtype=float)
+    power = speed * torque
+    mf = fuel_rate(speed, torque, None, params)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        out = mf * 3.6e9 / power
+    return np.where(power > 0, out, np.inf)
+
+
+@dataclass(frozen=True, slots=True)
+class OperatingLine:
+    """The best-efficiency operating line: for each engine power, the speed and torque of least fuel.
+
+    Built once per engine by :func:`best_efficiency_line`; calls are array-in, array-out.
+
+    Attributes:
+        power: Engine brake power grid, W (increasing, from 0 to the maximum power).
+        speed: Best engine speed for each power, rad/s.
+        torque: Best brake torque for each power, N·m.
+    """
+
+    power: np.ndarray
+    speed: np.ndarray
+    torque: np.ndarray
+
+    def speed_for(self, power):
+        """Best engine speed (rad/s) for the requested brake power (W), clipped to the line."""
+        return np.interp(power, self.power, self.speed)
+
+    def torque_for(self, power):
+        """Best brake torque (N·m) for the requested power (W), clipped to the line."""
+        return np.interp(power, self.power, self.torque)
+
+
+def max_power(params: EngineParams = EngineParams(), n: int = 501):
+    """Largest WOT power (W) between idle and redline, and the speed (rad/s) where it occurs."""
+    w = np.linspace(params.idle_speed, params.max_speed, n)
+    p = w * wot_torque(w, params)
+    k = int(np.argmax(p))
+    return float(p[k]), float(w[k])
+
+
+def best_efficiency_line(
+    params: EngineParams = EngineParams(), n_power: int = 200, n_speed: int = 400
+) -> OperatingLine:
+    """Compute the least-fuel operating line between idle and redline (the CVT "E-line").
+
+    For each power on a grid, every engine speed at which the WOT curve can deliver it is tried and
+    the one with the smallest fuel rate kept. Vectorised over a (power × speed) grid.
+    """
+    p_max, _ = max_power(params)
+    powers = np.linspace(0.0, p_max, n_power)
+    speeds = np.linspace(params.idle_speed, params.max_speed, n_speed)
+    pw, sp = np.meshgrid(powers, speeds, indexing="ij")
+    tq = pw / sp
+    feasible = tq <= wot_torque(sp, params) + 1e-9
+    mf = np.where(feasible, fuel_rate(sp, tq, None, params), np.inf)
+    k = np.argmin(mf, axis=1)
+    best_speed = speeds[k]
+    best_speed[0] = params.idle_speed
+    best_speed = np.maximum.accumulate(best_speed)  # a monotone line is what a controller can track
+    return OperatingLine(powers, best_speed, powers / best_speed)

@@ -1,0 +1,257 @@
+"""The powertrain: engine → launch clutch → transmission (CVPST or step gearbox) → final drive → car.
+
+:func:`evaluate` is the one place where the physics modules are composed into the vehicle's
+equation of motion. The simulator (:mod:`cvpst_gym.simulator`) and both environments
+(:mod:`cvpst_gym.envs`) integrate it with :mod:`cvpst_gym.integrate`; nothing else does physics.
+
+Everything is batch-first: each state and control entry is a scalar or an array with one value
+per car, and every output has that shape.
+
+Ratio control comes in two modes, per car:
+
+* **rate** — the variator ratio is a state, ``d rc/dt = rc_rate`` (the environments' action);
+* **hold** — the engine is held at ``hold_speed`` and the variator ratio follows the vehicle
+  speed algebraically, ``rc = rc(rtf = hold_speed · r / V)`` (the thesis's stage II and III).
+  The acceleration then follows from the constraint ``rtf a + ṙtf V = 0``.
+
+Launch: ``"rigid"`` ties the engine to the wheels from standstill (the thesis's program; the WOT
+quadratic is extrapolated below idle); ``"clutch"`` lets a launch clutch slip while the kinematic
+engine speed is below ``launch_speed``, the engine being held there and the clutch passing its
+torque (never negative). The clutch locks by itself once the wheels bring the input shaft up to
+the launch speed, and opens again if they pull it below.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import NamedTuple
+
+import numpy as np
+
+from cvpst_gym.physics import cvpst as cv
+from cvpst_gym.physics import engine as eng
+from cvpst_gym.physics import gearbox as gb
+from cvpst_gym.physics import vehicle as veh
+
+
+@dataclass(frozen=True, slots=True)
+class Powertrain:
+    """The composed vehicle: which transmission, which launch, and every component's parameters."""
+
+    vehicle: veh.VehicleParams = field(default_factory=veh.VehicleParams)
+    engine: eng.EngineParams = field(default_factory=eng.EngineParams)
+    cvpst: cv.CVPSTParams = field(default_factory=cv.CVPSTParams)
+    gearbox: gb.StepGearboxParams = field(default_factory=gb.StepGearboxParams)
+    transmission: str = "cvpst"
+    """"cvpst" (variator + step-up gearbox) or "step" (the five-speed gearbox)."""
+    launch: str = "clutch"
+    """"clutch" (slipping launch clutch, engine never below ``launch_speed``) or "rigid" (thesis)."""
+    launch_speed: float | None = None
+    """Engine speed held while the clutch slips, rad/s; None = the engine's idle speed."""
+
+    def __post_init__(self) -> None:
+        """Validate the choices that are not numbers."""
+        if self.transmission not in ("cvpst", "step"):
+            raise ValueError(
+                f"transmission must be 'cvpst' or 'step', got transmission={self.transmission!r}"
+            )
+        if self.launch not in ("clutch", "rigid"):
+            raise ValueError(f"launch must be 'clutch' or 'rigid', got launch={self.launch!r}")
+
+    @property
+    def clutch_speed(self) -> float:
+        """Engine speed held while the launch clutch slips, rad/s."""
+        return self.engine.idle_speed if self.launch_speed is None else self.launch_speed
+
+    @property
+    def n_gears(self) -> int:
+        """Number of discrete gears (step-up gears for the CVPST, gears for the step box)."""
+        if self.transmission == "cvpst":
+            return len(self.cvpst.step_up_ratios)
+        return len(self.gearbox.ratios)
+
+    def gear_ratio(self, gear):
+        """Ratio of the discrete gear (step-up ratio rst for the CVPST; gear ratio otherwise)."""
+        if self.transmission == "cvpst":
+            return np.asarray(self.cvpst.step_up_ratios)[gear]
+        return gb.gear_ratio(gear, self.gearbox)
+
+    def transmission_ratio(self, rc, gear):
+        """Transmission ratio engine→final-drive input (rt · rst for the CVPST)."""
+        if self.transmission == "cvpst":
+            c = self.cvpst
+            return cv.cvpst_ratio(rc, c.rg, c.rcg) * self.gear_ratio(gear)
+        return gb.gear_ratio(gear, self.gearbox)
+
+    def transmission_efficiency(self, rc, gear):
+        """Efficiency of transmission and final drive."""
+        v = self.vehicle
+        if self.transmission == "cvpst":
+            eta = cv.cvpst_efficiency(rc, self.cvpst) * self.cvpst.step_up_efficiency
+        else:
+            eta = gb.gear_efficiency(gear, self.gearbox)
+        return eta * v.final_drive_efficiency
+
+    def variator_ratio_for_total(self, total_ratio, gear):
+        """Variator ratio giving ``total_ratio`` (engine→wheel) in step-up gear ``gear``."""
+        c = self.cvpst
+        rt = total_ratio / (self.vehicle.final_drive_ratio * self.gear_ratio(gear))
+        return cv.variator_ratio_for(rt, c.rg, c.rcg)
+
+
+@dataclass(slots=True)
+class Road:
+    """Per-car road and load conditions that vary between episodes (None = the vehicle's value)."""
+
+    grade_percent: np.ndarray | float | None = None
+    wind: np.ndarray | float | None = None
+    mass: np.ndarray | float | None = None
+
+
+class Outputs(NamedTuple):
+    """Everything the powertrain computes at one instant, one value per car (SI units)."""
+
+    acceleration: np.ndarray
+    engine_speed: np.ndarray
+    engine_torque: np.ndarray
+    input_speed: np.ndarray
+    input_torque: np.ndarray
+    throttle: np.ndarray
+    variator_ratio: np.ndarray
+    variator_ratio_rate: np.ndarray
+    total_ratio: np.ndarray
+    total_ratio_rate: np.ndarray
+    efficiency: np.ndarray
+    belt_torque: np.ndarray
+    belt_power_share: np.ndarray
+    fuel_rate: np.ndarray
+    slipping: np.ndarray
+    road_load: np.ndarray
+
+
+def evaluate(
+    pt: Powertrain,
+    speed,
+    rc,
+    gear,
+    rc_rate,
+    throttle,
+    hold_speed=None,
+    road: Road | None = None,
+) -> Outputs:
+    """Evaluate the powertrain at one instant.
+
+    Args:
+        pt: The powertrain.
+        speed: Vehicle speed V, m/s (≥ 0).
+        rc: Variator ratio (ignored for the step gearbox and for cars in hold mode).
+        gear: Discrete gear index (int array): step-up gear for the CVPST, gear for the step box.
+        rc_rate: Commanded d rc/dt, 1/s (rate mode; the caller has already zeroed it at a stop).
+        throttle: Throttle in [0, 1].
+        hold_speed: Engine speed to hold, rad/s, per car; NaN or None = rate mode.
+        road: Per-car grade, wind and mass overrides.
+
+    Returns:
+        :class:`Outputs` with the acceleration and every physical quantity of interest.
+    """
+    road = road or Road()
+    v = pt.vehicle
+    r = v.wheel_radius
+    rf = v.final_drive_ratio
+    speed = np.asarray(speed, dtype=float)
+    throttle = np.clip(np.asarray(throttle, dtype=float), 0.0, 1.0)
+    gear = np.asarray(gear)
+    rc = np.asarray(rc, dtype=float)
+    rc_rate = np.asarray(rc_rate, dtype=float)
+    is_cvpst = pt.transmission == "cvpst"
+
+    holding = None
+    if is_cvpst and hold_speed is not None:
+        hold_speed = np.asarray(hold_speed, dtype=float)
+        holding = np.isfinite(hold_speed) & (speed > 0.0)
+        if np.any(holding):
+            c = pt.cvpst
+            want = np.where(holding, hold_speed, 0.0) * r / np.maximum(speed, 1e-9)
+            rc_hold = pt.variator_ratio_for_total(want, gear)
+            # A held ratio beyond a stop is not held: that car stays in rate mode at the stop.
+            holding &= (rc_hold >= c.rc_min - 1e-12) & (rc_hold <= c.rc_max + 1e-12)
+            rc = np.where(holding, np.clip(rc_hold, c.rc_min, c.rc_max), rc)
+        else:
+            holding = None
+
+    trans_ratio = pt.transmission_ratio(rc, gear)
+    rtf = trans_ratio * rf
+    eta = pt.transmission_efficiency(rc, gear)
+    if is_cvpst:
+        c = pt.cvpst
+        drt_drc = cv.cvpst_ratio_derivative(rc, c.rg, c.rcg)
+        rtf_per_rc = drt_drc * pt.gear_ratio(gear) * rf
+    else:
+        rtf_per_rc = np.zeros_like(rtf)
+        rc_rate = np.zeros_like(rtf)
+
+    input_speed = rtf * speed / r
+    if pt.launch == "rigid":
+        slipping = np.zeros(np.broadcast(input_speed, throttle).shape, dtype=bool)
+        engine_speed = input_speed
+        engine_torque = eng.engine_torque(engine_speed, throttle, pt.engine)
+        input_torque = engine_torque
+    else:
+        w_launch = pt.clutch_speed
+        slipping = input_speed < w_launch
+        engine_speed = np.maximum(input_speed, w_launch)
+        engine_torque = eng.engine_torque(engine_speed, throttle, pt.engine)
+        engine_torque = np.where(slipping, np.maximum(engine_torque, 0.0), engine_torque)
+        input_torque = engine_torque
+    i_e = pt.engine.inertia
+    i_t = v.transmission_inertia
+    input_inertia = np.where(slipping, i_t, i_e + i_t)
+
+    load = veh.road_load(speed, v, road.grade_percent, road.wind, road.mass)
+    rtf_rate = rtf_per_rc * rc_rate
+    accel = veh.longitudinal_acceleration(
+        input_torque, rtf, eta, rtf_rate, input_inertia, speed, v,
+        road.grade_percent, road.wind, road.mass,
+    )  # fmt: skip
+    if holding is not None:
+        # Engine speed held: rtf a + ṙtf V = 0, so the input inertia drops out (module docstring).
+        eta_eff = np.where(input_torque >= 0.0, eta, 1.0 / eta)
+        drive = input_torque * rtf * eta_eff / r
+        m = v.total_mass if road.mass is None else road.mass
+        if v.inertia_model == "mass_factor":
+            m_eff = veh.effective_mass(rtf, eta, input_inertia, v, road.mass)
+        else:
+            m_eff = m + v.wheel_side_inertia / (r * r)
+        a_hold = (drive - load) / m_eff
+        accel = np.where(holding, a_hold, accel)
+        rtf_rate_hold = -rtf * a_hold / np.maximum(speed, 1e-9)
+        rtf_rate = np.where(holding, rtf_rate_hold, rtf_rate)
+        rc_rate = np.where(holding, rtf_rate_hold / rtf_per_rc, rc_rate)
+
+    fuel = eng.fuel_rate(engine_speed, engine_torque, throttle, pt.engine)
+    if is_cvpst:
+        c = pt.cvpst
+        share = cv.belt_power_share(rc, c.rg, c.rcg)
+        belt = cv.belt_torque(input_torque, rc, c.rg, c.rcg)
+    else:
+        share = np.zeros_like(rtf)
+        belt = np.zeros_like(rtf)
+    shape = np.broadcast(speed, rtf, throttle).shape
+    return Outputs(
+        acceleration=np.broadcast_to(accel, shape),
+        engine_speed=np.broadcast_to(engine_speed, shape),
+        engine_torque=np.broadcast_to(engine_torque, shape),
+        input_speed=np.broadcast_to(input_speed, shape),
+        input_torque=np.broadcast_to(input_torque, shape),
+        throttle=np.broadcast_to(throttle, shape),
+        variator_ratio=np.broadcast_to(rc if is_cvpst else np.nan, shape),
+        variator_ratio_rate=np.broadcast_to(rc_rate, shape),
+        total_ratio=np.broadcast_to(rtf, shape),
+        total_ratio_rate=np.broadcast_to(rtf_rate, shape),
+        efficiency=np.broadcast_to(eta, shape),
+        belt_torque=np.broadcast_to(belt, shape),
+        belt_power_share=np.broadcast_to(share, shape),
+        fuel_rate=np.broadcast_to(fuel, shape),
+        slipping=np.broadcast_to(slipping, shape),
+        road_load=np.broadcast_to(load, shape),
+    )
