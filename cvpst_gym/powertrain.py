@@ -127,6 +127,9 @@ class Outputs(NamedTuple):
     fuel_rate: np.ndarray
     slipping: np.ndarray
     road_load: np.ndarray
+    engine_power: np.ndarray
+    transmission_loss_power: np.ndarray
+    clutch_loss_power: np.ndarray
 
 
 def evaluate(
@@ -138,6 +141,7 @@ def evaluate(
     throttle,
     hold_speed=None,
     road: Road | None = None,
+    disengaged=None,
 ) -> Outputs:
     """Evaluate the powertrain at one instant.
 
@@ -150,6 +154,8 @@ def evaluate(
         throttle: Throttle in [0, 1].
         hold_speed: Engine speed to hold, rad/s, per car; NaN or None = rate mode.
         road: Per-car grade, wind and mass overrides.
+        disengaged: Per car, True while a shift interrupts the torque (clutch open): no torque
+            reaches the transmission and the engine idles.
 
     Returns:
         :class:`Outputs` with the acceleration and every physical quantity of interest.
@@ -203,6 +209,12 @@ def evaluate(
         engine_torque = eng.engine_torque(engine_speed, throttle, pt.engine)
         engine_torque = np.where(slipping, np.maximum(engine_torque, 0.0), engine_torque)
         input_torque = engine_torque
+    if disengaged is not None:
+        disengaged = np.asarray(disengaged, dtype=bool)
+        slipping = slipping | disengaged
+        engine_speed = np.where(disengaged, np.maximum(engine_speed, pt.engine.idle_speed), engine_speed)
+        engine_torque = np.where(disengaged, 0.0, engine_torque)
+        input_torque = engine_torque
     i_e = pt.engine.inertia
     i_t = v.transmission_inertia
     input_inertia = np.where(slipping, i_t, i_e + i_t)
@@ -215,8 +227,7 @@ def evaluate(
     )  # fmt: skip
     if holding is not None:
         # Engine speed held: rtf a + ṙtf V = 0, so the input inertia drops out (module docstring).
-        eta_eff = np.where(input_torque >= 0.0, eta, 1.0 / eta)
-        drive = input_torque * rtf * eta_eff / r
+        drive = input_torque * rtf * veh.directional_efficiency(input_torque, eta) / r
         m = v.total_mass if road.mass is None else road.mass
         if v.inertia_model == "mass_factor":
             m_eff = veh.effective_mass(rtf, eta, input_inertia, v, road.mass)
@@ -229,6 +240,16 @@ def evaluate(
         rc_rate = np.where(holding, rtf_rate_hold / rtf_per_rc, rc_rate)
 
     fuel = eng.fuel_rate(engine_speed, engine_torque, throttle, pt.engine)
+    if disengaged is not None:
+        fuel = np.where(disengaged, eng.fuel_rate(engine_speed, 0.0, 0.0, pt.engine), fuel)
+    # Energy ledger: the torque that passes the transmission is the input torque less what the
+    # input-side inertia takes, d(ω_in)/dt = (rtf a + ṙtf V) / r.
+    input_accel = (rtf * accel + rtf_rate * speed) / r
+    net_input_power = (input_torque - input_inertia * input_accel) * input_speed
+    if v.inertia_model == "mass_factor":
+        net_input_power = input_torque * input_speed
+    trans_loss = (1.0 - veh.directional_efficiency(input_torque, eta)) * net_input_power
+    clutch_loss = np.where(slipping, input_torque * (engine_speed - input_speed), 0.0)
     if is_cvpst:
         c = pt.cvpst
         share = cv.belt_power_share(rc, c.rg, c.rcg)
@@ -254,4 +275,7 @@ def evaluate(
         fuel_rate=np.broadcast_to(fuel, shape),
         slipping=np.broadcast_to(slipping, shape),
         road_load=np.broadcast_to(load, shape),
+        engine_power=np.broadcast_to(engine_torque * engine_speed, shape),
+        transmission_loss_power=np.broadcast_to(trans_loss, shape),
+        clutch_loss_power=np.broadcast_to(clutch_loss, shape),
     )

@@ -181,11 +181,16 @@ def longitudinal_acceleration(
         grade_percent, wind, mass: Per-car overrides of the road and payload.
     """
     r = params.wheel_radius
-    eta_eff = np.where(np.asarray(input_torque) >= 0.0, efficiency, 1.0 / efficiency)
-    drive = input_torque * total_ratio * eta_eff / r
+    eta = directional_efficiency(input_torque, efficiency)
+    drive = input_torque * total_ratio * eta / r
     load = road_load(speed, params, grade_percent, wind, mass)
-    m_eff = effective_mass(total_ratio, efficiency, input_inertia, params, mass)
+    m_eff = effective_mass(total_ratio, eta, input_inertia, params, mass)
     if params.inertia_model == "mass_factor":
         return (drive - load) / m_eff
-    ratio_term = efficiency * input_inertia * speed * total_ratio_rate * total_ratio / (r * r)
+    ratio_term = eta * input_inertia * speed * total_ratio_rate * total_ratio / (r * r)
     return (drive - ratio_term - load) / m_eff
+
+
+def directional_efficiency(input_torque, efficiency):
+    """η when the engine drives the wheels, 1/η when the wheels drive the engine (overrun)."""
+    return np.where(np.asarray(input_torque) >= 0.0, efficiency, 1.0 / efficiency)

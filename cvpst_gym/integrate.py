@@ -1,0 +1,215 @@
+"""Time integration of the powertrain: classical Runge-Kutta with exactly located ratio events.
+
+One integrator for everything: the simulator (continuous-time schedules, event location by
+secant iteration) and the environments (zero-order-hold actions, :func:`advance`). Both call
+:func:`rk4`, which calls :func:`cvpst_gym.powertrain.evaluate`.
+
+The integrated state is a ``(N_STATE, n_cars)`` float64 array with rows :data:`SPEED`,
+:data:`DISTANCE`, :data:`VARIATOR_RATIO`, :data:`FUEL` and four energy accumulators (engine work,
+road-load work, transmission loss, clutch slip loss, all in J) used by the energy-balance checks.
+The discrete gear (step-up gear or step-box gear) is a separate int array.
+
+Accuracy: RK4's error is O(h⁴) wherever the dynamics are smooth. Under a zero-order-hold action
+the variator ratio moves linearly in time, so the instant it reaches a stop is known in closed
+form: :func:`advance` splits the sub-step there, applies the step-up shift (the ratio reset so
+that the total ratio is continuous, thesis eq. 5-13) and integrates the rest. What remains
+unresolved inside a sub-step are the kinks of clutch lock-up and of the redline fuel cut.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+
+from cvpst_gym.powertrain import Outputs, Powertrain, Road, evaluate
+
+SPEED, DISTANCE, VARIATOR_RATIO, FUEL, ENGINE_WORK, ROAD_WORK, TRANSMISSION_LOSS, CLUTCH_LOSS = range(8)
+N_STATE = 8
+
+
+class Controls(NamedTuple):
+    """Controls applied to the powertrain (arrays, one value per car).
+
+    Attributes:
+        rc_rate: Variator ratio rate d rc/dt, 1/s (rate mode).
+        throttle: Throttle in [0, 1].
+        hold_speed: Engine speed to hold, rad/s; NaN = rate mode. None = all cars in rate mode.
+        disengaged: True while a shift interrupts the torque; None = never.
+    """
+
+    rc_rate: np.ndarray | float
+    throttle: np.ndarray | float
+    hold_speed: np.ndarray | None = None
+    disengaged: np.ndarray | None = None
+
+
+ControlLaw = Callable[[float, np.ndarray, np.ndarray], Controls]
+"""A continuous-time control law ``(t, y, gear) -> Controls``, evaluated at every RK4 stage."""
+
+
+def derivatives(
+    pt: Powertrain, y: np.ndarray, gear: np.ndarray, controls: Controls, road: Road | None
+) -> tuple[np.ndarray, Outputs]:
+    """Time derivative of the integrated state, and the powertrain outputs at ``y``."""
+    speed = np.maximum(y[SPEED], 0.0)
+    out = evaluate(
+        pt,
+        speed,
+        y[VARIATOR_RATIO],
+        gear,
+        controls.rc_rate,
+        controls.throttle,
+        controls.hold_speed,
+        road,
+        controls.disengaged,
+    )
+    accel = np.where((speed <= 0.0) & (out.acceleration < 0.0), 0.0, out.acceleration)
+    dy = np.empty_like(y)
+    dy[SPEED] = accel
+    dy[DISTANCE] = speed
+    dy[VARIATOR_RATIO] = out.variator_ratio_rate if pt.transmission == "cvpst" else 0.0
+    dy[FUEL] = out.fuel_rate
+    dy[ENGINE_WORK] = out.engine_power
+    dy[ROAD_WORK] = out.road_load * speed
+    dy[TRANSMISSION_LOSS] = out.transmission_loss_power
+    dy[CLUTCH_LOSS] = out.clutch_loss_power
+    return dy, out
+
+
+def rk4(
+    pt: Powertrain,
+    y: np.ndarray,
+    gear: np.ndarray,
+    t: float | np.ndarray,
+    h: float | np.ndarray,
+    law: ControlLaw,
+    road: Road | None = None,
+) -> np.ndarray:
+    """One classical RK4 step of length ``h`` (scalar, or one length per car; 0 leaves a car as is)."""
+    k1, _ = derivatives(pt, y, gear, law(t, y, gear), road)
+    y2 = y + 0.5 * h * k1
+    k2, _ = derivatives(pt, y2, gear, law(t + 0.5 * h, y2, gear), road)
+    y3 = y + 0.5 * h * k2
+    k3, _ = derivatives(pt, y3, gear, law(t + 0.5 * h, y3, gear), road)
+    y4 = y + h * k3
+    k4, _ = derivatives(pt, y4, gear, law(t + h, y4, gear), road)
+    out = y + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+    out[SPEED] = np.maximum(out[SPEED], 0.0)
+    return out
+
+
+@dataclass(slots=True)
+class DriveState:
+    """Integrated state of ``n`` cars plus their discrete gear and time since the last shift."""
+
+    y: np.ndarray
+    gear: np.ndarray
+    time: np.ndarray
+    since_shift: np.ndarray
+
+    @classmethod
+    def initial(cls, pt: Powertrain, n: int, speed=0.0, rc=None, gear=0) -> DriveState:
+        """Cars at ``speed`` (m/s) with variator ratio ``rc`` (default: its maximum) in ``gear``."""
+        y = np.zeros((N_STATE, n))
+        y[SPEED] = speed
+        y[VARIATOR_RATIO] = pt.cvpst.rc_max if rc is None else rc
+        if pt.transmission != "cvpst":
+            y[VARIATOR_RATIO] = np.nan
+        return cls(y, np.full(n, gear, dtype=np.int64), np.zeros(n), np.full(n, np.inf))
+
+    def copy(self) -> DriveState:
+        """A deep copy."""
+        return DriveState(self.y.copy(), self.gear.copy(), self.time.copy(), self.since_shift.copy())
+
+
+def _constant(rc_rate: np.ndarray, throttle: np.ndarray) -> ControlLaw:
+    controls = Controls(rc_rate, throttle)
+    return lambda t, y, gear: controls
+
+
+def step_up_shift(pt: Powertrain, state: DriveState, mask: np.ndarray, new_gear: np.ndarray) -> None:
+    """Shift the step-up gearbox of the cars in ``mask`` keeping the total ratio (eq. 5-13)."""
+    if not np.any(mask):
+        return
+    c = pt.cvpst
+    rc = state.y[VARIATOR_RATIO]
+    total = pt.transmission_ratio(rc, state.gear) * pt.vehicle.final_drive_ratio
+    rc_new = np.clip(pt.variator_ratio_for_total(total, new_gear), c.rc_min, c.rc_max)
+    state.y[VARIATOR_RATIO] = np.where(mask, rc_new, rc)
+    state.gear = np.where(mask, new_gear, state.gear)
+    state.since_shift = np.where(mask, 0.0, state.since_shift)
+
+
+def advance(
+    pt: Powertrain,
+    state: DriveState,
+    rc_rate: np.ndarray,
+    throttle: np.ndarray,
+    dt: float,
+    n_substeps: int = 1,
+    road: Road | None = None,
+    min_dwell: float = 0.5,
+) -> DriveState:
+    """Advance every car by ``dt`` under constant (zero-order-hold) ratio rate and throttle.
+
+    The variator ratio moves at ``rc_rate`` until it meets a stop; that instant is computed in
+    closed form and the sub-step is split there. At ``rc_min`` with the ratio still falling, the
+    CVPST's step-up gearbox shifts up (first → second) and the ratio is reset so that the total
+    ratio is unchanged; at ``rc_max`` with the ratio rising, it shifts down, provided ``min_dwell``
+    seconds have passed since the last shift (hysteresis against hunting). Otherwise the ratio
+    stays at its stop.
+
+    Args:
+        pt: Powertrain.
+        state: Current state (modified in place and returned).
+        rc_rate: Commanded variator ratio rate, 1/s, per car.
+        throttle: Throttle in [0, 1], per car.
+        dt: Step length, s.
+        n_substeps: RK4 sub-steps per step.
+        road: Per-car road conditions.
+        min_dwell: Least time between two step-up shifts, s.
+    """
+    rc_rate = np.asarray(rc_rate, dtype=float)
+    throttle = np.asarray(throttle, dtype=float)
+    h = dt / n_substeps
+    cvpst = pt.transmission == "cvpst"
+    c = pt.cvpst
+    top = pt.n_gears - 1
+    for _ in range(n_substeps):
+        if not cvpst:
+            state.y = rk4(pt, state.y, state.gear, state.time, h, _constant(0.0, throttle), road)
+            state.time = state.time + h
+            state.since_shift = state.since_shift + h
+            continue
+        remaining = np.full(state.gear.shape, h)
+        for _pass in range(3):  # at most: run to a stop, shift, run on
+            rc = state.y[VARIATOR_RATIO]
+            at_min = (rc <= c.rc_min + 1e-12) & (rc_rate < 0)
+            at_max = (rc >= c.rc_max - 1e-12) & (rc_rate > 0)
+            rate = np.where(at_min | at_max, 0.0, rc_rate)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                t_stop = np.where(
+                    rate < 0, (c.rc_min - rc) / rate, np.where(rate > 0, (c.rc_max - rc) / rate, np.inf)
+                )
+            run = np.minimum(remaining, np.maximum(t_stop, 0.0))
+            if np.any(run > 0):
+                state.y = rk4(pt, state.y, state.gear, state.time, run, _constant(rate, throttle), road)
+                hit = run < remaining
+                state.y[VARIATOR_RATIO] = np.where(
+                    hit, np.where(rate < 0, c.rc_min, c.rc_max), state.y[VARIATOR_RATIO]
+                )
+                state.time = state.time + run
+                state.since_shift = state.since_shift + run
+                remaining = remaining - run
+            rc = state.y[VARIATOR_RATIO]
+            dwell_ok = state.since_shift >= min_dwell
+            up = (rc <= c.rc_min + 1e-12) & (rc_rate < 0) & (state.gear < top) & dwell_ok
+            down = (rc >= c.rc_max - 1e-12) & (rc_rate > 0) & (state.gear > 0) & dwell_ok
+            step_up_shift(pt, state, up, state.gear + 1)
+            step_up_shift(pt, state, down, state.gear - 1)
+            if not np.any(remaining > 0):
+                break
+    return state
