@@ -1,0 +1,6 @@
+# The thesis's five-speed gearbox (manual "standard" and automatic share the ratios).
+# Component file for cvpst_gym.physics.gearbox.StepGearboxParams, loaded by cvpst_gym.config.load_gearbox.
+# These values equal the dataclass defaults (tests/test_config.py).
+
+ratios: [3.875, 2.14, 1.384, 1.000, 0.694]     # first to top; thesis table 6-1 (and 6-2)
+efficiencies: [0.97, 0.97, 0.97, 0.99, 0.97]   # per gear; thesis: one unknown "eitagear"; provisional: calibrated in issue 3 (direct 4th has no mesh)
