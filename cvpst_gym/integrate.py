@@ -51,7 +51,12 @@ ControlLaw = Callable[[float, np.ndarray, np.ndarray], Controls]
 
 
 def derivatives(
-    pt: Powertrain, y: np.ndarray, gear: np.ndarray, controls: Controls, road: Road | None
+    pt: Powertrain,
+    y: np.ndarray,
+    gear: np.ndarray,
+    controls: Controls,
+    road: Road | None,
+    clutch_locked: np.ndarray | None = None,
 ) -> tuple[np.ndarray, Outputs]:
     """Time derivative of the integrated state, and the powertrain outputs at ``y``."""
     speed = np.maximum(y[SPEED], 0.0)
@@ -65,6 +70,7 @@ def derivatives(
         controls.hold_speed,
         road,
         controls.disengaged,
+        clutch_locked,
     )
     accel = np.where((speed <= 0.0) & (out.acceleration < 0.0), 0.0, out.acceleration)
     dy = np.empty_like(y)
@@ -87,15 +93,21 @@ def rk4(
     h: float | np.ndarray,
     law: ControlLaw,
     road: Road | None = None,
+    clutch_locked: np.ndarray | None = None,
 ) -> np.ndarray:
-    """One classical RK4 step of length ``h`` (scalar, or one length per car; 0 leaves a car as is)."""
-    k1, _ = derivatives(pt, y, gear, law(t, y, gear), road)
+    """One classical RK4 step of length ``h`` (scalar, or one length per car; 0 leaves a car as is).
+
+    ``clutch_locked`` (per car) is held for the whole step; None lets the powertrain decide from
+    the speeds at every stage.
+    """
+    lk = clutch_locked
+    k1, _ = derivatives(pt, y, gear, law(t, y, gear), road, lk)
     y2 = y + 0.5 * h * k1
-    k2, _ = derivatives(pt, y2, gear, law(t + 0.5 * h, y2, gear), road)
+    k2, _ = derivatives(pt, y2, gear, law(t + 0.5 * h, y2, gear), road, lk)
     y3 = y + 0.5 * h * k2
-    k3, _ = derivatives(pt, y3, gear, law(t + 0.5 * h, y3, gear), road)
+    k3, _ = derivatives(pt, y3, gear, law(t + 0.5 * h, y3, gear), road, lk)
     y4 = y + h * k3
-    k4, _ = derivatives(pt, y4, gear, law(t + h, y4, gear), road)
+    k4, _ = derivatives(pt, y4, gear, law(t + h, y4, gear), road, lk)
     out = y + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
     out[SPEED] = np.maximum(out[SPEED], 0.0)
     return out
@@ -109,6 +121,7 @@ class DriveState:
     gear: np.ndarray
     time: np.ndarray
     since_shift: np.ndarray
+    clutch_locked: np.ndarray
 
     @classmethod
     def initial(cls, pt: Powertrain, n: int, speed=0.0, rc=None, gear=0) -> DriveState:
@@ -118,11 +131,28 @@ class DriveState:
         y[VARIATOR_RATIO] = pt.cvpst.rc_max if rc is None else rc
         if pt.transmission != "cvpst":
             y[VARIATOR_RATIO] = np.nan
-        return cls(y, np.full(n, gear, dtype=np.int64), np.zeros(n), np.full(n, np.inf))
+        state = cls(y, np.full(n, gear, dtype=np.int64), np.zeros(n), np.full(n, np.inf), np.ones(n, bool))
+        state.update_clutch(pt)
+        return state
 
     def copy(self) -> DriveState:
         """A deep copy."""
-        return DriveState(self.y.copy(), self.gear.copy(), self.time.copy(), self.since_shift.copy())
+        return DriveState(
+            self.y.copy(), self.gear.copy(), self.time.copy(), self.since_shift.copy(),
+            self.clutch_locked.copy(),
+        )  # fmt: skip
+
+    def input_speed(self, pt: Powertrain) -> np.ndarray:
+        """Speed of the transmission input shaft, rad/s."""
+        rtf = pt.transmission_ratio(self.y[VARIATOR_RATIO], self.gear) * pt.vehicle.final_drive_ratio
+        return rtf * np.maximum(self.y[SPEED], 0.0) / pt.vehicle.wheel_radius
+
+    def update_clutch(self, pt: Powertrain) -> None:
+        """Lock the launch clutch where the input shaft has reached the launch speed, open it below."""
+        if pt.launch == "rigid":
+            self.clutch_locked = np.ones_like(self.clutch_locked)
+        else:
+            self.clutch_locked = self.input_speed(pt) >= pt.clutch_speed
 
 
 def _constant(rc_rate: np.ndarray, throttle: np.ndarray) -> ControlLaw:
@@ -180,7 +210,9 @@ def advance(
     top = pt.n_gears - 1
     for _ in range(n_substeps):
         if not cvpst:
-            state.y = rk4(pt, state.y, state.gear, state.time, h, _constant(0.0, throttle), road)
+            law = _constant(0.0, throttle)
+            state.y = rk4(pt, state.y, state.gear, state.time, h, law, road, state.clutch_locked)
+            state.update_clutch(pt)
             state.time = state.time + h
             state.since_shift = state.since_shift + h
             continue
@@ -196,7 +228,8 @@ def advance(
                 )
             run = np.minimum(remaining, np.maximum(t_stop, 0.0))
             if np.any(run > 0):
-                state.y = rk4(pt, state.y, state.gear, state.time, run, _constant(rate, throttle), road)
+                law = _constant(rate, throttle)
+                state.y = rk4(pt, state.y, state.gear, state.time, run, law, road, state.clutch_locked)
                 hit = run < remaining
                 state.y[VARIATOR_RATIO] = np.where(
                     hit, np.where(rate < 0, c.rc_min, c.rc_max), state.y[VARIATOR_RATIO]
@@ -212,4 +245,5 @@ def advance(
             step_up_shift(pt, state, down, state.gear - 1)
             if not np.any(remaining > 0):
                 break
+        state.update_clutch(pt)
     return state

@@ -17,8 +17,9 @@ Ratio control comes in two modes, per car:
 Launch: ``"rigid"`` ties the engine to the wheels from standstill (the thesis's program; the WOT
 quadratic is extrapolated below idle); ``"clutch"`` lets a launch clutch slip while the kinematic
 engine speed is below ``launch_speed``, the engine being held there and the clutch passing its
-torque (never negative). The clutch locks by itself once the wheels bring the input shaft up to
-the launch speed, and opens again if they pull it below.
+torque (never negative). The clutch locks once the wheels bring the input shaft up to the launch
+speed and opens again if they pull it below; the integrators treat that as a discrete mode
+(``clutch_locked``) held over each step.
 """
 
 from __future__ import annotations
@@ -142,6 +143,7 @@ def evaluate(
     hold_speed=None,
     road: Road | None = None,
     disengaged=None,
+    clutch_locked=None,
 ) -> Outputs:
     """Evaluate the powertrain at one instant.
 
@@ -156,6 +158,9 @@ def evaluate(
         road: Per-car grade, wind and mass overrides.
         disengaged: Per car, True while a shift interrupts the torque (clutch open): no torque
             reaches the transmission and the engine idles.
+        clutch_locked: Per car, the launch clutch's state as a discrete mode (the integrators
+            freeze it over a step so that lock-up is an event, not a kink inside a step). None =
+            decide from the speeds: slipping while the input shaft is below the launch speed.
 
     Returns:
         :class:`Outputs` with the acceleration and every physical quantity of interest.
@@ -204,8 +209,11 @@ def evaluate(
         input_torque = engine_torque
     else:
         w_launch = pt.clutch_speed
-        slipping = input_speed < w_launch
-        engine_speed = np.maximum(input_speed, w_launch)
+        if clutch_locked is None:
+            slipping = input_speed < w_launch
+        else:
+            slipping = ~np.asarray(clutch_locked, dtype=bool)
+        engine_speed = np.where(slipping, w_launch, input_speed)
         engine_torque = eng.engine_torque(engine_speed, throttle, pt.engine)
         engine_torque = np.where(slipping, np.maximum(engine_torque, 0.0), engine_torque)
         input_torque = engine_torque
@@ -223,7 +231,7 @@ def evaluate(
     rtf_rate = rtf_per_rc * rc_rate
     accel = veh.longitudinal_acceleration(
         input_torque, rtf, eta, rtf_rate, input_inertia, speed, v,
-        road.grade_percent, road.wind, road.mass,
+        road.grade_percent, road.wind, road.mass, load=load,
     )  # fmt: skip
     if holding is not None:
         # Engine speed held: rtf a + ṙtf V = 0, so the input inertia drops out (module docstring).
@@ -257,25 +265,30 @@ def evaluate(
     else:
         share = np.zeros_like(rtf)
         belt = np.zeros_like(rtf)
-    shape = np.broadcast(speed, rtf, throttle).shape
+    shape = np.broadcast_shapes(np.shape(speed), np.shape(rtf), np.shape(throttle))
+
+    def full(x):
+        x = np.asarray(x)
+        return x if x.shape == shape else np.broadcast_to(x, shape)
+
     return Outputs(
-        acceleration=np.broadcast_to(accel, shape),
-        engine_speed=np.broadcast_to(engine_speed, shape),
-        engine_torque=np.broadcast_to(engine_torque, shape),
-        input_speed=np.broadcast_to(input_speed, shape),
-        input_torque=np.broadcast_to(input_torque, shape),
-        throttle=np.broadcast_to(throttle, shape),
-        variator_ratio=np.broadcast_to(rc if is_cvpst else np.nan, shape),
-        variator_ratio_rate=np.broadcast_to(rc_rate, shape),
-        total_ratio=np.broadcast_to(rtf, shape),
-        total_ratio_rate=np.broadcast_to(rtf_rate, shape),
-        efficiency=np.broadcast_to(eta, shape),
-        belt_torque=np.broadcast_to(belt, shape),
-        belt_power_share=np.broadcast_to(share, shape),
-        fuel_rate=np.broadcast_to(fuel, shape),
-        slipping=np.broadcast_to(slipping, shape),
-        road_load=np.broadcast_to(load, shape),
-        engine_power=np.broadcast_to(engine_torque * engine_speed, shape),
-        transmission_loss_power=np.broadcast_to(trans_loss, shape),
-        clutch_loss_power=np.broadcast_to(clutch_loss, shape),
+        acceleration=full(accel),
+        engine_speed=full(engine_speed),
+        engine_torque=full(engine_torque),
+        input_speed=full(input_speed),
+        input_torque=full(input_torque),
+        throttle=full(throttle),
+        variator_ratio=full(rc if is_cvpst else np.nan),
+        variator_ratio_rate=full(rc_rate),
+        total_ratio=full(rtf),
+        total_ratio_rate=full(rtf_rate),
+        efficiency=full(eta),
+        belt_torque=full(belt),
+        belt_power_share=full(share),
+        fuel_rate=full(fuel),
+        slipping=full(slipping),
+        road_load=full(load),
+        engine_power=full(engine_torque * engine_speed),
+        transmission_loss_power=full(trans_loss),
+        clutch_loss_power=full(clutch_loss),
     )

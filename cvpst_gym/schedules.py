@@ -158,7 +158,7 @@ class _CVPSTStages:
         if mode == "shifting":
             return "stage III", gear, y
         y = y.copy()
-        state = itg.DriveState(y, np.array([gear]), np.zeros(1), np.zeros(1))
+        state = itg.DriveState(y, np.array([gear]), np.zeros(1), np.zeros(1), np.ones(1, bool))
         y[itg.VARIATOR_RATIO] = pt.cvpst.rc_min
         itg.step_up_shift(pt, state, np.array([True]), np.array([gear + 1]))
         if self.shift_time > 0:

@@ -160,11 +160,11 @@ class Trajectory:
                 w.writerow([f"{c[1][i]:.6g}" for c in cols])
 
 
-def _record(pt: Powertrain, schedule_law, t, y, gear, road) -> dict:
+def _record(pt: Powertrain, schedule_law, t, y, gear, road, locked) -> dict:
     ctrl = schedule_law(t, y, gear)
     out = evaluate(
         pt, max(float(y[itg.SPEED, 0]), 0.0), y[itg.VARIATOR_RATIO], gear, ctrl.rc_rate, ctrl.throttle,
-        ctrl.hold_speed, road, ctrl.disengaged,
+        ctrl.hold_speed, road, ctrl.disengaged, locked,
     )  # fmt: skip
     accel = out.acceleration
     if y[itg.SPEED, 0] <= 0 and accel[0] < 0:
@@ -197,11 +197,11 @@ def _record(pt: Powertrain, schedule_law, t, y, gear, road) -> dict:
     }
 
 
-def _locate(pt, y, gear, t, h, law, road, g_fun, k, tol=1e-9):
+def _locate(pt, y, gear, t, h, law, road, locked, g_fun, k, tol=1e-9):
     """Root of event function ``k`` in (0, h]: Illinois-modified regula falsi on the step length."""
     a, b = 0.0, h
     ga = g_fun(t, y, gear)[k]
-    yb = itg.rk4(pt, y, gear, t, b, law, road)
+    yb = itg.rk4(pt, y, gear, t, b, law, road, locked)
     gb = g_fun(t + b, yb, gear)[k]
     side = 0
     yc = yb
@@ -209,7 +209,7 @@ def _locate(pt, y, gear, t, h, law, road, g_fun, k, tol=1e-9):
         c = b - gb * (b - a) / (gb - ga) if gb != ga else 0.5 * (a + b)
         if not (a < c < b):
             c = 0.5 * (a + b)
-        yc = itg.rk4(pt, y, gear, t, c, law, road)
+        yc = itg.rk4(pt, y, gear, t, c, law, road, locked)
         gc = g_fun(t + c, yc, gear)[k]
         if gc >= 0:
             b, gb, yb = c, gc, yc
@@ -230,7 +230,7 @@ def simulate(
     pt: Powertrain,
     schedule: Schedule,
     target_speed: float = 120.0 / KMH_PER_MS,
-    dt: float = 0.05,
+    dt: float = 0.1,
     t_max: float = 60.0,
     initial_speed: float = 0.0,
     road: Road | None = None,
@@ -241,7 +241,7 @@ def simulate(
         pt: Powertrain (its ``launch`` decides rigid or clutch launch).
         schedule: The controller (see :mod:`cvpst_gym.schedules`).
         target_speed: Stop when this speed is reached (located exactly), m/s.
-        dt: RK4 step, s. Halving it changes the 0–100 km/h time by far less than 0.1 %
+        dt: RK4 step, s (default 0.1). Halving it changes the 0–100 km/h time by far less than 0.1 %
             (``tests/test_simulator.py`` shows it).
         t_max: Give up after this time, s.
         initial_speed: Starting speed, m/s.
@@ -265,42 +265,54 @@ def simulate(
     events: list[tuple[float, str]] = []
     law = schedule.law(pt, mode)
 
+    clutch = pt.launch == "clutch"
+    locked = state.clutch_locked
+
     def g_fun(tt, yy, gg):
         ev = schedule.events(pt, mode, tt, yy, int(gg[0]))
-        return np.append(ev, yy[itg.SPEED, 0] - target_speed)
+        extra = [yy[itg.SPEED, 0] - target_speed]
+        if clutch and not locked[0]:  # lock-up: wheels bring the input shaft to the held speed
+            rtf = pt.transmission_ratio(yy[itg.VARIATOR_RATIO, 0], gg[0]) * pt.vehicle.final_drive_ratio
+            w_in = rtf * max(float(yy[itg.SPEED, 0]), 0.0) / pt.vehicle.wheel_radius
+            extra.append(float(w_in - pt.clutch_speed))
+        return np.append(ev, extra)
 
-    rows.append(_record(pt, law, t, y, gear, road))
+    rows.append(_record(pt, law, t, y, gear, road, locked))
     n_guard = 0
     while t < t_max - 1e-12:
         n_guard += 1
         if n_guard > 100000:
             raise RuntimeError("simulator did not progress")
         h = min(dt, t_max - t)
-        y1 = itg.rk4(pt, y, gear, t, h, law, road)
+        y1 = itg.rk4(pt, y, gear, t, h, law, road, locked)
         g_old = g_fun(t, y, gear)
         g_new = g_fun(t + h, y1, gear)
         fired = np.nonzero((g_old < 0) & (g_new >= 0))[0]
         if fired.size == 0:
             y, t = y1, t + h
-            rows.append(_record(pt, law, t, y, gear, road))
+            rows.append(_record(pt, law, t, y, gear, road, locked))
             continue
         best = None
         for k in fired:
-            tk, yk = _locate(pt, y, gear, t, h, law, road, g_fun, int(k))
+            tk, yk = _locate(pt, y, gear, t, h, law, road, locked, g_fun, int(k))
             if best is None or tk < best[0]:
                 best = (tk, yk, int(k))
         tk, y, k = best
         t = t + tk
-        rows.append(_record(pt, law, t, y, gear, road))
-        n_events = len(g_old) - 1
-        if k == n_events:  # target speed reached
+        rows.append(_record(pt, law, t, y, gear, road, locked))
+        n_schedule = len(g_old) - (2 if clutch and not locked[0] else 1)
+        if k == n_schedule:  # target speed reached
             events.append((t, "target speed"))
             break
+        if k == n_schedule + 1:  # clutch locked: a kink in the dynamics, nothing to switch
+            events.append((t, "clutch locked"))
+            locked = np.ones(1, dtype=bool)
+            continue
         mode, g_new_gear, y = schedule.transition(pt, mode, k, t, y, int(gear[0]))
         events.append((t, f"{mode}" if g_new_gear == gear[0] else f"{mode} (gear {g_new_gear + 1})"))
         gear = np.array([g_new_gear], dtype=np.int64)
         law = schedule.law(pt, mode)
-        rows.append(_record(pt, law, t, y, gear, road))
+        rows.append(_record(pt, law, t, y, gear, road, locked))
 
     cols = {k: np.array([r[k] for r in rows], dtype=float) for k in rows[0] if not k.startswith("_")}
     cols["slipping"] = cols["slipping"].astype(bool)

@@ -20,7 +20,7 @@ model, Guzzella & Sciarretta, *Vehicle Propulsion Systems*, 3rd ed., Springer 20
 * full-load enrichment: above 85 % of WOT torque the fuel rate rises linearly to +15 % at WOT
   (component protection, λ ≈ 0.87),
 * idle: at or below idle speed the engine burns at least ``idle_fuel_rate`` (0.15 g/s ≈ 0.75 L/h),
-* fuel cut on overrun (throttle closed above idle) and above the redline.
+* fuel cut on overrun (throttle closed above idle) and by the rev limiter just above the redline.
 
 The resulting map has a minimum BSFC of about 250 g/kWh near 2000–2500 rpm and 80–85 % load,
 rising to 330–400 g/kWh at 20 % load and to ~280 g/kWh at full load (``cvpst fuel-map`` draws it).
@@ -143,6 +143,15 @@ class EngineParams:
     """Optional tabulated fuel map; replaces the Willans model when given."""
     inertia: float = 0.12
     """Engine + flywheel polar inertia Ie, kg·m² (used in the inertia model; see vehicle.py)."""
+    rev_limit_margin: float = 0.02
+    """The rev limiter cuts fuel above ``max_speed · (1 + rev_limit_margin)`` (70 rpm above the
+    3500 rpm redline by default, as production limiters do; assumed). Between the redline and the
+    cut the engine still delivers its torque; the environments penalise it from the redline on."""
+
+    @property
+    def fuel_cut_speed(self) -> float:
+        """Engine speed above which the rev limiter cuts fuel, rad/s."""
+        return self.max_speed * (1.0 + self.rev_limit_margin)
 
 
 def wot_torque(speed, params: EngineParams = EngineParams()):
@@ -172,13 +181,13 @@ def engine_torque(speed, throttle, params: EngineParams = EngineParams()):
     """Brake torque (N·m) at ``speed`` (rad/s) and ``throttle`` in [0, 1].
 
     ``Te = −Tf + u (T_wot + Tf)``: the motoring torque at closed throttle, WOT at full throttle.
-    Above the redline fuel is cut and the engine only motors (``Te = −Tf``).
+    Above the rev limiter's cut (``EngineParams.fuel_cut_speed``) the engine only motors (``Te = −Tf``).
     """
     speed = np.asarray(speed, dtype=float)
     u = np.clip(throttle, 0.0, 1.0)
     tf = friction_torque(speed, params)
     te = -tf + u * (wot_torque(speed, params) + tf)
-    return np.where(speed > params.max_speed * (1.0 + 1e-9), -tf, te)
+    return np.where(speed > params.fuel_cut_speed, -tf, te)
 
 
 def willans_efficiency(speed, params: EngineParams = EngineParams()):
@@ -213,7 +222,7 @@ def fuel_rate(speed, torque, throttle=None, params: EngineParams = EngineParams(
         mf = mf * (1.0 + enrich)
     at_idle = w <= params.idle_speed * 1.02
     mf = np.where(at_idle, np.maximum(mf, params.idle_fuel_rate), mf)
-    cut = w > params.max_speed * (1.0 + 1e-9)
+    cut = w > params.fuel_cut_speed
     if throttle is not None:
         cut = cut | ((np.asarray(throttle) <= 0.0) & ~at_idle)
     return np.where(cut, 0.0, mf)

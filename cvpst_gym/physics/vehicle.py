@@ -127,14 +127,14 @@ def grade_angle(grade_percent):
 def road_load(speed, params: VehicleParams, grade_percent=None, wind=None, mass=None):
     """Total resistance ``Rx + DA + Rhx + W sin θ`` (eq. 3-17), N, at speed (m/s).
 
-    Rolling resistance acts against motion and vanishes at standstill (no creep backwards);
+    At standstill the integrator keeps a car that cannot overcome the load from rolling back;
     ``grade_percent``, ``wind`` and ``mass`` override the parameters per car (arrays allowed).
     """
     speed = np.asarray(speed, dtype=float)
     m = params.total_mass if mass is None else mass
     theta = grade_angle(params.grade_percent if grade_percent is None else grade_percent)
     weight = m * G
-    rolling = rolling_coefficient(speed, params) * weight * np.cos(theta) * (speed > 0)
+    rolling = rolling_coefficient(speed, params) * weight * np.cos(theta)
     return rolling + aerodynamic_drag(speed, params, wind) + params.hitch_force + weight * np.sin(theta)
 
 
@@ -165,6 +165,7 @@ def longitudinal_acceleration(
     grade_percent=None,
     wind=None,
     mass=None,
+    load=None,
 ):
     """Vehicle acceleration (m/s²) from the torque at the transmission input (eq. 3-3, 3-17, 3-21).
 
@@ -179,11 +180,13 @@ def longitudinal_acceleration(
         speed: Vehicle speed V, m/s.
         params: Vehicle parameters.
         grade_percent, wind, mass: Per-car overrides of the road and payload.
+        load: The road load (N) if the caller has already computed it.
     """
     r = params.wheel_radius
     eta = directional_efficiency(input_torque, efficiency)
     drive = input_torque * total_ratio * eta / r
-    load = road_load(speed, params, grade_percent, wind, mass)
+    if load is None:
+        load = road_load(speed, params, grade_percent, wind, mass)
     m_eff = effective_mass(total_ratio, eta, input_inertia, params, mass)
     if params.inertia_model == "mass_factor":
         return (drive - load) / m_eff
