@@ -26,6 +26,8 @@ import numpy as np
 
 from cvpst_gym.powertrain import Outputs, Powertrain, Road, evaluate
 
+__all__ = ["Controls", "DriveState", "Outputs", "advance", "derivatives", "rk4", "step_up_shift"]
+
 SPEED, DISTANCE, VARIATOR_RATIO, FUEL, ENGINE_WORK, ROAD_WORK, TRANSMISSION_LOSS, CLUTCH_LOSS = range(8)
 N_STATE = 8
 
@@ -58,7 +60,13 @@ def derivatives(
     road: Road | None,
     clutch_locked: np.ndarray | None = None,
 ) -> tuple[np.ndarray, Outputs]:
-    """Time derivative of the integrated state, and the powertrain outputs at ``y``."""
+    """Time derivative of the integrated state, and the powertrain outputs at ``y``.
+
+    A single car (``y.shape[1] == 1``) is evaluated on Python floats, which is an order of
+    magnitude faster than NumPy on one-element arrays; the physics code is the same.
+    """
+    if y.shape[1] == 1:
+        return _derivatives_one(pt, y, gear, controls, road, clutch_locked)
     speed = np.maximum(y[SPEED], 0.0)
     out = evaluate(
         pt,
@@ -82,6 +90,40 @@ def derivatives(
     dy[ROAD_WORK] = out.road_load * speed
     dy[TRANSMISSION_LOSS] = out.transmission_loss_power
     dy[CLUTCH_LOSS] = out.clutch_loss_power
+    return dy, out
+
+
+def _first(x):
+    """The single value of a one-car argument, as a Python scalar (None stays None)."""
+    if x is None or isinstance(x, (float, int, bool)):
+        return x
+    return np.asarray(x).reshape(-1)[0].item()
+
+
+def _derivatives_one(pt, y, gear, controls, road, clutch_locked):
+    speed = max(float(y[SPEED, 0]), 0.0)
+    if road is not None and any(v is not None for v in (road.grade_percent, road.wind, road.mass)):
+        road = Road(_first(road.grade_percent), _first(road.wind), _first(road.mass))
+    out = evaluate(
+        pt,
+        speed,
+        float(y[VARIATOR_RATIO, 0]),
+        int(np.asarray(gear).reshape(-1)[0]),
+        _first(controls.rc_rate),
+        _first(controls.throttle),
+        _first(controls.hold_speed),
+        road,
+        _first(controls.disengaged),
+        _first(clutch_locked),
+    )
+    accel = 0.0 if (speed <= 0.0 and out.acceleration < 0.0) else out.acceleration
+    rc_rate = out.variator_ratio_rate if pt.transmission == "cvpst" else 0.0
+    dy = np.array(
+        [
+            [accel], [speed], [rc_rate], [out.fuel_rate], [out.engine_power],
+            [out.road_load * speed], [out.transmission_loss_power], [out.clutch_loss_power],
+        ]
+    )  # fmt: skip
     return dy, out
 
 

@@ -32,6 +32,7 @@ import numpy as np
 from cvpst_gym.physics import cvpst as cv
 from cvpst_gym.physics import engine as eng
 from cvpst_gym.physics import gearbox as gb
+from cvpst_gym.physics import ops
 from cvpst_gym.physics import vehicle as veh
 
 
@@ -169,63 +170,61 @@ def evaluate(
     v = pt.vehicle
     r = v.wheel_radius
     rf = v.final_drive_ratio
-    speed = np.asarray(speed, dtype=float)
-    throttle = np.clip(np.asarray(throttle, dtype=float), 0.0, 1.0)
-    gear = np.asarray(gear)
-    rc = np.asarray(rc, dtype=float)
-    rc_rate = np.asarray(rc_rate, dtype=float)
+    speed = ops.value(speed)
+    throttle = ops.clip(ops.value(throttle), 0.0, 1.0)
+    rc = ops.value(rc)
+    rc_rate = ops.value(rc_rate)
     is_cvpst = pt.transmission == "cvpst"
+    c = pt.cvpst
 
     holding = None
     if is_cvpst and hold_speed is not None:
-        hold_speed = np.asarray(hold_speed, dtype=float)
-        holding = np.isfinite(hold_speed) & (speed > 0.0)
-        if np.any(holding):
-            c = pt.cvpst
-            want = np.where(holding, hold_speed, 0.0) * r / np.maximum(speed, 1e-9)
+        hold_speed = ops.value(hold_speed)
+        holding = ops.logical_and(ops.isfinite(hold_speed), speed > 0.0)
+        if holding if isinstance(holding, bool | np.bool_) else holding.any():
+            want = ops.where(holding, hold_speed, 0.0) * r / ops.maximum(speed, 1e-9)
             rc_hold = pt.variator_ratio_for_total(want, gear)
             # A held ratio beyond a stop is not held: that car stays in rate mode at the stop.
-            holding &= (rc_hold >= c.rc_min - 1e-12) & (rc_hold <= c.rc_max + 1e-12)
-            rc = np.where(holding, np.clip(rc_hold, c.rc_min, c.rc_max), rc)
+            within = ops.logical_and(rc_hold >= c.rc_min - 1e-12, rc_hold <= c.rc_max + 1e-12)
+            holding = ops.logical_and(holding, within)
+            rc = ops.where(holding, ops.clip(rc_hold, c.rc_min, c.rc_max), rc)
         else:
             holding = None
 
-    trans_ratio = pt.transmission_ratio(rc, gear)
-    rtf = trans_ratio * rf
+    rtf = pt.transmission_ratio(rc, gear) * rf
     eta = pt.transmission_efficiency(rc, gear)
     if is_cvpst:
-        c = pt.cvpst
-        drt_drc = cv.cvpst_ratio_derivative(rc, c.rg, c.rcg)
-        rtf_per_rc = drt_drc * pt.gear_ratio(gear) * rf
+        rtf_per_rc = cv.cvpst_ratio_derivative(rc, c.rg, c.rcg) * pt.gear_ratio(gear) * rf
     else:
-        rtf_per_rc = np.zeros_like(rtf)
-        rc_rate = np.zeros_like(rtf)
+        rtf_per_rc = 0.0
+        rc_rate = 0.0
 
     input_speed = rtf * speed / r
     if pt.launch == "rigid":
-        slipping = np.zeros(np.broadcast(input_speed, throttle).shape, dtype=bool)
+        slipping = input_speed < -1.0  # never: a bool (or bool array) of the right kind
         engine_speed = input_speed
         engine_torque = eng.engine_torque(engine_speed, throttle, pt.engine)
-        input_torque = engine_torque
     else:
         w_launch = pt.clutch_speed
         if clutch_locked is None:
             slipping = input_speed < w_launch
         else:
-            slipping = ~np.asarray(clutch_locked, dtype=bool)
-        engine_speed = np.where(slipping, w_launch, input_speed)
+            locked = clutch_locked
+            if isinstance(locked, np.ndarray) and locked.shape == () or ops.is_scalar(speed):
+                locked = bool(np.all(locked))
+            slipping = ops.logical_not(locked)
+        engine_speed = ops.where(slipping, w_launch, input_speed)
         engine_torque = eng.engine_torque(engine_speed, throttle, pt.engine)
-        engine_torque = np.where(slipping, np.maximum(engine_torque, 0.0), engine_torque)
-        input_torque = engine_torque
+        engine_torque = ops.where(slipping, ops.maximum(engine_torque, 0.0), engine_torque)
     if disengaged is not None:
-        disengaged = np.asarray(disengaged, dtype=bool)
-        slipping = slipping | disengaged
-        engine_speed = np.where(disengaged, np.maximum(engine_speed, pt.engine.idle_speed), engine_speed)
-        engine_torque = np.where(disengaged, 0.0, engine_torque)
-        input_torque = engine_torque
-    i_e = pt.engine.inertia
+        if ops.is_scalar(speed):
+            disengaged = bool(np.all(disengaged))
+        slipping = ops.logical_or(slipping, disengaged)
+        engine_speed = ops.where(disengaged, ops.maximum(engine_speed, pt.engine.idle_speed), engine_speed)
+        engine_torque = ops.where(disengaged, 0.0, engine_torque)
+    input_torque = engine_torque
     i_t = v.transmission_inertia
-    input_inertia = np.where(slipping, i_t, i_e + i_t)
+    input_inertia = ops.where(slipping, i_t, pt.engine.inertia + i_t)
 
     load = veh.road_load(speed, v, road.grade_percent, road.wind, road.mass)
     rtf_rate = rtf_per_rc * rc_rate
@@ -242,53 +241,38 @@ def evaluate(
         else:
             m_eff = m + v.wheel_side_inertia / (r * r)
         a_hold = (drive - load) / m_eff
-        accel = np.where(holding, a_hold, accel)
-        rtf_rate_hold = -rtf * a_hold / np.maximum(speed, 1e-9)
-        rtf_rate = np.where(holding, rtf_rate_hold, rtf_rate)
-        rc_rate = np.where(holding, rtf_rate_hold / rtf_per_rc, rc_rate)
+        accel = ops.where(holding, a_hold, accel)
+        rtf_rate_hold = -rtf * a_hold / ops.maximum(speed, 1e-9)
+        rtf_rate = ops.where(holding, rtf_rate_hold, rtf_rate)
+        rc_rate = ops.where(holding, rtf_rate_hold / rtf_per_rc, rc_rate)
 
     fuel = eng.fuel_rate(engine_speed, engine_torque, throttle, pt.engine)
     if disengaged is not None:
-        fuel = np.where(disengaged, eng.fuel_rate(engine_speed, 0.0, 0.0, pt.engine), fuel)
+        fuel = ops.where(disengaged, eng.fuel_rate(engine_speed, 0.0 * speed, 0.0, pt.engine), fuel)
     # Energy ledger: the torque that passes the transmission is the input torque less what the
     # input-side inertia takes, d(ω_in)/dt = (rtf a + ṙtf V) / r.
-    input_accel = (rtf * accel + rtf_rate * speed) / r
-    net_input_power = (input_torque - input_inertia * input_accel) * input_speed
     if v.inertia_model == "mass_factor":
         net_input_power = input_torque * input_speed
-    trans_loss = (1.0 - veh.directional_efficiency(input_torque, eta)) * net_input_power
-    clutch_loss = np.where(slipping, input_torque * (engine_speed - input_speed), 0.0)
-    if is_cvpst:
-        c = pt.cvpst
-        share = cv.belt_power_share(rc, c.rg, c.rcg)
-        belt = cv.belt_torque(input_torque, rc, c.rg, c.rcg)
     else:
-        share = np.zeros_like(rtf)
-        belt = np.zeros_like(rtf)
-    shape = np.broadcast_shapes(np.shape(speed), np.shape(rtf), np.shape(throttle))
-
-    def full(x):
-        x = np.asarray(x)
-        return x if x.shape == shape else np.broadcast_to(x, shape)
-
-    return Outputs(
-        acceleration=full(accel),
-        engine_speed=full(engine_speed),
-        engine_torque=full(engine_torque),
-        input_speed=full(input_speed),
-        input_torque=full(input_torque),
-        throttle=full(throttle),
-        variator_ratio=full(rc if is_cvpst else np.nan),
-        variator_ratio_rate=full(rc_rate),
-        total_ratio=full(rtf),
-        total_ratio_rate=full(rtf_rate),
-        efficiency=full(eta),
-        belt_torque=full(belt),
-        belt_power_share=full(share),
-        fuel_rate=full(fuel),
-        slipping=full(slipping),
-        road_load=full(load),
-        engine_power=full(engine_torque * engine_speed),
-        transmission_loss_power=full(trans_loss),
-        clutch_loss_power=full(clutch_loss),
-    )
+        input_accel = (rtf * accel + rtf_rate * speed) / r
+        net_input_power = (input_torque - input_inertia * input_accel) * input_speed
+    trans_loss = (1.0 - veh.directional_efficiency(input_torque, eta)) * net_input_power
+    clutch_loss = ops.where(slipping, input_torque * (engine_speed - input_speed), 0.0)
+    if is_cvpst:
+        share = cv.belt_power_share(rc, c.rg, c.rcg)
+        belt = input_torque * share
+    else:
+        share = 0.0 * rtf
+        belt = 0.0 * rtf
+    out = Outputs(
+        accel, engine_speed, engine_torque, input_speed, input_torque, throttle,
+        rc if is_cvpst else np.nan * rtf, rc_rate, rtf, rtf_rate, eta, belt, share, fuel, slipping,
+        load, engine_torque * engine_speed, trans_loss, clutch_loss,
+    )  # fmt: skip
+    if ops.is_scalar(accel):
+        return out
+    shape = np.shape(accel)
+    for x in out:
+        if np.shape(x) != shape:
+            return Outputs(*(np.broadcast_to(x, shape) for x in out))
+    return out

@@ -25,6 +25,7 @@ import numpy as np
 
 from cvpst_gym import integrate as itg
 from cvpst_gym.physics import engine as eng
+from cvpst_gym.physics import ops
 from cvpst_gym.powertrain import Powertrain
 from cvpst_gym.units import RAD_S_PER_RPM
 
@@ -33,7 +34,7 @@ def throttle_for_torque(pt: Powertrain, engine_speed, torque):
     """Throttle in [0, 1] that makes the engine deliver ``torque`` (N·m) at ``engine_speed``."""
     tf = eng.friction_torque(engine_speed, pt.engine)
     wot = eng.wot_torque(engine_speed, pt.engine)
-    return np.clip((torque + tf) / np.maximum(wot + tf, 1e-9), 0.0, 1.0)
+    return ops.clip((torque + tf) / ops.maximum(wot + tf, 1e-9), 0.0, 1.0)
 
 
 @dataclass(frozen=True)
@@ -46,16 +47,17 @@ class TorqueLine:
 
     def __call__(self, engine_speed):
         """Torque (N·m) at engine speed (rad/s)."""
-        n = np.asarray(engine_speed) / RAD_S_PER_RPM
-        return np.minimum(self.c + (self.top - self.c) * n / self.top_rpm, self.top)
+        n = ops.value(engine_speed) / RAD_S_PER_RPM
+        return ops.minimum(self.c + (self.top - self.c) * n / self.top_rpm, self.top)
 
 
 def _engine_speed(pt: Powertrain, y, gear):
     """Kinematic engine speed (rad/s) of the state, clutch-held speed respected."""
-    rtf = pt.transmission_ratio(y[itg.VARIATOR_RATIO], gear) * pt.vehicle.final_drive_ratio
-    w = rtf * np.maximum(y[itg.SPEED], 0.0) / pt.vehicle.wheel_radius
+    g = int(np.asarray(gear).reshape(-1)[0])
+    rtf = pt.transmission_ratio(float(y[itg.VARIATOR_RATIO, 0]), g) * pt.vehicle.final_drive_ratio
+    w = rtf * max(float(y[itg.SPEED, 0]), 0.0) / pt.vehicle.wheel_radius
     if pt.launch == "clutch":
-        w = np.maximum(w, pt.clutch_speed)
+        w = max(w, pt.clutch_speed)
     return w
 
 
@@ -85,7 +87,7 @@ class _StepBox:
             return np.array([t - self._t_end])
         if gear >= pt.n_gears - 1:
             return np.array([-1.0])
-        return np.array([float(_engine_speed(pt, y, np.array([gear]))[0] - self._upshift_speed(pt))])
+        return np.array([_engine_speed(pt, y, gear) - self._upshift_speed(pt)])
 
     def transition(self, pt, mode, event, t, y, gear):
         if mode == "shifting":
@@ -144,7 +146,7 @@ class _CVPSTStages:
         if mode == "shifting":
             return np.array([t - self._t_end])
         if mode == "stage I":
-            return np.array([float(_engine_speed(pt, y, np.array([gear]))[0] - pt.engine.max_speed)])
+            return np.array([_engine_speed(pt, y, gear) - pt.engine.max_speed])
         if gear >= pt.n_gears - 1:
             return np.array([-1.0])
         v = max(float(y[itg.SPEED, 0]), 1e-9)

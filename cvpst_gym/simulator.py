@@ -22,7 +22,7 @@ from typing import Protocol
 import numpy as np
 
 from cvpst_gym import integrate as itg
-from cvpst_gym.powertrain import Powertrain, Road, evaluate
+from cvpst_gym.powertrain import Powertrain, Road
 from cvpst_gym.units import KMH_PER_MS
 
 THRESHOLDS_KMH = (20, 40, 60, 80, 100, 120)
@@ -161,14 +161,9 @@ class Trajectory:
 
 
 def _record(pt: Powertrain, schedule_law, t, y, gear, road, locked) -> dict:
-    ctrl = schedule_law(t, y, gear)
-    out = evaluate(
-        pt, max(float(y[itg.SPEED, 0]), 0.0), y[itg.VARIATOR_RATIO], gear, ctrl.rc_rate, ctrl.throttle,
-        ctrl.hold_speed, road, ctrl.disengaged, locked,
-    )  # fmt: skip
-    accel = out.acceleration
-    if y[itg.SPEED, 0] <= 0 and accel[0] < 0:
-        accel = np.zeros_like(accel)
+    dy, out = itg.derivatives(pt, y, gear, schedule_law(t, y, gear), road, locked)
+    out = itg.Outputs(*(np.atleast_1d(x) for x in out))
+    accel = dy[itg.SPEED]
     return {
         "time": t,
         "speed": y[itg.SPEED, 0],

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numpy as np
+from cvpst_gym.physics import ops
 
 
 @dataclass(frozen=True, slots=True)
@@ -115,12 +115,12 @@ def cvpst_efficiency(rc, params: CVPSTParams = CVPSTParams()):
     clamped to the fitted range first (``"clamp"``). The result is kept within [0.05, 1] so that a
     wild extrapolation can never make a negative or super-unity efficiency.
     """
-    rc = np.asarray(rc, dtype=float)
+    rc = ops.value(rc)
     if params.efficiency_outside == "clamp":
-        rc = np.clip(rc, 0.5, 2.0)
+        rc = ops.clip(rc, 0.5, 2.0)
     lo = params.efficiency_low
     hi = params.efficiency_high
     eta_lo = (lo[0] * rc + lo[1]) * rc + lo[2]
     eta_hi = (hi[0] * rc + hi[1]) * rc + hi[2]
-    eta = np.where(rc <= 1.0, eta_lo, eta_hi) * 0.01
-    return np.clip(eta, 0.05, 1.0)
+    eta = ops.where(rc <= 1.0, eta_lo, eta_hi) * 0.01
+    return ops.clip(eta, 0.05, 1.0)

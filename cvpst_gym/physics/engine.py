@@ -30,11 +30,13 @@ A tabulated map (CSV grid of rpm × N·m → g/s) can be used instead: see :clas
 from __future__ import annotations
 
 import csv
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from cvpst_gym.physics import ops
 from cvpst_gym.units import RAD_S_PER_RPM
 
 _RPM = RAD_S_PER_RPM
@@ -160,10 +162,11 @@ def wot_torque(speed, params: EngineParams = EngineParams()):
     Below idle the quadratic is extrapolated, as the thesis's program does for its rigid launch;
     the table, if given, is held at its end values.
     """
-    speed = np.asarray(speed, dtype=float)
+    speed = ops.value(speed)
     if params.torque_table is not None:
         ws, ts = params.torque_table
-        return np.interp(speed, ws, ts)
+        out = np.interp(speed, ws, ts)
+        return float(out) if ops.is_scalar(speed) else out
     a, b, c = params.torque_coefficients_rpm
     n = speed / _RPM
     return (a * n + b) * n + c
@@ -172,27 +175,27 @@ def wot_torque(speed, params: EngineParams = EngineParams()):
 def friction_torque(speed, params: EngineParams = EngineParams()):
     """Friction (motoring) torque Tf ≥ 0, N·m, from the Barnes-Moss fmep (Heywood eq. 13.15)."""
     k0, k1, k2 = params.fmep_coefficients_kpa
-    n = np.maximum(np.asarray(speed, dtype=float), 0.0) / _RPM / 1000.0
+    n = ops.maximum(ops.value(speed), 0.0) * (1.0 / (_RPM * 1000.0))
     fmep = ((k2 * n + k1) * n + k0) * 1000.0
-    return fmep * params.displacement / (4.0 * np.pi)
+    return fmep * (params.displacement / (4.0 * math.pi))
 
 
 def engine_torque(speed, throttle, params: EngineParams = EngineParams()):
     """Brake torque (N·m) at ``speed`` (rad/s) and ``throttle`` in [0, 1].
 
     ``Te = −Tf + u (T_wot + Tf)``: the motoring torque at closed throttle, WOT at full throttle.
-    Above the rev limiter's cut (``EngineParams.fuel_cut_speed``) the engine only motors (``Te = −Tf``).
+    Above the rev limiter's cut (``EngineParams.fuel_cut_speed``) the engine only motors.
     """
-    speed = np.asarray(speed, dtype=float)
-    u = np.clip(throttle, 0.0, 1.0)
+    speed = ops.value(speed)
+    u = ops.clip(ops.value(throttle), 0.0, 1.0)
     tf = friction_torque(speed, params)
     te = -tf + u * (wot_torque(speed, params) + tf)
-    return np.where(speed > params.fuel_cut_speed, -tf, te)
+    return ops.where(speed > params.fuel_cut_speed, -tf, te)
 
 
 def willans_efficiency(speed, params: EngineParams = EngineParams()):
     """Willans (indicated) efficiency e(ω), quadratic in speed about its best point."""
-    dev = (np.asarray(speed, dtype=float) - params.willans_best_speed) / params.willans_best_speed
+    dev = (ops.value(speed) - params.willans_best_speed) * (1.0 / params.willans_best_speed)
     return params.willans_efficiency * (1.0 - params.willans_speed_drop * dev * dev)
 
 
@@ -206,26 +209,26 @@ def fuel_rate(speed, torque, throttle=None, params: EngineParams = EngineParams(
             (then the throttle is taken as open). A closed throttle above idle is overrun: fuel cut.
         params: Engine parameters.
     """
-    speed = np.asarray(speed, dtype=float)
-    torque = np.asarray(torque, dtype=float)
-    w = np.maximum(speed, 0.0)
+    w = ops.maximum(ops.value(speed), 0.0)
+    torque = ops.value(torque)
     if params.fuel_map is not None:
         mf = params.fuel_map(w, torque)
+        if ops.is_scalar(w) and ops.is_scalar(torque):
+            mf = float(mf)
     else:
         tf = friction_torque(w, params)
-        indicated = np.maximum(torque + tf, 0.0) * w
+        indicated = ops.maximum(torque + tf, 0.0) * w
         mf = indicated / (willans_efficiency(w, params) * params.lower_heating_value)
-        t_wot = wot_torque(w, params)
-        load = torque / np.maximum(t_wot, 1e-6)
+        load = torque / ops.maximum(wot_torque(w, params), 1e-6)
         onset = params.enrichment_onset
-        enrich = np.clip((load - onset) / (1.0 - onset), 0.0, 1.0) * params.enrichment_max
+        enrich = ops.clip((load - onset) * (1.0 / (1.0 - onset)), 0.0, 1.0) * params.enrichment_max
         mf = mf * (1.0 + enrich)
     at_idle = w <= params.idle_speed * 1.02
-    mf = np.where(at_idle, np.maximum(mf, params.idle_fuel_rate), mf)
+    mf = ops.where(at_idle, ops.maximum(mf, params.idle_fuel_rate), mf)
     cut = w > params.fuel_cut_speed
     if throttle is not None:
-        cut = cut | ((np.asarray(throttle) <= 0.0) & ~at_idle)
-    return np.where(cut, 0.0, mf)
+        cut = ops.logical_or(cut, ops.logical_and(ops.value(throttle) <= 0.0, ops.logical_not(at_idle)))
+    return ops.where(cut, 0.0, mf)
 
 
 def bsfc(speed, torque, params: EngineParams = EngineParams()):

@@ -6,6 +6,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from cvpst_gym.physics import ops
+
 
 @dataclass(frozen=True, slots=True)
 class StepGearboxParams:
@@ -20,12 +22,12 @@ class StepGearboxParams:
 
 def gear_ratio(gear_index, params: StepGearboxParams = StepGearboxParams()):
     """Ratio of gear ``gear_index`` (0 = first), arrays allowed."""
-    return np.asarray(params.ratios)[np.asarray(gear_index)]
+    return ops.take(params.ratios, gear_index)
 
 
 def gear_efficiency(gear_index, params: StepGearboxParams = StepGearboxParams()):
     """Efficiency of gear ``gear_index`` (0 = first), arrays allowed."""
-    return np.asarray(params.efficiencies)[np.asarray(gear_index)]
+    return ops.take(params.efficiencies, gear_index)
 
 
 def engine_speed_factor(ratio, final_drive_ratio, wheel_radius):

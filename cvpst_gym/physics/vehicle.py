@@ -32,8 +32,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numpy as np
-
+from cvpst_gym.physics import ops
 from cvpst_gym.units import G
 
 
@@ -105,15 +104,15 @@ def aerodynamic_drag(speed, params: VehicleParams, wind=None):
     """``DA = ½ ρ CD A (V + Vw)²`` (eq. 3-9, 3-12), N, signed so that a tailwind faster than the
     car pushes it (``(V + Vw)|V + Vw|``)."""
     vw = params.wind_speed if wind is None else wind
-    rel = np.asarray(speed, dtype=float) + vw
-    return 0.5 * params.density * params.drag_coefficient * params.frontal_area * rel * np.abs(rel)
+    rel = ops.value(speed) + vw
+    return (0.5 * params.density * params.drag_coefficient * params.frontal_area) * rel * ops.absolute(rel)
 
 
 def rolling_coefficient(speed, params: VehicleParams):
     """Rolling resistance coefficient fr (table 3-1, eq. 3-15, eq. 3-16) at speed (m/s)."""
-    v_kmh = np.abs(np.asarray(speed, dtype=float)) * 3.6
+    v_kmh = ops.absolute(ops.value(speed)) * 3.6
     if params.rolling_model == "constant":
-        return np.full_like(v_kmh, params.rolling_coefficient)
+        return v_kmh * 0.0 + params.rolling_coefficient
     if params.rolling_model == "linear":
         return 0.01 * (1.0 + v_kmh / 160.0)
     return params.rolling_fo + 3.24 * params.rolling_fs * (v_kmh / 160.0) ** 2.5
@@ -121,7 +120,7 @@ def rolling_coefficient(speed, params: VehicleParams):
 
 def grade_angle(grade_percent):
     """Road angle θ = atan(grade/100), rad."""
-    return np.arctan(np.asarray(grade_percent, dtype=float) / 100.0)
+    return ops.arctan(ops.value(grade_percent) / 100.0)
 
 
 def road_load(speed, params: VehicleParams, grade_percent=None, wind=None, mass=None):
@@ -130,24 +129,28 @@ def road_load(speed, params: VehicleParams, grade_percent=None, wind=None, mass=
     At standstill the integrator keeps a car that cannot overcome the load from rolling back;
     ``grade_percent``, ``wind`` and ``mass`` override the parameters per car (arrays allowed).
     """
-    speed = np.asarray(speed, dtype=float)
+    speed = ops.value(speed)
     m = params.total_mass if mass is None else mass
     theta = grade_angle(params.grade_percent if grade_percent is None else grade_percent)
     weight = m * G
-    rolling = rolling_coefficient(speed, params) * weight * np.cos(theta)
-    return rolling + aerodynamic_drag(speed, params, wind) + params.hitch_force + weight * np.sin(theta)
+    if ops.is_scalar(theta) and theta == 0.0:
+        cos_t, sin_t = 1.0, 0.0
+    else:
+        cos_t, sin_t = ops.cos(theta), ops.sin(theta)
+    rolling = rolling_coefficient(speed, params) * weight * cos_t
+    return rolling + aerodynamic_drag(speed, params, wind) + params.hitch_force + weight * sin_t
 
 
 def mass_factor(total_ratio):
     """Gillespie's mass factor ``k = 1 + 0.04 + 0.0025 rtf²`` (eq. 3-20)."""
-    rtf = np.asarray(total_ratio, dtype=float)
+    rtf = ops.value(total_ratio)
     return 1.04 + 0.0025 * rtf * rtf
 
 
 def effective_mass(total_ratio, efficiency, input_inertia, params: VehicleParams, mass=None):
     """Mass the tractive force accelerates, kg, for the chosen inertia model (module docstring)."""
     m = params.total_mass if mass is None else mass
-    rtf = np.asarray(total_ratio, dtype=float)
+    rtf = ops.value(total_ratio)
     if params.inertia_model == "mass_factor":
         return mass_factor(rtf) * params.mass + (m - params.mass)
     r2 = params.wheel_radius**2
@@ -196,4 +199,4 @@ def longitudinal_acceleration(
 
 def directional_efficiency(input_torque, efficiency):
     """η when the engine drives the wheels, 1/η when the wheels drive the engine (overrun)."""
-    return np.where(np.asarray(input_torque) >= 0.0, efficiency, 1.0 / efficiency)
+    return ops.where(ops.value(input_torque) >= 0.0, efficiency, 1.0 / efficiency)
