@@ -207,6 +207,9 @@ def step_up_shift(pt: Powertrain, state: DriveState, mask: np.ndarray, new_gear:
     if not np.any(mask):
         return
     c = pt.cvpst
+    # Cars outside the mask may be asked for a gear that does not exist (top + 1, -1): keep the
+    # index valid for them; their new gear is discarded below.
+    new_gear = np.clip(new_gear, 0, pt.n_gears - 1)
     rc = state.y[VARIATOR_RATIO]
     total = pt.transmission_ratio(rc, state.gear) * pt.vehicle.final_drive_ratio
     rc_new = np.clip(pt.variator_ratio_for_total(total, new_gear), c.rc_min, c.rc_max)
