@@ -1,0 +1,206 @@
+"""The scalar Gymnasium environment: a batch of one of :mod:`cvpst_gym.envs.core`."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from cvpst_gym.envs import core
+
+
+class CVPSTAccelEnv(gym.Env[np.ndarray, np.ndarray]):
+    """Accelerate a car with a Continuously Variable Power Split Transmission (Lu 1998).
+
+    ## Description
+
+    The car of Zhijian Lu's 1998 thesis (800 kg, 1.6 L SI engine, 1000–3500 rpm) drives through a
+    slipping launch clutch, a CVPST (V-belt variator + planetary gear, power split) and a two-ratio
+    step-up gearbox. The agent sets the variator ratio *rate* and the throttle every 0.1 s; the
+    physics (:func:`cvpst_gym.powertrain.evaluate`, integrated by :func:`cvpst_gym.integrate.advance`
+    with RK4 and exact ratio-stop and shift events) is the simulator's. The step-up gearbox shifts by
+    itself as in the thesis: up when the variator reaches ``rc_min`` and a lower ratio is asked for
+    (the variator ratio is reset so that the total ratio is continuous, eq. 5-13), down at ``rc_max``
+    with a 0.5 s dwell (hysteresis). The engine never runs below idle: the clutch slips until the
+    wheels bring the input shaft up to idle speed.
+
+    Two tasks, picked by the ``task`` keyword (one class, several registered ids):
+
+    * ``cvpst_gym/Accel-v0`` (``task="accel"``) — reach the target speed (100 km/h) as fast as possible;
+    * ``cvpst_gym/EcoAccel-v0`` (``task="eco_accel"``) — reach it within a time budget (15 s) using as
+      little fuel as possible.
+
+    ## Action Space
+
+    ``Box(-1, 1, (2,), float32)``; out-of-range values are clipped, non-finite ones raise ``ValueError``.
+
+    | Num | Action                 | Effect                                                        |
+    |-----|------------------------|---------------------------------------------------------------|
+    | 0   | variator ratio rate    | ``d rc/dt = a₀ · rc_rate_max`` (4 /s), held at the stops       |
+    | 1   | throttle               | throttle ``(a₁ + 1) / 2`` ∈ [0, 1]                            |
+
+    ``rc_rate_max = 4 /s`` sweeps the whole 2.5 → 0.5 span in 0.5 s, the fast end of hydraulic pulley
+    actuation in production metal-belt CVTs (``cvpst.rc_rate_max``).
+
+    ## Observation Space
+
+    ``Box(-1, 1, (12,), float32)``: each quantity is mapped affinely from its physical range to
+    [-1, 1] and clipped (never NaN/inf). Ranges for the default car and Accel:
+
+    | Num | Observation              | Unit  | Min   | Max  |
+    |-----|--------------------------|-------|-------|------|
+    | 0   | vehicle speed            | km/h  | 0     | 200  |
+    | 1   | acceleration             | m/s²  | −10   | 10   |
+    | 2   | engine speed             | rpm   | 0     | 4000 |
+    | 3   | variator ratio rc        | —     | 0.5   | 2.5  |
+    | 4   | step-up gear (0 = first) | —     | 0     | 1    |
+    | 5   | total ratio rtf          | —     | 0     | 15.6 |
+    | 6   | last throttle            | —     | 0     | 1    |
+    | 7   | target speed             | km/h  | 0     | 200  |
+    | 8   | gap to target            | km/h  | −200  | 200  |
+    | 9   | time left                | s     | 0     | 30   |
+    | 10  | belt torque / capacity   | —     | −0.5  | 1.5  |
+    | 11  | road grade               | %     | −20   | 20   |
+
+    ## Rewards
+
+    Per step Δt, speed V₀ → V₁, target Vt, start speed Vs, constraint degrees d (0 … 1):
+
+    ``r = w_p (min(V₁,Vt) − min(V₀,Vt))/(Vt − Vs) − w_t Δt − w_f Δm_fuel[g]
+    − (w_os d_overspeed + w_b d_belt + w_s d_stop) Δt − w_slip [belt slip ended the episode]
+    − w_miss (1 + max(Vt − V₁, 0)/(Vt − Vs)) [budget ran out]``
+
+    | weight    | Accel | EcoAccel |
+    |-----------|-------|----------|
+    | w_p       | 1     | 1        |
+    | w_t (1/s) | 0.1   | 0        |
+    | w_f (1/g) | 0     | 0.02     |
+    | w_os, w_b (1/s) | 1 | 1      |
+    | w_s (1/s) | 0.05  | 0.05     |
+    | w_slip    | 1     | 1        |
+    | w_miss    | 0     | 1        |
+
+    Each term is in ``info["reward_<term>"]`` (see :mod:`cvpst_gym.envs.reward`). Constraints
+    (:mod:`cvpst_gym.envs.constraints`): engine over the redline (the physics cuts the fuel), belt
+    torque over its 150 N·m capacity (belt slip), variator driven into a stop.
+
+    ## Starting State
+
+    Standstill (or ``initial_speed_kmh``), variator at ``rc_max`` in the first step-up gear, engine
+    at idle with the clutch open, throttle 0, on a level road with a 10 km/h headwind. ``reset``
+    options (``initial_speed_kmh``, ``target_speed_kmh``, ``grade_percent``, ``payload_kg``,
+    ``wind_kmh``) override the start; ``randomize={key: [low, high]}`` draws them uniformly from
+    ``self.np_random`` at each reset. Invalid options raise ``ValueError``.
+
+    ## Episode End
+
+    Terminated when the car reaches the target speed, or when the belt has slipped for 0.5 s.
+    Truncated at the time limit (Accel 30 s, EcoAccel: the 15 s budget, with the miss penalty);
+    ``max_episode_steps`` in the spec is the same limit in steps.
+
+    ## Arguments
+
+    | Argument            | Default  | Meaning                                                     |
+    |---------------------|----------|-------------------------------------------------------------|
+    | `task`              | "accel"  | "accel" or "eco_accel"                                      |
+    | `powertrain`        | None     | YAML file or {vehicle:, engine:, cvpst:} overrides (config) |
+    | `target_speed_kmh`  | 100      | target speed                                                |
+    | `initial_speed_kmh` | 0        | speed at reset                                              |
+    | `time_limit_s`      | 30 / 15  | time limit / budget                                         |
+    | `grade_percent`, `payload_kg`, `wind_kmh` | 0, 0, 10 | road and load                        |
+    | `reward`            | preset   | weight overrides (`progress`, `time`, `fuel`, ...)          |
+    | `constraints`       | {}       | `overspeed_margin`, `belt_onset`, `belt_slip_time`          |
+    | `randomize`         | {}       | option key → [low, high]                                    |
+    | `dt`, `n_substeps`  | 0.1, 2   | step (s) and RK4 sub-steps                                  |
+    | `rc_rate_max`       | 4.0      | ratio rate at full action, 1/s                              |
+    | `render_mode`       | None     | "rgb_array": a dashboard image                              |
+
+    ## Version History
+
+    * v0: Initial version (physics core of Lu 1998 with the consistent inertia model, clutch launch).
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
+
+    def __init__(self, render_mode: str | None = None, **kwargs: Any) -> None:
+        """Build the environment from the keyword arguments of :func:`cvpst_gym.envs.core.make_params`."""
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(
+                f"render_mode must be one of {self.metadata['render_modes']}, got {render_mode!r}"
+            )
+        self.params = core.make_params(**kwargs)
+        self.render_mode = render_mode
+        lo, hi = core.observation_bounds(self.params)
+        self.observation_space = spaces.Box(lo, hi, dtype=np.float32)
+        self.action_space = spaces.Box(-1.0, 1.0, (2,), dtype=np.float32)
+        self._state: core.EnvState | None = None
+        self._info: dict[str, np.ndarray] | None = None
+        self._dashboard: Any = None
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        """Start an episode (options: see the class docstring)."""
+        super().reset(seed=seed)
+        self._state, obs, info = core.reset_batch(self.params, [self.np_random], options)
+        self._info = info
+        return obs[0], _scalar_info(info)
+
+    def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        """Advance 0.1 s (``dt``) under ``action``."""
+        if self._state is None:
+            raise RuntimeError("call reset() before step()")
+        self._state, obs, reward, term, trunc, info = core.step_batch(self.params, self._state, action)
+        self._info = info
+        return obs[0], float(reward[0]), bool(term[0]), bool(trunc[0]), _scalar_info(info)
+
+    def render(self) -> np.ndarray | None:
+        """The dashboard as an RGB array (``render_mode="rgb_array"``)."""
+        if self.render_mode is None:
+            gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array'")
+            return None
+        if self._info is None:
+            raise RuntimeError("call reset() before render()")
+        from cvpst_gym.envs.render import Dashboard
+
+        if self._dashboard is None:
+            self._dashboard = Dashboard(self.params)
+        return self._dashboard.draw(_scalar_info(self._info))
+
+    def close(self) -> None:
+        """Release the dashboard figure."""
+        if self._dashboard is not None:
+            self._dashboard.close()
+            self._dashboard = None
+
+    def __getstate__(self) -> dict[str, Any]:
+        """Pickle everything but the dashboard figure (redrawn on demand)."""
+        d = self.__dict__.copy()
+        d["_dashboard"] = None
+        return d
+
+    def __deepcopy__(self, memo: dict[int, Any]) -> CVPSTAccelEnv:
+        """Deep copy without the dashboard figure."""
+        import copy
+
+        new = self.__class__.__new__(self.__class__)
+        memo[id(self)] = new
+        for k, v in self.__dict__.items():
+            new.__dict__[k] = None if k == "_dashboard" else copy.deepcopy(v, memo)
+        return new
+
+
+def _scalar_info(info: dict[str, np.ndarray]) -> dict[str, Any]:
+    """Info of car 0 as Python scalars (bools stay bools, the gear an int)."""
+    out: dict[str, Any] = {}
+    for k, v in info.items():
+        x = v[0]
+        if isinstance(x, np.bool_):
+            out[k] = bool(x)
+        elif isinstance(x, np.integer):
+            out[k] = int(x)
+        else:
+            out[k] = float(x)
+    return out

@@ -1,0 +1,542 @@
+"""Functional, batch-first core of the environments: one implementation of the env dynamics.
+
+:class:`~cvpst_gym.envs.accel_env.CVPSTAccelEnv` (a batch of one) and
+:class:`~cvpst_gym.envs.vector_env.CVPSTVectorEnv` (a batch of N) both call
+:func:`reset_batch` and :func:`step_batch`, which call the physics only through
+:func:`cvpst_gym.integrate.advance` (RK4 with exact ratio-stop and step-up-shift events) and
+:func:`cvpst_gym.integrate.derivatives` (→ :func:`cvpst_gym.powertrain.evaluate`). Nothing here
+re-implements a force, a ratio or an efficiency.
+
+The pieces are composed, not inherited: :class:`EnvParams` holds the powertrain, a task
+(:mod:`~cvpst_gym.envs.tasks`), reward weights (:mod:`~cvpst_gym.envs.reward`) and constraint
+settings (:mod:`~cvpst_gym.envs.constraints`), all frozen dataclasses; :func:`make_params` builds
+it from the JSON-able keyword arguments of the registered ids (units at this edge: km/h, %, kg).
+
+Actions ``a ∈ [-1, 1]²`` (clipped; non-finite → ``ValueError``) are held for one step of ``dt``:
+``d rc/dt = a₀ · rc_rate_max`` and throttle ``(a₁ + 1)/2``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from cvpst_gym import integrate as itg
+from cvpst_gym.envs import observation as obs_mod
+from cvpst_gym.envs.constraints import ConstraintParams, Degrees, degrees
+from cvpst_gym.envs.reward import PRESETS, TERMS, RewardWeights, reward_terms
+from cvpst_gym.envs.tasks import MAX_SPEED, TASKS, ReachSpeed
+from cvpst_gym.powertrain import Outputs, Powertrain, Road
+from cvpst_gym.units import KMH_PER_MS, RAD_S_PER_RPM
+
+DEFAULT_DT = 0.1
+"""Environment step, s (issue 4)."""
+DEFAULT_SUBSTEPS = 2
+"""RK4 sub-steps per 0.1 s step. Measured (``tests/test_env_parity.py``): with 2 sub-steps the
+0–100 km/h time of a full-throttle, redline-tracking action sequence is within 0.02 % of a
+200-sub-step run of the same actions; 1 sub-step is within 0.1 % but 2 keep a margin for part-throttle
+and clutch-lock-up kinks."""
+
+OPTION_KEYS = ("initial_speed_kmh", "target_speed_kmh", "grade_percent", "payload_kg", "wind_kmh")
+"""Keys accepted in ``reset(options=...)`` and in ``randomize=`` (in this order of drawing)."""
+_OPTION_SI = {  # option key → (state field, factor to SI, low, high) in the option's units
+    "initial_speed_kmh": ("start_speed", 1.0 / KMH_PER_MS, 0.0, MAX_SPEED * KMH_PER_MS),
+    "target_speed_kmh": ("target_speed", 1.0 / KMH_PER_MS, 0.0, MAX_SPEED * KMH_PER_MS),
+    "grade_percent": ("grade", 1.0, -obs_mod.MAX_GRADE, obs_mod.MAX_GRADE),
+    "payload_kg": ("payload", 1.0, 0.0, 2000.0),
+    "wind_kmh": ("wind", 1.0 / KMH_PER_MS, -150.0, 150.0),
+}
+
+
+def default_powertrain() -> Powertrain:
+    """The environments' car: CVPST, slipping launch clutch, consistent inertia model (defaults)."""
+    return Powertrain(transmission="cvpst", launch="clutch")
+
+
+@dataclass(frozen=True, slots=True)
+class EnvParams:
+    """Everything that defines an environment; frozen, shared by the scalar and vector envs."""
+
+    powertrain: Powertrain = field(default_factory=default_powertrain)
+    """The car (:class:`~cvpst_gym.powertrain.Powertrain`); must be a CVPST."""
+    task: ReachSpeed = field(default_factory=lambda: TASKS["accel"])
+    """Start state, target and termination (:mod:`cvpst_gym.envs.tasks`)."""
+    reward: RewardWeights = field(default_factory=RewardWeights)
+    """Reward weights (:mod:`cvpst_gym.envs.reward`)."""
+    constraints: ConstraintParams = field(default_factory=ConstraintParams)
+    """Constraint monitor settings (:mod:`cvpst_gym.envs.constraints`)."""
+    grade_percent: float = 0.0
+    """Default road grade, % (thesis 6.1: level road)."""
+    payload: float = 0.0
+    """Default payload on top of the vehicle's mass, kg."""
+    wind: float = 10.0 / KMH_PER_MS
+    """Default headwind, m/s (thesis 6.1: 10 km/h)."""
+    randomize: tuple[tuple[str, float, float], ...] = ()
+    """Domain randomisation: (option key, low, high) drawn uniformly at each reset, option units."""
+    dt: float = DEFAULT_DT
+    """Step length, s."""
+    n_substeps: int = DEFAULT_SUBSTEPS
+    """RK4 sub-steps per step."""
+    rc_rate_max: float = 4.0
+    """|d rc/dt| at |a₀| = 1, 1/s. Default: the powertrain's ``cvpst.rc_rate_max`` (4 /s, the 2.5 → 0.5
+    span in 0.5 s, fast hydraulic pulley actuation of production metal-belt CVTs)."""
+    min_dwell: float = 0.5
+    """Least time between two step-up shifts, s (hysteresis against hunting)."""
+
+    def __post_init__(self) -> None:
+        """Check the choices and ranges."""
+        if self.powertrain.transmission != "cvpst":
+            raise ValueError(
+                "powertrain.transmission must be 'cvpst' for the CVPST envs, "
+                f"got {self.powertrain.transmission!r}"
+            )
+        if not (self.dt > 0 and math.isfinite(self.dt)):
+            raise ValueError(f"dt must be a positive finite number of seconds, got dt={self.dt}")
+        if not (isinstance(self.n_substeps, int) and self.n_substeps >= 1):
+            raise ValueError(f"n_substeps must be an integer >= 1, got n_substeps={self.n_substeps!r}")
+        if not (self.rc_rate_max > 0 and math.isfinite(self.rc_rate_max)):
+            raise ValueError(f"rc_rate_max must be a positive finite number (1/s), got {self.rc_rate_max}")
+        if not (self.min_dwell >= 0 and math.isfinite(self.min_dwell)):
+            raise ValueError(f"min_dwell must be a finite number >= 0 s, got {self.min_dwell}")
+        base = {"grade_percent": self.grade_percent, "payload_kg": self.payload, "wind_kmh": self.wind * 3.6}
+        for key, value in base.items():
+            _check_option(key, value)
+        for key, lo, hi in self.randomize:
+            if key not in _OPTION_SI:
+                raise ValueError(f"randomize key must be one of {OPTION_KEYS}, got {key!r}")
+            _check_option(key, lo)
+            _check_option(key, hi)
+            if not lo <= hi:
+                raise ValueError(f"randomize[{key!r}] must be [low, high] with low <= high, got [{lo}, {hi}]")
+        rng = dict((k, (lo, hi)) for k, lo, hi in self.randomize)
+        v0 = rng.get("initial_speed_kmh", (self.task.initial_speed * KMH_PER_MS,) * 2)[1]
+        vt = rng.get("target_speed_kmh", (self.task.target_speed * KMH_PER_MS,) * 2)[0]
+        if not v0 < vt:
+            raise ValueError(
+                "randomized initial speeds must stay below target speeds, got initial up to "
+                f"{v0} km/h and target from {vt} km/h"
+            )
+
+    @property
+    def max_episode_steps(self) -> int:
+        """Steps in the task's time limit."""
+        return int(math.ceil(self.task.time_limit / self.dt - 1e-9))
+
+
+def _check_option(key: str, value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float | np.floating | np.integer):
+        raise ValueError(f"{key} must be a number, got {key}={value!r}")
+    value = float(value)
+    _, _, lo, hi = _OPTION_SI[key]
+    if not (math.isfinite(value) and lo <= value <= hi):
+        raise ValueError(f"{key} must be a finite number in [{lo:g}, {hi:g}], got {key}={value}")
+    return value
+
+
+def make_params(
+    task: str = "accel",
+    powertrain: str | Mapping[str, Any] | None = None,
+    target_speed_kmh: float | None = None,
+    initial_speed_kmh: float | None = None,
+    time_limit_s: float | None = None,
+    grade_percent: float = 0.0,
+    payload_kg: float = 0.0,
+    wind_kmh: float = 10.0,
+    reward: Mapping[str, float] | None = None,
+    constraints: Mapping[str, float] | None = None,
+    randomize: Mapping[str, Sequence[float]] | None = None,
+    dt: float = DEFAULT_DT,
+    n_substeps: int = DEFAULT_SUBSTEPS,
+    rc_rate_max: float | None = None,
+    min_dwell: float = 0.5,
+) -> EnvParams:
+    """Build :class:`EnvParams` from the environments' JSON-able keyword arguments.
+
+    Args:
+        task: ``"accel"`` or ``"eco_accel"`` (:data:`~cvpst_gym.envs.tasks.TASKS`).
+        powertrain: None (the default car), a composed YAML file or a mapping with sections
+            ``vehicle``/``engine``/``cvpst`` overriding the defaults, read by
+            :func:`cvpst_gym.config.load_powertrain` (validated there).
+        target_speed_kmh: Target speed, km/h (task default 100).
+        initial_speed_kmh: Speed at reset, km/h (task default 0).
+        time_limit_s: Time limit (Accel) or budget (EcoAccel), s (30 and 15).
+        grade_percent: Road grade, %.
+        payload_kg: Payload added to the vehicle mass, kg.
+        wind_kmh: Headwind, km/h (negative: tailwind).
+        reward: Overrides of the task's reward weights (:class:`RewardWeights` fields).
+        constraints: Overrides of :class:`ConstraintParams` fields.
+        randomize: Option key → ``[low, high]`` drawn at every reset (keys of :data:`OPTION_KEYS`).
+        dt: Step, s.
+        n_substeps: RK4 sub-steps per step.
+        rc_rate_max: Ratio rate at full action, 1/s (default: the powertrain's ``cvpst.rc_rate_max``).
+        min_dwell: Least time between step-up shifts, s.
+    """
+    if task not in TASKS:
+        raise ValueError(f"task must be one of {sorted(TASKS)}, got task={task!r}")
+    if powertrain is None:
+        pt = default_powertrain()
+    else:
+        from cvpst_gym.config import load_powertrain
+
+        pt = load_powertrain(powertrain if isinstance(powertrain, str) else dict(powertrain))
+    base = TASKS[task]
+    changes: dict[str, Any] = {}
+    if target_speed_kmh is not None:
+        changes["target_speed"] = _check_option("target_speed_kmh", target_speed_kmh) / KMH_PER_MS
+    if initial_speed_kmh is not None:
+        changes["initial_speed"] = _check_option("initial_speed_kmh", initial_speed_kmh) / KMH_PER_MS
+    if time_limit_s is not None:
+        changes["time_limit"] = time_limit_s
+    task_params = dataclasses.replace(base, **changes)
+    weights = _replace(PRESETS[task], reward, "reward")
+    cons = _replace(ConstraintParams(), constraints, "constraints")
+    ranges = []
+    for key, bounds in (randomize or {}).items():
+        if not (isinstance(bounds, Sequence) and len(bounds) == 2):
+            raise ValueError(f"randomize[{key!r}] must be [low, high], got {bounds!r}")
+        ranges.append((key, float(bounds[0]), float(bounds[1])))
+    ranges.sort(key=lambda r: OPTION_KEYS.index(r[0]) if r[0] in OPTION_KEYS else -1)
+    return EnvParams(
+        powertrain=pt,
+        task=task_params,
+        reward=weights,
+        constraints=cons,
+        grade_percent=_check_option("grade_percent", grade_percent),
+        payload=_check_option("payload_kg", payload_kg),
+        wind=_check_option("wind_kmh", wind_kmh) / KMH_PER_MS,
+        randomize=tuple(ranges),
+        dt=dt,
+        n_substeps=n_substeps,
+        rc_rate_max=pt.cvpst.rc_rate_max if rc_rate_max is None else rc_rate_max,
+        min_dwell=min_dwell,
+    )
+
+
+def _replace(obj: Any, overrides: Mapping[str, Any] | None, what: str) -> Any:
+    if not overrides:
+        return obj
+    names = {f.name for f in dataclasses.fields(obj)}
+    for key in overrides:
+        if key not in names:
+            raise ValueError(f"{what} key must be one of {sorted(names)}, got {key!r}")
+    return dataclasses.replace(obj, **dict(overrides))
+
+
+@dataclass(slots=True)
+class EnvState:
+    """State of a batch of ``n`` cars (float64 arrays of shape ``(n,)`` unless noted)."""
+
+    drive: itg.DriveState
+    """Integrated state (speed, distance, rc, fuel, energy ledger), gear, time, time since shift."""
+    target_speed: np.ndarray
+    """Target speed, m/s."""
+    start_speed: np.ndarray
+    """Speed at reset, m/s."""
+    grade: np.ndarray
+    """Road grade, %."""
+    wind: np.ndarray
+    """Headwind, m/s."""
+    mass: np.ndarray
+    """Vehicle mass with payload, kg."""
+    throttle: np.ndarray
+    """Throttle of the last step."""
+    belt_over: np.ndarray
+    """Time the belt torque has been over capacity without a break, s."""
+    kinetic_energy0: np.ndarray
+    """Kinetic energy at reset, J (for the energy balance in ``info``)."""
+
+    @property
+    def n(self) -> int:
+        """Number of cars."""
+        return int(self.target_speed.shape[0])
+
+    def copy(self) -> EnvState:
+        """A deep copy."""
+        return EnvState(self.drive.copy(), *(getattr(self, f).copy() for f in _PER_CAR))
+
+    def put(self, idx: np.ndarray, sub: EnvState) -> EnvState:
+        """A new state with the cars at indices ``idx`` replaced by the cars of ``sub`` (in order)."""
+        new = self.copy()
+        for f in dataclasses.fields(itg.DriveState):
+            getattr(new.drive, f.name)[..., idx] = getattr(sub.drive, f.name)
+        for f in _PER_CAR:
+            getattr(new, f)[idx] = getattr(sub, f)
+        return new
+
+
+_PER_CAR = (
+    "target_speed",
+    "start_speed",
+    "grade",
+    "wind",
+    "mass",
+    "throttle",
+    "belt_over",
+    "kinetic_energy0",
+)
+
+
+def initial_ratio(pt: Powertrain, speed: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Variator ratio and step-up gear at reset: rc_max in first gear from standstill; when rolling,
+    the ratio that puts the engine midway between idle and redline (first gear if it can)."""
+    c = pt.cvpst
+    e = pt.engine
+    w_mid = 0.5 * (e.idle_speed + e.max_speed)
+    want = w_mid * pt.vehicle.wheel_radius / np.maximum(speed, 1e-9)
+    rc0 = pt.variator_ratio_for_total(want, np.zeros(speed.shape, dtype=np.int64))
+    gear = np.where(rc0 >= c.rc_min, 0, pt.n_gears - 1).astype(np.int64)
+    rc = np.clip(pt.variator_ratio_for_total(want, gear), c.rc_min, c.rc_max)
+    return np.where(speed > 0, rc, c.rc_max), np.where(speed > 0, gear, 0)
+
+
+def _draw(params: EnvParams, rng: np.random.Generator, options: Mapping[str, float]) -> dict[str, float]:
+    """One car's start conditions (option units): defaults, then randomisation, then options."""
+    task = params.task
+    values = {
+        "initial_speed_kmh": task.initial_speed * KMH_PER_MS,
+        "target_speed_kmh": task.target_speed * KMH_PER_MS,
+        "grade_percent": params.grade_percent,
+        "payload_kg": params.payload,
+        "wind_kmh": params.wind * KMH_PER_MS,
+    }
+    for key, lo, hi in params.randomize:
+        values[key] = float(rng.uniform(lo, hi))
+    values.update(options)
+    return values
+
+
+def validate_options(options: Mapping[str, Any] | None) -> dict[str, float]:
+    """Check ``reset`` options: known keys, finite numbers in range (``ValueError`` otherwise)."""
+    if options is None:
+        return {}
+    if not isinstance(options, Mapping):
+        raise ValueError(f"options must be a dict, got {type(options).__name__}")
+    out = {}
+    for key, value in options.items():
+        if key not in _OPTION_SI:
+            raise ValueError(f"reset option must be one of {OPTION_KEYS}, got {key!r}")
+        out[key] = _check_option(key, value)
+    return out
+
+
+def reset_batch(
+    params: EnvParams, rngs: Sequence[np.random.Generator], options: Mapping[str, Any] | None = None
+) -> tuple[EnvState, np.ndarray, dict[str, np.ndarray]]:
+    """Start one car per generator in ``rngs`` (each car draws only from its own generator).
+
+    Returns:
+        The state, the observations ``(n, N_OBS)`` float32 and the info arrays.
+    """
+    opts = validate_options(options)
+    pt = params.powertrain
+    rows = [_draw(params, rng, opts) for rng in rngs]
+    for r in rows:
+        if not r["initial_speed_kmh"] < r["target_speed_kmh"]:
+            raise ValueError(
+                "initial_speed_kmh must be below target_speed_kmh, got "
+                f"initial_speed_kmh={r['initial_speed_kmh']}, target_speed_kmh={r['target_speed_kmh']}"
+            )
+    col = {k: np.array([r[k] for r in rows], dtype=float) for k in OPTION_KEYS}
+    n = len(rows)
+    speed = col["initial_speed_kmh"] / KMH_PER_MS
+    rc, gear = initial_ratio(pt, speed)
+    drive = itg.DriveState.initial(pt, n, speed=speed, rc=rc, gear=gear)
+    state = EnvState(
+        drive=drive,
+        target_speed=col["target_speed_kmh"] / KMH_PER_MS,
+        start_speed=speed,
+        grade=col["grade_percent"],
+        wind=col["wind_kmh"] / KMH_PER_MS,
+        mass=pt.vehicle.total_mass + col["payload_kg"],
+        throttle=np.zeros(n),
+        belt_over=np.zeros(n),
+        kinetic_energy0=np.zeros(n),
+    )
+    zero = np.zeros(n)
+    out, accel = _measure(pt, state, zero, zero)
+    state.kinetic_energy0 = kinetic_energy(pt, state, out)
+    deg = degrees(pt, params.constraints, out, state.drive.gear, zero)
+    terms = {k: zero for k in TERMS}
+    info = _info(params, state, out, accel, deg, terms, np.zeros(n, dtype=bool))
+    return state, _observe(params, state, out, accel), info
+
+
+def check_actions(actions: Any, n: int) -> np.ndarray:
+    """Actions as a float64 ``(n, 2)`` array clipped to [-1, 1]; ``ValueError`` if not finite."""
+    a = np.asarray(actions, dtype=np.float64)
+    if a.size != 2 * n:
+        raise ValueError(f"actions must have shape ({n}, 2), got shape {a.shape}")
+    a = a.reshape(n, 2)
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"actions must be finite, got {a[~np.isfinite(a).all(axis=1)][:3].tolist()}")
+    return np.clip(a, -1.0, 1.0)
+
+
+def step_batch(
+    params: EnvParams, state: EnvState, actions: Any
+) -> tuple[EnvState, np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, np.ndarray]]:
+    """Advance every car by one step under its action (held for ``dt``).
+
+    Returns:
+        ``(state, observation, reward, terminated, truncated, info)``; the input state is not
+        modified. ``info`` maps names to ``(n,)`` arrays (physical quantities in the units their
+        names say, reward terms, constraint degrees).
+    """
+    pt = params.powertrain
+    a = check_actions(actions, state.n)
+    rc_rate = a[:, 0] * params.rc_rate_max
+    throttle = 0.5 * (a[:, 1] + 1.0)
+    s = state.copy()
+    speed0 = s.drive.y[itg.SPEED].copy()
+    fuel0 = s.drive.y[itg.FUEL].copy()
+    road = Road(grade_percent=s.grade, wind=s.wind, mass=s.mass)
+    itg.advance(pt, s.drive, rc_rate, throttle, params.dt, params.n_substeps, road, params.min_dwell)
+    s.throttle = throttle
+    out, accel = _measure(pt, s, rc_rate, throttle)
+    deg = degrees(pt, params.constraints, out, s.drive.gear, a[:, 0])
+    s.belt_over = np.where(deg.belt_slip, s.belt_over + params.dt, 0.0)
+    speed1 = s.drive.y[itg.SPEED]
+    task = params.task
+    target = task.target(s.drive.time, s.target_speed)
+    reached = task.reached(speed1, target)
+    slip_end = (s.belt_over >= params.constraints.belt_slip_time - 1e-9) & deg.belt_slip & ~reached
+    terminated = reached | slip_end
+    truncated = (s.drive.time >= task.time_limit - 1e-9) & ~terminated
+    missed = truncated & task.budgeted
+    fuel_g = (s.drive.y[itg.FUEL] - fuel0) * 1000.0
+    terms = reward_terms(
+        params.reward, params.dt, speed0, speed1, target, s.start_speed, fuel_g, deg, slip_end, missed
+    )
+    reward = sum(terms[k] for k in TERMS)
+    reward = np.nan_to_num(reward, nan=0.0, posinf=0.0, neginf=0.0)
+    info = _info(params, s, out, accel, deg, terms, reached)
+    return s, _observe(params, s, out, accel), reward, terminated, truncated, info
+
+
+def _measure(
+    pt: Powertrain, s: EnvState, rc_rate: np.ndarray, throttle: np.ndarray
+) -> tuple[Outputs, np.ndarray]:
+    """Powertrain outputs (each an ``(n,)`` array) and acceleration at the state, held controls."""
+    c = pt.cvpst
+    rc = s.drive.y[itg.VARIATOR_RATIO]
+    at_stop = ((rc <= c.rc_min + 1e-12) & (rc_rate < 0)) | ((rc >= c.rc_max - 1e-12) & (rc_rate > 0))
+    rate = np.where(at_stop, 0.0, rc_rate)
+    road = Road(grade_percent=s.grade, wind=s.wind, mass=s.mass)
+    extra = {"clutch_locked": s.drive.clutch_locked} if hasattr(s.drive, "clutch_locked") else {}
+    dy, out = itg.derivatives(pt, s.drive.y, s.drive.gear, itg.Controls(rate, throttle), road, **extra)
+    n = s.n
+    out = Outputs(*(np.broadcast_to(np.asarray(x), (n,)) for x in out))
+    return out, dy[itg.SPEED]
+
+
+def kinetic_energy(pt: Powertrain, s: EnvState, out: Outputs) -> np.ndarray:
+    """``½ M V² + ½ I_w (V/r)² + ½ It ω_in² + ½ Ie ωe²``, J (physics/vehicle.py docstring)."""
+    v = pt.vehicle
+    speed = np.maximum(s.drive.y[itg.SPEED], 0.0)
+    w_wheel = speed / v.wheel_radius
+    return 0.5 * (
+        s.mass * speed**2
+        + v.wheel_side_inertia * w_wheel**2
+        + v.transmission_inertia * out.input_speed**2
+        + pt.engine.inertia * out.engine_speed**2
+    )
+
+
+def _observe(params: EnvParams, s: EnvState, out: Outputs, accel: np.ndarray) -> np.ndarray:
+    pt = params.powertrain
+    speed = s.drive.y[itg.SPEED]
+    target = params.task.target(s.drive.time, s.target_speed)
+    raw = np.stack(
+        [
+            speed,
+            accel,
+            out.engine_speed,
+            s.drive.y[itg.VARIATOR_RATIO],
+            s.drive.gear.astype(float),
+            out.total_ratio,
+            s.throttle,
+            target,
+            target - speed,
+            params.task.time_limit - s.drive.time,
+            out.belt_torque / pt.cvpst.belt_torque_capacity,
+            s.grade,
+        ],
+        axis=1,
+    )
+    return obs_mod.scale(_scaling(params), raw)
+
+
+def _scaling(params: EnvParams) -> obs_mod.Scaling:
+    return obs_mod.scaling(obs_mod.table(params.powertrain, params.task.time_limit))
+
+
+def observation_bounds(params: EnvParams) -> tuple[np.ndarray, np.ndarray]:
+    """Bounds of the single observation Box: [-1, 1] in every entry, float32."""
+    ones = np.ones(obs_mod.N_OBS, dtype=np.float32)
+    return -ones, ones
+
+
+INFO_KEYS = (
+    "speed_kmh", "acceleration", "distance_m", "time_s", "engine_speed_rpm", "engine_torque_nm",
+    "engine_power_kw", "throttle", "variator_ratio", "cvpst_ratio", "step_up_gear", "total_ratio",
+    "efficiency", "belt_torque_nm", "belt_power_share", "fuel_rate_gs", "fuel_g", "clutch_slipping",
+    "constraint_overspeed", "constraint_belt", "constraint_stop", "belt_slip", "target_speed_kmh",
+    "target_reached", "engine_work_j", "road_work_j", "transmission_loss_j", "clutch_loss_j",
+    "kinetic_energy_j", "kinetic_energy0_j",
+    *(f"reward_{k}" for k in TERMS),
+)  # fmt: skip
+"""Keys of ``info`` (each a float per car; booleans as 0/1 in the vector env's arrays)."""
+
+
+def _info(
+    params: EnvParams,
+    s: EnvState,
+    out: Outputs,
+    accel: np.ndarray,
+    deg: Degrees,
+    terms: Mapping[str, np.ndarray],
+    reached: np.ndarray,
+) -> dict[str, np.ndarray]:
+    pt = params.powertrain
+    y = s.drive.y
+    gear_ratio = pt.gear_ratio(s.drive.gear)
+    info = {
+        "speed_kmh": y[itg.SPEED] * KMH_PER_MS,
+        "acceleration": accel,
+        "distance_m": y[itg.DISTANCE],
+        "time_s": s.drive.time,
+        "engine_speed_rpm": out.engine_speed / RAD_S_PER_RPM,
+        "engine_torque_nm": out.engine_torque,
+        "engine_power_kw": out.engine_power / 1000.0,
+        "throttle": s.throttle,
+        "variator_ratio": y[itg.VARIATOR_RATIO],
+        "cvpst_ratio": out.total_ratio / (pt.vehicle.final_drive_ratio * gear_ratio),
+        "step_up_gear": s.drive.gear,
+        "total_ratio": out.total_ratio,
+        "efficiency": out.efficiency,
+        "belt_torque_nm": out.belt_torque,
+        "belt_power_share": out.belt_power_share,
+        "fuel_rate_gs": out.fuel_rate * 1000.0,
+        "fuel_g": y[itg.FUEL] * 1000.0,
+        "clutch_slipping": out.slipping,
+        "constraint_overspeed": deg.overspeed,
+        "constraint_belt": deg.belt,
+        "constraint_stop": deg.stop,
+        "belt_slip": deg.belt_slip,
+        "target_speed_kmh": params.task.target(s.drive.time, s.target_speed) * KMH_PER_MS,
+        "target_reached": reached,
+        "engine_work_j": y[itg.ENGINE_WORK],
+        "road_work_j": y[itg.ROAD_WORK],
+        "transmission_loss_j": y[itg.TRANSMISSION_LOSS],
+        "clutch_loss_j": y[itg.CLUTCH_LOSS],
+        "kinetic_energy_j": kinetic_energy(pt, s, out),
+        "kinetic_energy0_j": s.kinetic_energy0,
+    }
+    for k in TERMS:
+        info[f"reward_{k}"] = terms[k]
+    return info

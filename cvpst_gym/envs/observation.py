@@ -1,0 +1,99 @@
+"""The observation vector: which physical quantities, their ranges and the scaling to [-1, 1].
+
+Each entry ``x`` with physical range ``[lo, hi]`` is mapped affinely, ``o = 2 (x − lo)/(hi − lo) − 1``,
+then clipped to [-1, 1] and cast to float32; NaN (never expected) becomes 0. The ranges cover
+everything the car can do, so clipping only bites at the extremes (deceleration beyond 10 m/s²,
+belt torque beyond 1.5 × capacity). With the default car and the Accel task:
+
+=====  ==============================  =====  ======  =======
+index  quantity                        unit   min     max
+=====  ==============================  =====  ======  =======
+0      vehicle speed V                 km/h   0       200
+1      acceleration a                  m/s²   −10     10
+2      engine speed ωe                 rpm    0       4000
+3      variator ratio rc               —      0.5     2.5
+4      step-up gear (0 = first)        —      0       1
+5      total ratio rtf                 —      0       15.6
+6      last throttle                   —      0       1
+7      target speed Vt                 km/h   0       200
+8      gap to target Vt − V            km/h   −200    200
+9      time left                       s      0       30
+10     belt torque / capacity          —      −0.5    1.5
+11     road grade                      %      −20     20
+=====  ==============================  =====  ======  =======
+
+Rows 3–5 and 9 follow the parameters (variator stops, number of step-up gears, the largest total
+ratio ``rt(rc_max) · rst1 · rf``, the task's time limit). Internally everything is SI; the units above
+are those of the ranges as written.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+from cvpst_gym.envs.tasks import MAX_SPEED
+from cvpst_gym.powertrain import Powertrain
+from cvpst_gym.units import RAD_S_PER_RPM
+
+MAX_ACCEL = 10.0
+"""Acceleration range, ±m/s² (a car on dry asphalt manages about ±10 m/s²)."""
+MAX_ENGINE_SPEED = 4000.0 * RAD_S_PER_RPM
+"""Engine speed range top, rad/s (4000 rpm: the redline plus the overspeed zone)."""
+MAX_GRADE = 20.0
+"""Grade range, ±percent (the steepest public roads)."""
+
+
+class Entry(NamedTuple):
+    """One observation entry: name, SI unit and physical range."""
+
+    name: str
+    unit: str
+    low: float
+    high: float
+
+
+def table(pt: Powertrain, time_limit: float) -> tuple[Entry, ...]:
+    """The observation entries for powertrain ``pt`` and a task ``time_limit`` (s), in order."""
+    c = pt.cvpst
+    rtf_max = float(pt.transmission_ratio(c.rc_max, 0)) * pt.vehicle.final_drive_ratio
+    return (
+        Entry("speed", "m/s", 0.0, MAX_SPEED),
+        Entry("acceleration", "m/s2", -MAX_ACCEL, MAX_ACCEL),
+        Entry("engine_speed", "rad/s", 0.0, MAX_ENGINE_SPEED),
+        Entry("variator_ratio", "-", c.rc_min, c.rc_max),
+        Entry("step_up_gear", "-", 0.0, float(max(pt.n_gears - 1, 1))),
+        Entry("total_ratio", "-", 0.0, rtf_max),
+        Entry("throttle", "-", 0.0, 1.0),
+        Entry("target_speed", "m/s", 0.0, MAX_SPEED),
+        Entry("speed_gap", "m/s", -MAX_SPEED, MAX_SPEED),
+        Entry("time_left", "s", 0.0, time_limit),
+        Entry("belt_load", "-", -0.5, 1.5),
+        Entry("grade", "%", -MAX_GRADE, MAX_GRADE),
+    )
+
+
+N_OBS = 12
+"""Length of the observation vector."""
+
+
+class Scaling(NamedTuple):
+    """Affine map physical → [-1, 1]: ``o = (x − centre) · inv_half``."""
+
+    centre: np.ndarray
+    inv_half: np.ndarray
+
+
+def scaling(entries: tuple[Entry, ...]) -> Scaling:
+    """The affine scaling of a table."""
+    lo = np.array([e.low for e in entries])
+    hi = np.array([e.high for e in entries])
+    return Scaling(0.5 * (lo + hi), 2.0 / (hi - lo))
+
+
+def scale(s: Scaling, raw: np.ndarray) -> np.ndarray:
+    """Scale raw physical observations ``(n, N_OBS)`` to float32 in [-1, 1], NaN-safe."""
+    o = (raw - s.centre) * s.inv_half
+    o = np.nan_to_num(o, nan=0.0, posinf=1.0, neginf=-1.0)
+    return np.clip(o, -1.0, 1.0).astype(np.float32)

@@ -1,0 +1,100 @@
+"""Reward: progress, time, fuel and constraint terms, each weighted and each reported in ``info``.
+
+Per step of length Δt, for a car at speed V (before V₀, after V₁), target Vt, start speed Vs:
+
+``r = r_progress + r_time + r_fuel + r_overspeed + r_belt + r_stop + r_slip + r_miss``
+
+=============  ===========================================================  ==================
+term           formula                                                      unit of the weight
+=============  ===========================================================  ==================
+r_progress     ``w_progress · (min(V₁, Vt) − min(V₀, Vt)) / (Vt − Vs)``     — (sums to 1)
+r_time         ``−w_time · Δt``                                             1/s
+r_fuel         ``−w_fuel · Δm_fuel``  (fuel burnt in the step, g)           1/g
+r_overspeed    ``−w_overspeed · d_overspeed · Δt``                          1/s
+r_belt         ``−w_belt · d_belt · Δt``                                    1/s
+r_stop         ``−w_stop · d_stop · Δt``                                    1/s
+r_slip         ``−w_slip`` once, when sustained belt slip ends the episode  —
+r_miss         ``−w_miss · (1 + max(Vt − V₁, 0) / (Vt − Vs))`` once, when a  —
+               budgeted task runs out of time
+=============  ===========================================================  ==================
+
+The d's are the constraint degrees of :mod:`cvpst_gym.envs.constraints`. :data:`PRESETS` holds the
+weights of each task: Accel pays for time (0.1 per second against a total progress of 1), EcoAccel
+for fuel (0.02 per gram: a full-throttle 0–100 km/h burns ≈ 40–50 g) and for missing the budget.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+
+import numpy as np
+
+from cvpst_gym.envs.constraints import Degrees
+
+TERMS = ("progress", "time", "fuel", "overspeed", "belt", "stop", "slip", "miss")
+"""Reward terms, in the order they are summed and reported (``info["reward_<term>"]``)."""
+
+
+@dataclass(frozen=True, slots=True)
+class RewardWeights:
+    """Weights of the reward terms (module docstring)."""
+
+    progress: float = 1.0
+    """Weight of the progress toward the target speed (the progress sums to 1 per episode)."""
+    time: float = 0.1
+    """Penalty per second of episode, 1/s."""
+    fuel: float = 0.0
+    """Penalty per gram of fuel, 1/g."""
+    overspeed: float = 1.0
+    """Penalty per second at overspeed degree 1, 1/s."""
+    belt: float = 1.0
+    """Penalty per second at belt degree 1, 1/s."""
+    stop: float = 0.05
+    """Penalty per second of full ratio command into a variator stop, 1/s."""
+    slip: float = 1.0
+    """One-off penalty when sustained belt slip terminates the episode."""
+    miss: float = 0.0
+    """One-off penalty scale when a budgeted task misses its target (EcoAccel)."""
+
+    def __post_init__(self) -> None:
+        """Every weight must be a finite number >= 0."""
+        for f in fields(self):
+            w = getattr(self, f.name)
+            if not (isinstance(w, int | float) and np.isfinite(w) and w >= 0):
+                raise ValueError(f"reward weight {f.name} must be a finite number >= 0, got {f.name}={w!r}")
+
+
+PRESETS: dict[str, RewardWeights] = {
+    "accel": RewardWeights(),
+    "eco_accel": RewardWeights(time=0.0, fuel=0.02, miss=1.0),
+}
+"""Default weights per task."""
+
+
+def reward_terms(
+    w: RewardWeights,
+    dt: float,
+    speed_before: np.ndarray,
+    speed_after: np.ndarray,
+    target: np.ndarray,
+    start_speed: np.ndarray,
+    fuel_g: np.ndarray,
+    deg: Degrees,
+    slip_end: np.ndarray,
+    missed: np.ndarray,
+) -> dict[str, np.ndarray]:
+    """Each weighted reward term per car (module docstring), keyed by :data:`TERMS`."""
+    span = np.maximum(target - start_speed, 1e-6)
+    gap = np.maximum(target - speed_after, 0.0)
+    progress = (np.minimum(speed_after, target) - np.minimum(speed_before, target)) / span
+    zero = np.zeros_like(speed_after)
+    return {
+        "progress": w.progress * progress,
+        "time": zero - w.time * dt,
+        "fuel": -w.fuel * fuel_g,
+        "overspeed": -w.overspeed * dt * deg.overspeed,
+        "belt": -w.belt * dt * deg.belt,
+        "stop": -w.stop * dt * deg.stop,
+        "slip": np.where(slip_end, -w.slip, 0.0),
+        "miss": np.where(missed, -w.miss * (1.0 + gap / span), 0.0),
+    }
