@@ -1,0 +1,78 @@
+"""``cvpst fuel-map``: draw the engine map (BSFC contours, WOT curve, best-efficiency line).
+
+The engine comes from a YAML file: a component file like ``configs/engine.yml``, or a composed
+powertrain file whose ``engine:`` section is used (default ``configs/engine.yml``). Units at the
+command line: rpm, N·m, kW, g/kWh.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from cvpst_gym import config
+
+_POWERTRAIN_KEYS = {"vehicle", "engine", "cvpst", "gearbox", "transmission", "launch"}
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
+    """Register ``cvpst fuel-map`` and its options on the top-level sub-parsers."""
+    p = subparsers.add_parser(
+        "fuel-map",
+        help="draw the engine's BSFC map, WOT curve and best-efficiency line",
+        description=(
+            "Draw the engine map: BSFC contours (g/kWh) over engine speed × brake torque below "
+            "the WOT curve, the WOT curve, the best-efficiency operating line and constant-power "
+            "hyperbolas; print where the minimum BSFC is."
+        ),
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+    )
+    p.add_argument(
+        "--engine",
+        type=Path,
+        default=None,
+        metavar="FILE",
+        help="engine YAML (component file, or a powertrain file with an engine: section); "
+        "default: configs/engine.yml",
+    )
+    p.add_argument("--out", type=Path, default=Path("bsfc_map.png"), metavar="PNG", help="figure to write")
+    p.add_argument("--csv", type=Path, default=None, metavar="FILE", help="also write the BSFC grid as CSV")
+    p.add_argument("--dpi", type=int, default=150, help="resolution of the PNG")
+    p.set_defaults(func=run)
+    return p
+
+
+def load_engine_file(path: Path | None):
+    """The engine of a component file or of a composed powertrain file."""
+    if path is None:
+        return config.load_engine(config.configs_dir() / "engine.yml")
+    data = config.read_yaml(path)
+    if data.keys() & _POWERTRAIN_KEYS:
+        return config.load_powertrain(path).engine
+    return config.load_engine(path)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Draw the map, optionally write the CSV, print the minimum BSFC; return the exit code."""
+    from cvpst_gym.plots.engine_map import bsfc_grid, minimum_bsfc, plot_engine_map, write_bsfc_csv
+
+    if args.dpi <= 0:
+        raise ValueError(f"--dpi must be > 0, got {args.dpi}")
+    engine = load_engine_file(args.engine)
+    grid = bsfc_grid(engine)
+    best = minimum_bsfc(engine, grid)
+    fig = plot_engine_map(engine, grid=grid)
+    try:
+        args.out.parent.mkdir(parents=True, exist_ok=True)
+        fig.savefig(args.out, dpi=args.dpi)
+        if args.csv is not None:
+            args.csv.parent.mkdir(parents=True, exist_ok=True)
+            write_bsfc_csv(grid, args.csv)
+    except OSError as exc:
+        raise ValueError(f"cannot write {exc.filename}: {exc.strerror}") from None
+    print(
+        f"minimum BSFC {best.bsfc:.1f} g/kWh at {best.rpm:.0f} rpm, {best.torque:.1f} N·m "
+        f"({100 * best.load:.0f} % of WOT torque, {best.power_kw:.1f} kW)"
+    )
+    print(f"wrote {args.out}" + (f" and {args.csv}" if args.csv is not None else ""))
+    return 0
