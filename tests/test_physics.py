@@ -300,19 +300,14 @@ def test_idle_fuel_at_idle():
 
 
 LINE = eng.best_efficiency_line()
-_LOW_POWER_BUG = pytest.mark.xfail(
-    strict=True,
-    reason="best_efficiency_line leaves idle: the idle fuel floor (w <= 1.02 idle) makes ~1025 rpm look "
-    "cheaper than idle at the first power step, and np.maximum.accumulate then holds it (reported)",
-)
 
 
 @pytest.mark.parametrize(
     "power_kw",
     [
-        pytest.param(2.0, marks=_LOW_POWER_BUG),
-        pytest.param(5.0, marks=_LOW_POWER_BUG),
-        pytest.param(10.0, marks=_LOW_POWER_BUG),
+        2.0,
+        5.0,
+        10.0,
         15.0,
         20.0,
         30.0,

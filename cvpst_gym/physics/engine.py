@@ -19,10 +19,12 @@ model, Guzzella & Sciarretta, *Vehicle Propulsion Systems*, 3rd ed., Springer 20
   1.6 L displacement (sized so that the thesis's 158.65 N·m is a 12.5 bar BMEP),
 * full-load enrichment: above 85 % of WOT torque the fuel rate rises linearly to +15 % at WOT
   (component protection, λ ≈ 0.87),
-* idle: at or below idle speed the engine burns at least ``idle_fuel_rate`` (0.15 g/s ≈ 0.75 L/h),
+* idle: at idle speed the engine burns at least ``idle_fuel_rate`` (0.15 g/s ≈ 0.75 L/h), the floor
+  fading out linearly by 1.2 × idle speed,
 * fuel cut on overrun (throttle closed above idle) and by the rev limiter just above the redline.
 
-The resulting map has a minimum BSFC of about 250 g/kWh near 2000–2500 rpm and 80–85 % load,
+The resulting map has a minimum BSFC of about 251 g/kWh near 1900 rpm and 85 % load (a flat bowl
+from 1500 to 2500 rpm),
 rising to 330–400 g/kWh at 20 % load and to ~280 g/kWh at full load (``cvpst fuel-map`` draws it).
 A tabulated map (CSV grid of rpm × N·m → g/s) can be used instead: see :class:`FuelMapTable`.
 """
@@ -223,8 +225,11 @@ def fuel_rate(speed, torque, throttle=None, params: EngineParams = EngineParams(
         onset = params.enrichment_onset
         enrich = ops.clip((load - onset) * (1.0 / (1.0 - onset)), 0.0, 1.0) * params.enrichment_max
         mf = mf * (1.0 + enrich)
+    # Idle governor floor: the full idle fuel rate at idle speed, fading out linearly by 1.2 × idle
+    # so that the map stays continuous (a step here would distort the best-efficiency line).
     at_idle = w <= params.idle_speed * 1.02
-    mf = ops.where(at_idle, ops.maximum(mf, params.idle_fuel_rate), mf)
+    fade = ops.clip((1.2 * params.idle_speed - w) * (1.0 / (0.2 * params.idle_speed)), 0.0, 1.0)
+    mf = ops.maximum(mf, params.idle_fuel_rate * fade)
     cut = w > params.fuel_cut_speed
     if throttle is not None:
         cut = ops.logical_or(cut, ops.logical_and(ops.value(throttle) <= 0.0, ops.logical_not(at_idle)))
@@ -237,7 +242,7 @@ def bsfc(speed, torque, params: EngineParams = EngineParams()):
     torque = np.asarray(torque, dtype=float)
     power = speed * torque
     mf = fuel_rate(speed, torque, None, params)
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         out = mf * 3.6e9 / power
     return np.where(power > 0, out, np.inf)
 
@@ -292,6 +297,7 @@ def best_efficiency_line(
     mf = np.where(feasible, fuel_rate(sp, tq, None, params), np.inf)
     k = np.argmin(mf, axis=1)
     best_speed = speeds[k]
-    best_speed[0] = params.idle_speed
-    best_speed = np.maximum.accumulate(best_speed)  # a monotone line is what a controller can track
+    # A monotone line is what a controller can track: where the optimum dips (only below ~1 kW,
+    # where the idle floor fades out) take the lowest optimum at any higher power.
+    best_speed = np.minimum.accumulate(best_speed[::-1])[::-1]
     return OperatingLine(powers, best_speed, powers / best_speed)

@@ -1,0 +1,213 @@
+"""The simulator against the thesis's closed-form solutions, convergence, and located events."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from cvpst_gym import closed_form as cf
+from cvpst_gym import integrate as itg
+from cvpst_gym import schedules
+from cvpst_gym.physics.cvpst import CVPSTParams
+from cvpst_gym.physics.engine import EngineParams
+from cvpst_gym.physics.gearbox import StepGearboxParams
+from cvpst_gym.physics.vehicle import VehicleParams, mass_factor
+from cvpst_gym.powertrain import Powertrain
+from cvpst_gym.simulator import simulate
+from cvpst_gym.units import RAD_S_PER_RPM, G
+
+KMH = 1 / 3.6
+
+
+def _linear_engine(b_rpm=0.01, c=110.0) -> EngineParams:
+    return EngineParams(torque_coefficients_rpm=(0.0, b_rpm, c))
+
+
+def _no_drag_vehicle(**kw) -> VehicleParams:
+    base = dict(drag_coefficient=0.0, rolling_model="constant", rolling_coefficient=0.012)
+    base.update(kw)
+    return VehicleParams(**base)
+
+
+def test_constant_ratio_matches_eq_5_8_to_5_10():
+    """One gear, linear torque, constant load: the simulator follows V, a, D of eq. 5-8 … 5-10."""
+    ratio, eta = 1.0, 0.95  # 80 km/h is 3043 rpm: below the redline throughout
+    vehicle = _no_drag_vehicle(final_drive_efficiency=1.0, inertia_model="mass_factor")
+    pt = Powertrain(
+        vehicle=vehicle,
+        engine=_linear_engine(),
+        gearbox=StepGearboxParams(ratios=(ratio,), efficiencies=(eta,)),
+        transmission="step",
+        launch="rigid",
+    )
+    v0 = 20 * KMH
+    traj = simulate(pt, schedules.StepTorqueLimited(), target_speed=80 * KMH, initial_speed=v0)
+    rtf = ratio * vehicle.final_drive_ratio
+    b_rad = 0.01 / RAD_S_PER_RPM
+    km = mass_factor(rtf) * vehicle.mass
+    load = vehicle.rolling_coefficient * vehicle.mass * G
+    q, c = cf.constant_ratio_coefficients(b_rad, 110.0, rtf, eta, vehicle.wheel_radius, km, load)
+    t = traj.time
+    v_ref = cf.constant_ratio_speed(t, v0, q, c)
+    a_ref = cf.constant_ratio_acceleration(t, v0, q, c)
+    d_ref = cf.constant_ratio_distance(t, v0, q, c)
+    assert traj.time[-1] > 5.0  # a real run, not a stub
+    np.testing.assert_allclose(traj.speed, v_ref, rtol=1e-6)
+    np.testing.assert_allclose(traj.acceleration, a_ref, rtol=1e-6)
+    np.testing.assert_allclose(traj.distance[1:], d_ref[1:], rtol=1e-6)
+
+
+@dataclasses.dataclass
+class _HoldRedline:
+    """Engine held at the redline from the start, no step-up shift (a test-only schedule)."""
+
+    rc0: float
+    name: str = "hold"
+
+    def start(self, pt):
+        return "hold", 0, self.rc0
+
+    def law(self, pt, mode):
+        hold = np.array([pt.engine.max_speed])
+        return lambda t, y, gear: itg.Controls(0.0, 1.0, hold)
+
+    def events(self, pt, mode, t, y, gear):
+        return np.array([-1.0])
+
+    def transition(self, pt, mode, event, t, y, gear):  # pragma: no cover - no events
+        raise AssertionError
+
+
+def _constant_power_powertrain(rolling: float) -> Powertrain:
+    vehicle = _no_drag_vehicle(rolling_coefficient=rolling, final_drive_efficiency=1.0)
+    cvpst = CVPSTParams(efficiency_low=(0, 0, 90.0), efficiency_high=(0, 0, 90.0), step_up_efficiency=1.0)
+    return Powertrain(vehicle=vehicle, cvpst=cvpst, transmission="cvpst", launch="rigid")
+
+
+def _rc_at(pt: Powertrain, speed: float) -> float:
+    rtf = pt.engine.max_speed * pt.vehicle.wheel_radius / speed
+    return float(pt.variator_ratio_for_total(rtf, 0))
+
+
+def test_constant_power_matches_eq_5_23():
+    """Engine held at the redline (stage II): times to speed follow eq. 5-23."""
+    pt = _constant_power_powertrain(rolling=0.012)
+    v0 = 30 * KMH
+    traj = simulate(pt, _HoldRedline(_rc_at(pt, v0)), target_speed=78 * KMH, initial_speed=v0)
+    v = pt.vehicle
+    m_eff = v.mass + v.wheel_side_inertia / v.wheel_radius**2  # engine inertia drops out when held
+    from cvpst_gym.physics.engine import wot_torque
+
+    power = float(wot_torque(pt.engine.max_speed, pt.engine)) * pt.engine.max_speed
+    q = 0.9 * power / m_eff
+    p = -v.rolling_coefficient * v.mass * G / m_eff
+    for kmh in (40, 50, 60, 70, 78):
+        t_model = traj.time_to_speed(kmh * KMH)
+        t_ref = float(cf.constant_power_time(kmh * KMH, v0, q, p))
+        assert t_model == pytest.approx(t_ref, rel=1e-5)  # the issue asks 0.1 %; RK4 at 0.1 s gives ~1e-6
+
+
+def test_power_limited_without_load_matches_eq_5_25():
+    """No road load at all: V = sqrt(2 Q t + V0²) (eq. 5-25 … 5-27)."""
+    pt = _constant_power_powertrain(rolling=0.0)
+    v0 = 30 * KMH
+    traj = simulate(pt, _HoldRedline(_rc_at(pt, v0)), target_speed=78 * KMH, initial_speed=v0)
+    v = pt.vehicle
+    from cvpst_gym.physics.engine import wot_torque
+
+    power = float(wot_torque(pt.engine.max_speed, pt.engine)) * pt.engine.max_speed
+    q = 0.9 * power / (v.mass + v.wheel_side_inertia / v.wheel_radius**2)
+    # The issue asks 0.1 %; RK4 at 0.1 s gives ~1e-6 here.
+    np.testing.assert_allclose(traj.speed, cf.power_limited_speed(traj.time, v0, q), rtol=1e-5)
+    np.testing.assert_allclose(traj.distance[1:], cf.power_limited_distance(traj.time, v0, q)[1:], rtol=1e-5)
+
+
+RUNS = [
+    ("step", schedules.StepTorqueLimited),
+    ("step", schedules.StepBestFuel),
+    ("cvpst", schedules.CVPSTTorqueLimited),
+    ("cvpst", schedules.CVPSTBestFuel),
+]
+
+
+@pytest.mark.parametrize("transmission,schedule", RUNS)
+@pytest.mark.parametrize("launch", ["rigid", "clutch"])
+@pytest.mark.parametrize("inertia_model", ["mass_factor", "inertias"])
+def test_halving_the_step_changes_0_100_by_under_0_1_percent(transmission, schedule, launch, inertia_model):
+    pt = Powertrain(
+        vehicle=VehicleParams(inertia_model=inertia_model), transmission=transmission, launch=launch
+    )
+    t1 = simulate(pt, schedule(), dt=0.1).time_to_speed(100 * KMH)
+    t2 = simulate(pt, schedule(), dt=0.05).time_to_speed(100 * KMH)
+    assert t1 is not None and t2 is not None
+    assert abs(t1 - t2) / t2 < 1e-3
+
+
+def test_shift_events_are_located_at_the_redline():
+    """Shift speeds of the five-speed run equal table 6-2's (23.75, 43.00, 66.50, 92.03 km/h)."""
+    pt = Powertrain(transmission="step", launch="rigid")
+    traj = simulate(pt, schedules.StepTorqueLimited())
+    shifts = [t for t, name in traj.events if "gear" in name]
+    assert len(shifts) == 4
+    speeds_kmh = [float(np.interp(t, traj.time, traj.speed)) * 3.6 for t in shifts]
+    np.testing.assert_allclose(speeds_kmh, [23.75, 43.00, 66.50, 92.03], atol=0.01)
+    # The engine is at the redline exactly when each shift happens (not a step later).
+    for t in shifts:
+        k = int(np.nonzero(traj.time == t)[0][0])  # the point recorded at the event, old gear
+        assert traj.engine_speed[k] == pytest.approx(pt.engine.max_speed, rel=1e-7)
+
+
+def test_cvpst_stages_follow_the_thesis():
+    """Stage I at rc_max, stage II held at the redline, step-up shift at rc_min with continuous ratio."""
+    pt = Powertrain(transmission="cvpst", launch="rigid")
+    traj = simulate(pt, schedules.CVPSTTorqueLimited())
+    names = [name for _, name in traj.events]
+    assert names[:2] == ["stage II", "stage III (gear 2)"]
+    t_ii, t_iii = traj.events[0][0], traj.events[1][0]
+    before = traj.time < t_ii
+    assert np.allclose(traj.variator_ratio[before], pt.cvpst.rc_max)
+    held = (traj.time > t_ii) & (traj.time <= traj.events[-1][0])
+    assert np.allclose(traj.engine_speed[held], pt.engine.max_speed, rtol=1e-9)
+    k = np.nonzero(traj.time == t_iii)[0]
+    assert len(k) == 2  # recorded before and after the shift
+    assert traj.variator_ratio[k[0]] == pytest.approx(pt.cvpst.rc_min)
+    assert traj.total_ratio[k[1]] == pytest.approx(traj.total_ratio[k[0]], rel=1e-9)
+    assert traj.gear[k[1]] == 2
+    # Stage-II start speed is eq. 5-11's V1 = ωemax r / (rf rst1 rtmax).
+    v1 = float(np.interp(t_ii, traj.time, traj.speed))
+    rt_max = pt.transmission_ratio(pt.cvpst.rc_max, 0) * pt.vehicle.final_drive_ratio
+    assert v1 == pytest.approx(pt.engine.max_speed * pt.vehicle.wheel_radius / rt_max, rel=1e-7)
+
+
+def test_clutch_launch_keeps_the_engine_at_or_above_idle():
+    pt = Powertrain(transmission="cvpst", launch="clutch")
+    traj = simulate(pt, schedules.CVPSTTorqueLimited())
+    assert np.all(traj.engine_speed >= pt.engine.idle_speed * (1 - 1e-12))
+    assert any(name == "clutch locked" for _, name in traj.events)
+    assert traj.slipping[0] and not traj.slipping[-1]
+
+
+def test_energy_balance_of_a_simulated_run():
+    """Engine work = kinetic energy (car + rotating parts) + road work + transmission + clutch losses."""
+    pt = Powertrain(transmission="cvpst", launch="clutch")
+    traj = simulate(pt, schedules.CVPSTTorqueLimited(), target_speed=100 * KMH, dt=0.02)
+    v = pt.vehicle
+    speed, w_e = traj.speed[-1], traj.engine_speed[-1]
+    w_in = traj.total_ratio[-1] * speed / v.wheel_radius
+    w_e0 = traj.engine_speed[0]
+    ke = 0.5 * v.total_mass * speed**2 + 0.5 * v.wheel_side_inertia * (speed / v.wheel_radius) ** 2
+    ke += 0.5 * pt.engine.inertia * (w_e**2 - w_e0**2) + 0.5 * v.transmission_inertia * w_in**2
+    spent = ke + traj.road_work[-1] + traj.transmission_loss[-1] + traj.clutch_loss[-1]
+    assert traj.engine_work[-1] == pytest.approx(spent, rel=1e-3)
+
+
+def test_bad_simulate_input_names_the_field():
+    pt = Powertrain()
+    with pytest.raises(ValueError, match="dt"):
+        simulate(pt, schedules.CVPSTTorqueLimited(), dt=-1)
+    with pytest.raises(ValueError, match="target_speed"):
+        simulate(pt, schedules.CVPSTTorqueLimited(), target_speed=0.0)
+    with pytest.raises(ValueError, match="transmission"):
+        simulate(pt, schedules.StepTorqueLimited())
