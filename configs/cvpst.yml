@@ -10,7 +10,7 @@ rcg: 0.71                      # counter-shaft/control gear ratio (eq. 4-1); the
 rc_max: 2.5                    # largest variator ratio; thesis table 6-1
 rc_min: 0.5                    # smallest variator ratio; thesis 4.3.3 and fig. 5-2
 step_up_ratios: [1.55, 0.46]   # rst1, rst2; thesis table 6-1, eq. 4-28 and 4-32 (overdrive)
-step_up_efficiency: 0.98       # step-up mesh; thesis: not given ("eitagear"); provisional: calibrated in issue 3
+step_up_efficiency: 0.9912     # the program's one eitagear; fitted on the five-speed (docs/calibration.md)
 efficiency_low: [-36.091, 69.84, 59.47]    # ηt % = a rc² + b rc + c for 0.5 ≤ rc ≤ 1.0; eq. 5-17
 efficiency_high: [-4.2592, 7.9364, 89.54]  # ηt % for 1.0 ≤ rc ≤ 2.0; eq. 5-17
 efficiency_outside: extrapolate  # beyond 0.5…2.0: "extrapolate" (thesis program, 82.8 % at 2.5) or "clamp"

@@ -15,7 +15,7 @@ rcg: 0.571429                  # counter-shaft/control = 32/56 teeth (8 in / 14 
 rc_max: 2.5                    # thesis table 6-1
 rc_min: 0.5                    # thesis 4.3.3 and fig. 5-2
 step_up_ratios: [1.555556, 0.556002]  # rst1 = 28/18 teeth (table 6-3); rst2 = rst1·rtmin/rtmax (continuity, see above)
-step_up_efficiency: 0.98       # thesis: not given; provisional: calibrated in issue 3
+step_up_efficiency: 0.9912     # the program's one eitagear; fitted on the five-speed (docs/calibration.md)
 efficiency_low: [-36.091, 69.84, 59.47]    # eq. 5-17, 0.5 ≤ rc ≤ 1.0
 efficiency_high: [-4.2592, 7.9364, 89.54]  # eq. 5-17, 1.0 ≤ rc ≤ 2.0
 efficiency_outside: extrapolate  # thesis program practice up to rc 2.5

@@ -3,4 +3,4 @@
 # These values equal the dataclass defaults (tests/test_config.py).
 
 ratios: [3.875, 2.14, 1.384, 1.000, 0.694]     # first to top; thesis table 6-1 (and 6-2)
-efficiencies: [0.97, 0.97, 0.97, 0.99, 0.97]   # per gear; thesis: one unknown "eitagear"; provisional: calibrated in issue 3 (direct 4th has no mesh)
+efficiencies: [0.9912, 0.9912, 0.9912, 0.9912, 0.9912]  # one eitagear for all gears (thesis program); fitted (docs/calibration.md)

@@ -221,7 +221,7 @@ def test_road_load_by_hand():
     """Rx + DA on level road at 72 km/h with the 10 km/h headwind (eq. 3-9, 3-14, 3-15, 3-17)."""
     v = 20.0
     fr = 0.01 * (1 + 72.0 / 160.0)
-    drag = 0.5 * 1.225 * 0.3 * 2.0 * (20.0 + 10 / 3.6) ** 2
+    drag = 0.5 * 1.225 * 0.3 * VEHICLE.frontal_area * (20.0 + 10 / 3.6) ** 2
     assert veh.road_load(v, VEHICLE) == pytest.approx(fr * 800 * G + drag, rel=1e-12)
     # 5 % grade adds W sin θ and scales rolling by cos θ
     th = math.atan(0.05)
@@ -485,9 +485,9 @@ def test_evaluate_constant_ratio_mass_factor_by_hand():
     n = w_e / RPM
     assert n == pytest.approx(147.37 * 15.0, rel=1e-4)
     te = -0.000004 * n * n + 0.0329 * n + 92.5
-    eta = 0.97 * 0.98
+    eta = pt.gearbox.efficiencies[0] * pt.vehicle.final_drive_efficiency
     fr = 0.01 * (1 + 15.0 / 160.0)
-    big_r = fr * 800 * G + 0.5 * 1.225 * 0.3 * 2.0 * (v + 10 / 3.6) ** 2
+    big_r = fr * 800 * G + 0.5 * 1.225 * 0.3 * pt.vehicle.frontal_area * (v + 10 / 3.6) ** 2
     k = 1.04 + 0.0025 * rtf**2
     a = (te * rtf * eta / r - big_r) / (k * 800)
     assert float(out.engine_speed) == pytest.approx(w_e, rel=1e-12)

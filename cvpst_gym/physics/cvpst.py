@@ -39,8 +39,9 @@ class CVPSTParams:
     """Smallest variator ratio (thesis 4.3.3, fig. 5-2)."""
     step_up_ratios: tuple[float, float] = (1.55, 0.46)
     """Step-up gearbox ratios rst1, rst2 (thesis table 6-1, eq. 4-28 and 4-32)."""
-    step_up_efficiency: float = 0.98
-    """Efficiency of the step-up gear mesh; not given by the thesis (provisional, see calibration)."""
+    step_up_efficiency: float = 0.9912
+    """Efficiency of the step-up gear mesh: the thesis's program uses its one gear efficiency
+    ``eitagear`` here too, so it takes the value fitted on the five-speed (docs/calibration.md)."""
     efficiency_low: tuple[float, float, float] = (-36.091, 69.84, 59.47)
     """Quadratic (percent) of CVPST efficiency for 0.5 <= rc <= 1.0 (eq. 5-17)."""
     efficiency_high: tuple[float, float, float] = (-4.2592, 7.9364, 89.54)

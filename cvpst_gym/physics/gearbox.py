@@ -15,9 +15,9 @@ class StepGearboxParams:
 
     ratios: tuple[float, ...] = (3.875, 2.14, 1.384, 1.000, 0.694)
     """Gear ratios, first to top (thesis table 6-1)."""
-    efficiencies: tuple[float, ...] = (0.97, 0.97, 0.97, 0.99, 0.97)
-    """Per-gear efficiency (thesis: unknown, one ``eitagear`` for all; provisional: direct 4th gear
-    has no mesh)."""
+    efficiencies: tuple[float, ...] = (0.9912,) * 5
+    """Per-gear efficiency (thesis: one unknown ``eitagear`` for all gears; fitted to table 6-4's
+    five-speed row, docs/calibration.md)."""
 
 
 def gear_ratio(gear_index, params: StepGearboxParams = StepGearboxParams()):

@@ -44,8 +44,8 @@ class VehicleParams:
     """Vehicle mass M, kg (thesis 6.1)."""
     payload: float = 0.0
     """Payload (driver, passengers, cargo), kg; added to the mass (thesis: unknown, 0)."""
-    frontal_area: float = 2.0
-    """Frontal area A, m² (thesis: unknown; provisional 2.0, calibrated in configs/vehicle.yml)."""
+    frontal_area: float = 2.013
+    """Frontal area A, m² (thesis: unknown; fitted to table 6-4's five-speed row, docs/calibration.md)."""
     drag_coefficient: float = 0.3
     """Aerodynamic drag coefficient CD (thesis 6.1)."""
     air_density: float | None = None
@@ -72,8 +72,9 @@ class VehicleParams:
     """Rolling radius r, m (thesis 6.1: 279 mm)."""
     final_drive_ratio: float = 4.0
     """Final drive ratio rf (thesis 6.1)."""
-    final_drive_efficiency: float = 0.98
-    """Final drive and differential efficiency (thesis: unknown; provisional)."""
+    final_drive_efficiency: float = 0.9912
+    """Final drive and differential efficiency ``eitaf`` (thesis: unknown; fitted with the gear
+    efficiency as the square root of their product 0.9825, docs/calibration.md)."""
     inertia_model: str = "inertias"
     """"mass_factor" (thesis eq. 3-20) or "inertias" (eq. 3-3 with the ratio-change term)."""
     transmission_inertia: float = 0.0357
