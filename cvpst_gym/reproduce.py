@@ -123,3 +123,55 @@ def format_table(rep: Reproduction, variant_name: str = "thesis") -> str:
                 cells.append(f"{c['thesis']:g} / {c['ours']:.2f} / {c['diff']:+.2f}")
         lines.append(f"| {r['label']} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
+
+
+def implied_mass_factor(pt: Powertrain, speed_kmh: float, accel: float) -> float:
+    """Mass factor k that makes the engine at the redline produce ``accel`` at ``speed_kmh``.
+
+    The CVPST held at the redline in first step-up gear: ``k M a = Pe η / V − R`` solved for k,
+    with this project's efficiency and road load (calibrated on the five-speed).
+    """
+    from cvpst_gym.physics import engine as eng
+    from cvpst_gym.physics import vehicle as veh
+
+    v = speed_kmh / 3.6
+    w = pt.engine.max_speed
+    rtf = w * pt.vehicle.wheel_radius / v
+    rc = float(pt.variator_ratio_for_total(rtf, 0))
+    eta = float(pt.transmission_efficiency(rc, 0))
+    power = float(eng.wot_torque(w, pt.engine)) * w
+    load = float(veh.road_load(v, pt.vehicle))
+    return (power * eta / v - load) / (pt.vehicle.mass * accel)
+
+
+def required_wheel_power(pt: Powertrain, speed_kmh: float, accel: float, k: float = 1.04) -> float:
+    """Wheel power (W) needed for ``accel`` at ``speed_kmh`` with mass factor ``k`` and this road load.
+
+    ``k = 1.04`` counts only the wheel-side inertia (Gillespie's 0.04): the least any model with the
+    engine held at constant speed can have.
+    """
+    from cvpst_gym.physics import vehicle as veh
+
+    v = speed_kmh / 3.6
+    return (k * pt.vehicle.mass * accel + float(veh.road_load(v, pt.vehicle))) * v
+
+
+def consistency_checks(pt: Powertrain | None = None) -> dict:
+    """The numbers behind docs/thesis-differences.md, computed from appendix B and our car."""
+    from cvpst_gym.physics import engine as eng
+    from cvpst_gym.thesis_data import APPENDIX_B_CVPST_TLA as B
+
+    pt = pt or thesis_car()
+    s2, at100 = B["stage_ii_start"], B["at_100_kmh"]
+    w = pt.engine.max_speed
+    rtf_ii = w * pt.vehicle.wheel_radius / (s2["speed_kmh"] / 3.6)
+    p_max = float(eng.wot_torque(w, pt.engine)) * w
+    p_need = required_wheel_power(pt, at100["speed_kmh"], at100["accel_m_s2"])
+    return {
+        "stage_ii_implied_mass_factor": implied_mass_factor(pt, s2["speed_kmh"], s2["accel_m_s2"]),
+        "stage_ii_gillespie_mass_factor": 1.04 + 0.0025 * rtf_ii**2,
+        "stage_ii_wheel_side_only_mass_factor": 1.04,
+        "engine_power_at_redline_kw": p_max / 1e3,
+        "wheel_power_needed_at_100_kmh_kw": p_need / 1e3,
+        "efficiency_needed_at_100_kmh": p_need / p_max,
+    }

@@ -29,8 +29,10 @@ TABLE_6_4_LABELS: dict[str, str] = {
 }
 
 APPENDIX_B_CVPST_TLA = {
-    # Appendix B.1, CVPST torque-limited run, first 2.0 s every 0.1 s (km/h): stage I ends
-    # between 1.5 and 1.6 s, where the printed acceleration jumps from 5.67 to 7.92 m/s².
+    # Appendix B.1, CVPST torque-limited run, every 0.1 s for the first 2.0 s (km/h). The printed
+    # acceleration jumps from 5.67 m/s² (t = 1.4 s, 22.02 km/h) to 7.92 m/s² (t = 1.5 s,
+    # 24.08 km/h) as stage II begins; at t = 7.9 s the car is at 100.08 km/h with 2.00 m/s²; it
+    # ends at 120.08 km/h at 10.9 s.
     "time_s": tuple(round(0.1 * i, 1) for i in range(21)),
     "speed_kmh": (
         0.0,
@@ -55,7 +57,31 @@ APPENDIX_B_CVPST_TLA = {
         33.68,
         35.68,
     ),
-    "stage_ii_jump_m_s2": (5.67, 7.92),
-    "end": (10.9, 120.08),
+    "accel_m_s2": (
+        3.3,
+        3.43,
+        3.57,
+        3.71,
+        3.85,
+        4.01,
+        4.16,
+        4.33,
+        4.5,
+        4.68,
+        4.86,
+        5.05,
+        5.25,
+        5.45,
+        5.67,
+        7.92,
+        7.73,
+        7.23,
+        6.68,
+        6.24,
+        5.9,
+    ),
+    "stage_ii_start": {"time_s": 1.5, "speed_kmh": 24.08, "accel_m_s2": 7.92, "accel_before": 5.67},
+    "at_100_kmh": {"time_s": 7.9, "speed_kmh": 100.08, "accel_m_s2": 2.00},
+    "end": {"time_s": 10.9, "speed_kmh": 120.08},
 }
 """Appendix B.1 excerpt: the CVPST torque-limited run as printed by the thesis's program."""

@@ -11,7 +11,7 @@ import argparse
 import importlib
 import sys
 
-SUBCOMMANDS = ("design", "simulate", "reproduce", "fuel_map", "evaluate", "train")
+SUBCOMMANDS = ("design", "simulate", "reproduce", "calibrate", "fuel_map", "evaluate", "train")
 
 
 def build_parser() -> argparse.ArgumentParser:
