@@ -1,0 +1,115 @@
+"""The env is the simulator's physics: step-size parity, energy balance and constraint behaviour."""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import cvpst_gym  # noqa: F401
+from cvpst_gym.envs.baselines import EngineSpeedTracker
+from cvpst_gym.simulator import Trajectory
+
+
+def _run(actions=None, policy=None, **kw):
+    """Roll an Accel episode; return (0–100 km/h time, actions used, last info, all infos)."""
+    env = gym.make("cvpst_gym/Accel-v0", time_limit_s=30.0, **kw).unwrapped
+    obs, info = env.reset(seed=0)
+    infos, used = [info], []
+    for k in range(300):
+        a = policy.predict(obs)[0] if actions is None else actions[min(k, len(actions) - 1)]
+        used.append(a)
+        obs, r, term, trunc, info = env.step(a)
+        infos.append(info)
+        if term or trunc:
+            break
+    traj = SimpleNamespace(
+        time=np.array([i["time_s"] for i in infos]),
+        speed=np.array([i["speed_kmh"] / 3.6 for i in infos]),
+        acceleration=np.array([i["acceleration"] for i in infos]),
+    )
+    return Trajectory.time_to_speed(traj, 100 / 3.6), used, info, infos
+
+
+@pytest.mark.parametrize("rpm, throttle", [(3450.0, 1.0), (2600.0, 0.8)])
+def test_0_100_time_within_half_percent_of_fine_step(rpm, throttle):
+    """Same action sequence, default 0.1 s step (4 RK4 sub-steps) vs 200 sub-steps (0.5 ms)."""
+    params = gym.make("cvpst_gym/Accel-v0").unwrapped.params
+    t_env, actions, _, _ = _run(policy=EngineSpeedTracker(params, rpm, throttle))
+    t_fine, *_ = _run(actions=actions, n_substeps=200)
+    assert t_env is not None and t_fine is not None
+    assert abs(t_env - t_fine) / t_fine < 0.005
+
+
+def _energy_errors(infos):
+    last = infos[-1]
+    gained = last["kinetic_energy_j"] - last["kinetic_energy0_j"]
+    spent = last["engine_work_j"] - last["road_work_j"] - last["transmission_loss_j"] - last["clutch_loss_j"]
+    return gained, spent
+
+
+def test_energy_balance_over_an_episode_with_throttle_and_ratio_actions():
+    """Engine work = ΔKE + drag + rolling + grade + transmission and clutch losses, within 1 %."""
+    rng = np.random.default_rng(3)
+    n = 250
+    actions = np.stack([np.clip(rng.normal(-0.05, 0.4, n), -1, 1), rng.uniform(0.0, 1.0, n)], axis=1)
+    _, _, last, infos = _run(actions=actions, grade_percent=3.0, payload_kg=150.0)
+    gained, spent = _energy_errors(infos)
+    assert last["road_work_j"] > 0.1 * last["engine_work_j"]  # the road load is a real share
+    assert last["transmission_loss_j"] > 0 and last["clutch_loss_j"] > 0
+    assert abs(gained - spent) <= 0.01 * last["engine_work_j"]
+
+
+def test_energy_balance_full_throttle_tracking():
+    params = gym.make("cvpst_gym/Accel-v0").unwrapped.params
+    *_, last, infos = _run(policy=EngineSpeedTracker(params))
+    gained, spent = _energy_errors(infos)
+    assert abs(gained - spent) <= 0.01 * last["engine_work_j"]
+
+
+def test_belt_slip_terminates_after_sustained_overload():
+    env = gym.make("cvpst_gym/Accel-v0", powertrain={"cvpst": {"belt_torque_capacity": 90.0}}).unwrapped
+    obs, info = env.reset(seed=0)
+    pol = EngineSpeedTracker(env.params)
+    slip_steps = 0
+    for _ in range(300):
+        obs, r, term, trunc, info = env.step(pol.predict(obs)[0])
+        slip_steps = slip_steps + 1 if info["belt_slip"] else 0
+        if term or trunc:
+            break
+    assert term and not trunc and info["speed_kmh"] < 100.0
+    assert slip_steps == 5  # 0.5 s at 0.1 s steps
+    assert info["constraint_belt"] == 1.0 and info["reward_slip"] == -1.0
+
+
+def test_overspeed_degree_and_fuel_cut():
+    """Holding the largest ratio at full throttle drives the engine past the redline: fuel cut."""
+    env = gym.make("cvpst_gym/Accel-v0").unwrapped
+    env.reset(seed=0)
+    seen = []
+    for _ in range(40):
+        *_, info = env.step(np.array([1.0, 1.0]))
+        seen.append((info["engine_speed_rpm"], info["constraint_overspeed"], info["fuel_rate_gs"]))
+    rpm, deg, fuel = map(np.array, zip(*seen, strict=True))
+    assert rpm.max() > 3500.0
+    over = rpm > 3500.0 * 1.02 + 1e-6  # past the rev limiter
+    assert over.any() and np.all(deg[over] > 0) and np.all(fuel[over] == 0.0)
+    assert np.all(deg[rpm <= 3500.0] == 0.0)
+    assert info["constraint_stop"] == 1.0  # and the ratio command is wasted against rc_max
+
+
+def test_step_up_shift_keeps_total_ratio():
+    env = gym.make("cvpst_gym/Accel-v0").unwrapped
+    obs, info = env.reset(seed=0)
+    pol = EngineSpeedTracker(env.params)
+    prev = info
+    for _ in range(300):
+        obs, r, term, trunc, info = env.step(pol.predict(obs)[0])
+        if info["step_up_gear"] != prev["step_up_gear"]:
+            break
+        prev = info
+    assert info["step_up_gear"] == 1 and prev["step_up_gear"] == 0
+    assert info["variator_ratio"] > 1.0  # reset upward by the shift (eq. 5-13)
+    assert abs(info["engine_speed_rpm"] - 3450.0) < 60.0  # engine speed carried through
