@@ -75,7 +75,7 @@ class Powertrain:
     def gear_ratio(self, gear):
         """Ratio of the discrete gear (step-up ratio rst for the CVPST; gear ratio otherwise)."""
         if self.transmission == "cvpst":
-            return np.asarray(self.cvpst.step_up_ratios)[gear]
+            return ops.take(self.cvpst.step_up_ratios, gear)
         return gb.gear_ratio(gear, self.gearbox)
 
     def transmission_ratio(self, rc, gear):
@@ -210,14 +210,14 @@ def evaluate(
             slipping = input_speed < w_launch
         else:
             locked = clutch_locked
-            if isinstance(locked, np.ndarray) and locked.shape == () or ops.is_scalar(speed):
+            if not isinstance(locked, bool) and (np.ndim(locked) == 0 or ops.is_scalar(speed)):
                 locked = bool(np.all(locked))
             slipping = ops.logical_not(locked)
         engine_speed = ops.where(slipping, w_launch, input_speed)
         engine_torque = eng.engine_torque(engine_speed, throttle, pt.engine)
         engine_torque = ops.where(slipping, ops.maximum(engine_torque, 0.0), engine_torque)
     if disengaged is not None:
-        if ops.is_scalar(speed):
+        if ops.is_scalar(speed) and not isinstance(disengaged, bool):
             disengaged = bool(np.all(disengaged))
         slipping = ops.logical_or(slipping, disengaged)
         engine_speed = ops.where(disengaged, ops.maximum(engine_speed, pt.engine.idle_speed), engine_speed)

@@ -18,7 +18,7 @@ _BOOLS = (bool, np.bool_)
 
 def is_scalar(x) -> bool:
     """True for a Python/NumPy float or int (not a 0-d or larger array)."""
-    return isinstance(x, _SCALARS) and not isinstance(x, np.ndarray)
+    return isinstance(x, _SCALARS)
 
 
 def where(cond, a, b):
