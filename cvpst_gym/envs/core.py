@@ -38,10 +38,11 @@ DEFAULT_DT = 0.1
 """Environment step, s (issue 4)."""
 DEFAULT_SUBSTEPS = 4
 """RK4 sub-steps per 0.1 s step, chosen by measurement (``tests/test_env_physics.py``): for the same
-full-throttle action sequence (:class:`~cvpst_gym.envs.baselines.EngineSpeedTracker` at 3450 rpm)
-the 0–100 km/h time differs from a 200-sub-step run by 0.29 % (1 sub-step), 0.51 % (2) and 0.09 %
-(4). The error is first order: the launch clutch locks at a sub-step boundary, not at the instant
-the input shaft reaches idle speed (:func:`cvpst_gym.integrate.advance` does not locate it)."""
+action sequence (:class:`~cvpst_gym.envs.baselines.EngineSpeedTracker`), the 0–100 km/h time differs
+from a 200-sub-step run by 0.75 / 0.51 / 0.09 % with 1 / 2 / 4 sub-steps (3450 rpm, full throttle) and
+1.27 / 0.56 / 0.18 % (2600 rpm, 80 % throttle). The error is first order: the launch clutch locks at
+a sub-step boundary, not at the instant the input shaft reaches idle speed
+(:func:`cvpst_gym.integrate.advance` does not locate it)."""
 
 OPTION_KEYS = ("initial_speed_kmh", "target_speed_kmh", "grade_percent", "payload_kg", "wind_kmh")
 """Keys accepted in ``reset(options=...)`` and in ``randomize=`` (in this order of drawing)."""
