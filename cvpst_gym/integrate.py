@@ -218,6 +218,59 @@ def step_up_shift(pt: Powertrain, state: DriveState, mask: np.ndarray, new_gear:
     state.since_shift = np.where(mask, 0.0, state.since_shift)
 
 
+def _road_subset(road: Road | None, idx: np.ndarray) -> Road | None:
+    """The road conditions of the cars ``idx`` (array fields indexed, scalars kept)."""
+    if road is None:
+        return None
+
+    def pick(x):
+        return x[idx] if isinstance(x, np.ndarray) and x.ndim > 0 else x
+
+    return Road(pick(road.grade_percent), pick(road.wind), pick(road.mass))
+
+
+def _input_speed(pt: Powertrain, y: np.ndarray, gear: np.ndarray) -> np.ndarray:
+    rtf = pt.transmission_ratio(y[VARIATOR_RATIO], gear) * pt.vehicle.final_drive_ratio
+    return rtf * np.maximum(y[SPEED], 0.0) / pt.vehicle.wheel_radius
+
+
+def _locate_lockup(pt, y, gear, t, h, law, road, tol=1e-10):
+    """Per car, the time in (0, h] at which the input shaft reaches the clutch speed (Illinois).
+
+    All cars are slipping at the start (g < 0) and locked-up by ``h`` (g ≥ 0); returns the root
+    from the g ≥ 0 side and the state there, integrated with the slipping dynamics.
+    """
+    w_l = pt.clutch_speed
+    slipping = np.zeros(y.shape[1], dtype=bool)
+    a = np.zeros(y.shape[1])
+    b = np.array(h, dtype=float)
+    ga = _input_speed(pt, y, gear) - w_l
+    yb = rk4(pt, y, gear, t, b, law, road, slipping)
+    gb = _input_speed(pt, yb, gear) - w_l
+    side = np.zeros(y.shape[1], dtype=np.int8)
+    for _ in range(40):
+        with np.errstate(divide="ignore", invalid="ignore"):
+            c = b - gb * (b - a) / (gb - ga)
+        c = np.where(np.isfinite(c) & (c > a) & (c < b), c, 0.5 * (a + b))
+        yc = rk4(pt, y, gear, t, c, law, road, slipping)
+        gc = _input_speed(pt, yc, gear) - w_l
+        pos = gc >= 0
+        ga = np.where(pos & (side == 1), 0.5 * ga, ga)
+        gb = np.where(~pos & (side == -1), 0.5 * gb, gb)
+        b, gb, yb = np.where(pos, c, b), np.where(pos, gc, gb), np.where(pos, yc, yb)
+        a, ga = np.where(pos, a, c), np.where(pos, ga, gc)
+        side = np.where(pos, 1, -1).astype(np.int8)
+        if np.all(b - a < tol):
+            break
+    return b, yb
+
+
+def _subset_law(rate: np.ndarray, throttle: np.ndarray, idx: np.ndarray) -> ControlLaw:
+    r = rate[idx] if rate.ndim else rate
+    u = throttle[idx] if throttle.ndim else throttle
+    return _constant(r, u)
+
+
 def advance(
     pt: Powertrain,
     state: DriveState,
@@ -230,12 +283,17 @@ def advance(
 ) -> DriveState:
     """Advance every car by ``dt`` under constant (zero-order-hold) ratio rate and throttle.
 
-    The variator ratio moves at ``rc_rate`` until it meets a stop; that instant is computed in
-    closed form and the sub-step is split there. At ``rc_min`` with the ratio still falling, the
-    CVPST's step-up gearbox shifts up (first → second) and the ratio is reset so that the total
-    ratio is unchanged; at ``rc_max`` with the ratio rising, it shifts down, provided ``min_dwell``
-    seconds have passed since the last shift (hysteresis against hunting). Otherwise the ratio
-    stays at its stop.
+    Inside each RK4 sub-step two kinds of event are located, so that no step straddles a
+    discontinuity:
+
+    * the variator meeting a stop: ``rc`` moves linearly under a constant rate, so the instant is
+      computed in closed form. At ``rc_min`` with the ratio still falling, the CVPST's step-up
+      gearbox shifts up (first → second) and the ratio is reset so that the total ratio is
+      unchanged (eq. 5-13); at ``rc_max`` with the ratio rising it shifts down, provided
+      ``min_dwell`` seconds have passed since the last shift (hysteresis against hunting).
+      Otherwise the ratio stays at its stop;
+    * the launch clutch locking up: the instant the input shaft reaches the clutch speed is found
+      by Illinois iteration on the RK4 step length, only for the cars that lock up in that step.
 
     Args:
         pt: Powertrain.
@@ -250,45 +308,63 @@ def advance(
     rc_rate = np.asarray(rc_rate, dtype=float)
     throttle = np.asarray(throttle, dtype=float)
     h = dt / n_substeps
+    n = state.gear.shape[0]
     cvpst = pt.transmission == "cvpst"
+    clutch = pt.launch == "clutch"
     c = pt.cvpst
     top = pt.n_gears - 1
     for _ in range(n_substeps):
-        if not cvpst:
-            law = _constant(0.0, throttle)
-            state.y = rk4(pt, state.y, state.gear, state.time, h, law, road, state.clutch_locked)
-            state.update_clutch(pt)
-            state.time = state.time + h
-            state.since_shift = state.since_shift + h
-            continue
-        remaining = np.full(state.gear.shape, h)
-        for _pass in range(3):  # at most: run to a stop, shift, run on
-            rc = state.y[VARIATOR_RATIO]
-            at_min = (rc <= c.rc_min + 1e-12) & (rc_rate < 0)
-            at_max = (rc >= c.rc_max - 1e-12) & (rc_rate > 0)
-            rate = np.where(at_min | at_max, 0.0, rc_rate)
-            with np.errstate(divide="ignore", invalid="ignore"):
-                t_stop = np.where(
-                    rate < 0, (c.rc_min - rc) / rate, np.where(rate > 0, (c.rc_max - rc) / rate, np.inf)
-                )
+        remaining = np.full(n, h)
+        for _pass in range(6):  # run to a stop or lock-up, shift, run on
+            if cvpst:
+                rc = state.y[VARIATOR_RATIO]
+                at_min = (rc <= c.rc_min + 1e-12) & (rc_rate < 0)
+                at_max = (rc >= c.rc_max - 1e-12) & (rc_rate > 0)
+                rate = np.where(at_min | at_max, 0.0, rc_rate)
+                with np.errstate(divide="ignore", invalid="ignore"):
+                    t_stop = np.where(
+                        rate < 0, (c.rc_min - rc) / rate, np.where(rate > 0, (c.rc_max - rc) / rate, np.inf)
+                    )
+            else:
+                rate = np.zeros(n)
+                t_stop = np.full(n, np.inf)
             run = np.minimum(remaining, np.maximum(t_stop, 0.0))
+            stop_hit = t_stop < remaining
             if np.any(run > 0):
-                law = _constant(rate, throttle)
-                state.y = rk4(pt, state.y, state.gear, state.time, run, law, road, state.clutch_locked)
-                hit = run < remaining
-                state.y[VARIATOR_RATIO] = np.where(
-                    hit, np.where(rate < 0, c.rc_min, c.rc_max), state.y[VARIATOR_RATIO]
-                )
+                y_new = rk4(pt, state.y, state.gear, state.time, run, _constant(rate, throttle), road,
+                            state.clutch_locked)  # fmt: skip
+                if clutch:
+                    w_l = pt.clutch_speed
+                    locks = ~state.clutch_locked & (run > 0) & (_input_speed(pt, y_new, state.gear) >= w_l)
+                    if np.any(locks):
+                        idx = np.nonzero(locks)[0]
+                        t_lock, y_lock = _locate_lockup(
+                            pt, state.y[:, idx], state.gear[idx], state.time[idx], run[idx],
+                            _subset_law(rate, throttle, idx), _road_subset(road, idx),
+                        )  # fmt: skip
+                        y_new[:, idx] = y_lock
+                        run[idx] = t_lock
+                        stop_hit[idx] = False
+                        state.clutch_locked[idx] = True
+                state.y = y_new
+                if cvpst:
+                    state.y[VARIATOR_RATIO] = np.where(
+                        stop_hit, np.where(rate < 0, c.rc_min, c.rc_max), state.y[VARIATOR_RATIO]
+                    )
                 state.time = state.time + run
                 state.since_shift = state.since_shift + run
                 remaining = remaining - run
-            rc = state.y[VARIATOR_RATIO]
-            dwell_ok = state.since_shift >= min_dwell
-            up = (rc <= c.rc_min + 1e-12) & (rc_rate < 0) & (state.gear < top) & dwell_ok
-            down = (rc >= c.rc_max - 1e-12) & (rc_rate > 0) & (state.gear > 0) & dwell_ok
-            step_up_shift(pt, state, up, state.gear + 1)
-            step_up_shift(pt, state, down, state.gear - 1)
-            if not np.any(remaining > 0):
+            if cvpst:
+                rc = state.y[VARIATOR_RATIO]
+                dwell_ok = state.since_shift >= min_dwell
+                up = (rc <= c.rc_min + 1e-12) & (rc_rate < 0) & (state.gear < top) & dwell_ok
+                down = (rc >= c.rc_max - 1e-12) & (rc_rate > 0) & (state.gear > 0) & dwell_ok
+                step_up_shift(pt, state, up, state.gear + 1)
+                step_up_shift(pt, state, down, state.gear - 1)
+            if clutch:  # the clutch opens where the wheels pulled the input shaft below its speed
+                state.clutch_locked = state.clutch_locked & (
+                    _input_speed(pt, state.y, state.gear) >= pt.clutch_speed * (1 - 1e-9)
+                )
+            if not np.any(remaining > 1e-15):
                 break
-        state.update_clutch(pt)
     return state

@@ -67,8 +67,13 @@ def test_component_file_sets_every_field(name, loader, cls):
     assert written == {f.name for f in dataclasses.fields(cls)}
 
 
+PHYSICS_CONFIGS = ("vehicle.yml", "engine.yml", "cvpst.yml", "cvpst_table63.yml", "five_speed.yml",
+                   "thesis_vehicle.yml")  # fmt: skip
+
+
 def test_every_value_line_has_a_source_comment():
-    for path in sorted(CONFIGS.glob("*.yml")):
+    """Every physical value says where it comes from (training configs such as ppo.yml are not physics)."""
+    for path in (CONFIGS / name for name in PHYSICS_CONFIGS):
         for line in path.read_text(encoding="utf-8").splitlines():
             if line.strip() and not line.lstrip().startswith("#") and ":" in line:
                 assert "#" in line, f"{path.name}: no source comment on {line!r}"

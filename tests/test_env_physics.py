@@ -35,7 +35,7 @@ def _run(actions=None, policy=None, **kw):
 
 @pytest.mark.parametrize("rpm, throttle", [(3450.0, 1.0), (2600.0, 0.8)])
 def test_0_100_time_within_half_percent_of_fine_step(rpm, throttle):
-    """Same action sequence, default 0.1 s step (4 RK4 sub-steps) vs 200 sub-steps (0.5 ms)."""
+    """Same action sequence, default 0.1 s step (1 RK4 sub-step) vs 200 sub-steps (0.5 ms)."""
     params = gym.make("cvpst_gym/Accel-v0").unwrapped.params
     t_env, actions, _, _ = _run(policy=EngineSpeedTracker(params, rpm, throttle))
     t_fine, *_ = _run(actions=actions, n_substeps=200)

@@ -113,7 +113,7 @@ class CVPSTAccelEnv(gym.Env[np.ndarray, np.ndarray]):
     | `reward`            | preset   | weight overrides (`progress`, `time`, `fuel`, ...)          |
     | `constraints`       | {}       | `overspeed_margin`, `belt_onset`, `belt_slip_time`          |
     | `randomize`         | {}       | option key → [low, high]                                    |
-    | `dt`, `n_substeps`  | 0.1, 4   | step (s) and RK4 sub-steps                                  |
+    | `dt`, `n_substeps`  | 0.1, 1   | step (s) and RK4 sub-steps                                  |
     | `rc_rate_max`       | 4.0      | ratio rate at full action, 1/s                              |
     | `render_mode`       | None     | "rgb_array": a dashboard image                              |
 

@@ -36,13 +36,13 @@ from cvpst_gym.units import KMH_PER_MS, RAD_S_PER_RPM
 
 DEFAULT_DT = 0.1
 """Environment step, s (issue 4)."""
-DEFAULT_SUBSTEPS = 4
+DEFAULT_SUBSTEPS = 1
 """RK4 sub-steps per 0.1 s step, chosen by measurement (``tests/test_env_physics.py``): for the same
-action sequence (:class:`~cvpst_gym.envs.baselines.EngineSpeedTracker`), the 0–100 km/h time differs
-from a 200-sub-step run by 0.75 / 0.51 / 0.09 % with 1 / 2 / 4 sub-steps (3450 rpm, full throttle) and
-1.27 / 0.56 / 0.18 % (2600 rpm, 80 % throttle). The error is first order: the launch clutch locks at
-a sub-step boundary, not at the instant the input shaft reaches idle speed
-(:func:`cvpst_gym.integrate.advance` does not locate it)."""
+action sequence (:class:`~cvpst_gym.envs.baselines.EngineSpeedTracker`), the 0–100 km/h time with
+one sub-step differs from a 400-sub-step run by 1e-7 (3450 rpm, full throttle: 8.231460 vs
+8.231459 s; 2600 rpm, 80 % throttle: 15.763953 vs 15.763954 s). One is enough because
+:func:`cvpst_gym.integrate.advance` locates the events inside a step (ratio stops in closed form,
+clutch lock-up by iteration); before it located the lock-up, 4 sub-steps were needed for 0.09 %."""
 
 OPTION_KEYS = ("initial_speed_kmh", "target_speed_kmh", "grade_percent", "payload_kg", "wind_kmh")
 """Keys accepted in ``reset(options=...)`` and in ``randomize=`` (in this order of drawing)."""
