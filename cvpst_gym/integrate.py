@@ -234,7 +234,7 @@ def _input_speed(pt: Powertrain, y: np.ndarray, gear: np.ndarray) -> np.ndarray:
     return rtf * np.maximum(y[SPEED], 0.0) / pt.vehicle.wheel_radius
 
 
-def _locate_lockup(pt, y, gear, t, h, law, road, tol=1e-10):
+def _locate_lockup(pt, y, gear, t, h, law, road, tol=1e-8, max_iter=12):
     """Per car, the time in (0, h] at which the input shaft reaches the clutch speed (Illinois).
 
     All cars are slipping at the start (g < 0) and locked-up by ``h`` (g ≥ 0); returns the root
@@ -248,7 +248,7 @@ def _locate_lockup(pt, y, gear, t, h, law, road, tol=1e-10):
     yb = rk4(pt, y, gear, t, b, law, road, slipping)
     gb = _input_speed(pt, yb, gear) - w_l
     side = np.zeros(y.shape[1], dtype=np.int8)
-    for _ in range(40):
+    for _ in range(max_iter):
         with np.errstate(divide="ignore", invalid="ignore"):
             c = b - gb * (b - a) / (gb - ga)
         c = np.where(np.isfinite(c) & (c > a) & (c < b), c, 0.5 * (a + b))
@@ -305,66 +305,105 @@ def advance(
         road: Per-car road conditions.
         min_dwell: Least time between two step-up shifts, s.
     """
-    rc_rate = np.asarray(rc_rate, dtype=float)
-    throttle = np.asarray(throttle, dtype=float)
+    n = state.gear.shape[0]
+    rc_rate = np.broadcast_to(np.asarray(rc_rate, dtype=float), (n,))
+    throttle = np.broadcast_to(np.asarray(throttle, dtype=float), (n,))
     h = dt / n_substeps
+    everyone = np.arange(n)
+    for _ in range(n_substeps):
+        remaining = np.full(n, h)
+        idx = everyone
+        for _pass in range(6):  # run to a stop or lock-up, shift, run on: only the cars with time left
+            if idx.size == 0:
+                break
+            full = idx.size == n
+            sub = state if full else _take_state(state, idx)
+            sub_road = road if full else _road_subset(road, idx)
+            rem = remaining[idx]
+            _pass_once(pt, sub, rc_rate[idx], throttle[idx], rem, sub_road, min_dwell)
+            if not full:
+                _put_state(state, idx, sub)
+            remaining[idx] = rem
+            idx = idx[rem > 1e-15]
+    return state
+
+
+def _take_state(state: DriveState, idx: np.ndarray) -> DriveState:
+    return DriveState(
+        state.y[:, idx], state.gear[idx], state.time[idx], state.since_shift[idx], state.clutch_locked[idx]
+    )
+
+
+def _put_state(state: DriveState, idx: np.ndarray, sub: DriveState) -> None:
+    state.y[:, idx] = sub.y
+    state.gear[idx] = sub.gear
+    state.time[idx] = sub.time
+    state.since_shift[idx] = sub.since_shift
+    state.clutch_locked[idx] = sub.clutch_locked
+
+
+def _pass_once(
+    pt: Powertrain,
+    state: DriveState,
+    rc_rate: np.ndarray,
+    throttle: np.ndarray,
+    remaining: np.ndarray,
+    road: Road | None,
+    min_dwell: float,
+) -> None:
+    """Integrate every car of ``state`` up to its next event or the end of ``remaining``; apply the
+    event (stop, step-up shift, clutch lock-up). ``remaining`` is reduced in place."""
     n = state.gear.shape[0]
     cvpst = pt.transmission == "cvpst"
     clutch = pt.launch == "clutch"
     c = pt.cvpst
     top = pt.n_gears - 1
-    for _ in range(n_substeps):
-        remaining = np.full(n, h)
-        for _pass in range(6):  # run to a stop or lock-up, shift, run on
-            if cvpst:
-                rc = state.y[VARIATOR_RATIO]
-                at_min = (rc <= c.rc_min + 1e-12) & (rc_rate < 0)
-                at_max = (rc >= c.rc_max - 1e-12) & (rc_rate > 0)
-                rate = np.where(at_min | at_max, 0.0, rc_rate)
-                with np.errstate(divide="ignore", invalid="ignore"):
-                    t_stop = np.where(
-                        rate < 0, (c.rc_min - rc) / rate, np.where(rate > 0, (c.rc_max - rc) / rate, np.inf)
-                    )
-            else:
-                rate = np.zeros(n)
-                t_stop = np.full(n, np.inf)
-            run = np.minimum(remaining, np.maximum(t_stop, 0.0))
-            stop_hit = t_stop < remaining
-            if np.any(run > 0):
-                y_new = rk4(pt, state.y, state.gear, state.time, run, _constant(rate, throttle), road,
-                            state.clutch_locked)  # fmt: skip
-                if clutch:
-                    w_l = pt.clutch_speed
-                    locks = ~state.clutch_locked & (run > 0) & (_input_speed(pt, y_new, state.gear) >= w_l)
-                    if np.any(locks):
-                        idx = np.nonzero(locks)[0]
-                        t_lock, y_lock = _locate_lockup(
-                            pt, state.y[:, idx], state.gear[idx], state.time[idx], run[idx],
-                            _subset_law(rate, throttle, idx), _road_subset(road, idx),
-                        )  # fmt: skip
-                        y_new[:, idx] = y_lock
-                        run[idx] = t_lock
-                        stop_hit[idx] = False
-                        state.clutch_locked[idx] = True
-                state.y = y_new
-                if cvpst:
-                    state.y[VARIATOR_RATIO] = np.where(
-                        stop_hit, np.where(rate < 0, c.rc_min, c.rc_max), state.y[VARIATOR_RATIO]
-                    )
-                state.time = state.time + run
-                state.since_shift = state.since_shift + run
-                remaining = remaining - run
-            if cvpst:
-                rc = state.y[VARIATOR_RATIO]
-                dwell_ok = state.since_shift >= min_dwell
-                up = (rc <= c.rc_min + 1e-12) & (rc_rate < 0) & (state.gear < top) & dwell_ok
-                down = (rc >= c.rc_max - 1e-12) & (rc_rate > 0) & (state.gear > 0) & dwell_ok
-                step_up_shift(pt, state, up, state.gear + 1)
-                step_up_shift(pt, state, down, state.gear - 1)
-            if clutch:  # the clutch opens where the wheels pulled the input shaft below its speed
-                state.clutch_locked = state.clutch_locked & (
-                    _input_speed(pt, state.y, state.gear) >= pt.clutch_speed * (1 - 1e-9)
-                )
-            if not np.any(remaining > 1e-15):
-                break
-    return state
+    if cvpst:
+        rc = state.y[VARIATOR_RATIO]
+        at_min = (rc <= c.rc_min + 1e-12) & (rc_rate < 0)
+        at_max = (rc >= c.rc_max - 1e-12) & (rc_rate > 0)
+        rate = np.where(at_min | at_max, 0.0, rc_rate)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t_stop = np.where(
+                rate < 0, (c.rc_min - rc) / rate, np.where(rate > 0, (c.rc_max - rc) / rate, np.inf)
+            )
+    else:
+        rate = np.zeros(n)
+        t_stop = np.full(n, np.inf)
+    run = np.minimum(remaining, np.maximum(t_stop, 0.0))
+    stop_hit = t_stop < remaining
+    if np.any(run > 0):
+        y_new = rk4(
+            pt, state.y, state.gear, state.time, run, _constant(rate, throttle), road, state.clutch_locked
+        )
+        if clutch:
+            w_l = pt.clutch_speed
+            locks = ~state.clutch_locked & (run > 0) & (_input_speed(pt, y_new, state.gear) >= w_l)
+            if np.any(locks):
+                idx = np.nonzero(locks)[0]
+                t_lock, y_lock = _locate_lockup(
+                    pt, state.y[:, idx], state.gear[idx], state.time[idx], run[idx],
+                    _subset_law(rate, throttle, idx), _road_subset(road, idx),
+                )  # fmt: skip
+                y_new[:, idx] = y_lock
+                run[idx] = t_lock
+                stop_hit[idx] = False
+                state.clutch_locked[idx] = True
+        state.y = y_new
+        if cvpst:
+            state.y[VARIATOR_RATIO] = np.where(
+                stop_hit, np.where(rate < 0, c.rc_min, c.rc_max), state.y[VARIATOR_RATIO]
+            )
+        state.time = state.time + run
+        state.since_shift = state.since_shift + run
+        remaining -= run
+    if cvpst:
+        rc = state.y[VARIATOR_RATIO]
+        dwell_ok = state.since_shift >= min_dwell
+        up = (rc <= c.rc_min + 1e-12) & (rc_rate < 0) & (state.gear < top) & dwell_ok
+        down = (rc >= c.rc_max - 1e-12) & (rc_rate > 0) & (state.gear > 0) & dwell_ok
+        step_up_shift(pt, state, up, state.gear + 1)
+        step_up_shift(pt, state, down, state.gear - 1)
+    if clutch:  # the clutch opens where the wheels pulled the input shaft below its speed
+        w_in = _input_speed(pt, state.y, state.gear)
+        state.clutch_locked = state.clutch_locked & (w_in >= pt.clutch_speed * (1 - 1e-9))
