@@ -1,0 +1,343 @@
+"""Evaluate agents on the same episodes: ``cvpst evaluate`` (or ``python -m agents.evaluate``).
+
+Every agent (a baseline of :mod:`agents.baselines` or a trained PPO model) acts through SB3's
+``predict`` on the registered env's **default task**, in the native vector env with one car per
+episode: episode ``i`` is reset with seed ``seed + i``, so every agent sees the same episodes. Two
+sets are run:
+
+* ``nominal`` — the task as registered (standstill, level road, 10 km/h headwind, no payload; the
+  env is deterministic, so all nominal episodes are the same);
+* ``randomized`` — the same task with the start drawn at each reset (:data:`RANDOMIZE`: grade,
+  payload, wind and initial speed), the draws fixed by the seeds.
+
+Outputs in ``--out``: ``results.json`` (per-episode metrics and mean ± std, :mod:`agents.metrics`),
+``results.md`` (the tables), ``trajectories.png`` (speed, engine speed, variator ratio, throttle
+against time, first nominal episode of each agent) and ``operating_points.png`` (the same
+episodes on the BSFC map). ``--results-md FILE`` writes/updates this env's section of a Markdown
+file (``docs/results.md``) between markers, leaving the rest of the file alone.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from agents.metrics import SUMMARY_KEYS, EpisodeRecorder
+
+RANDOMIZE: dict[str, list[float]] = {
+    "grade_percent": [-3.0, 5.0],
+    "payload_kg": [0.0, 300.0],
+    "wind_kmh": [-20.0, 30.0],
+    "initial_speed_kmh": [8.0, 30.0],
+}
+"""Ranges of the randomised episodes (reset options of the env, drawn uniformly). Initial speeds start
+at 8 km/h: between standstill and about 6 km/h the env's ``initial_ratio`` asks for a total ratio
+above the CVPST's asymptote ``(1 + rg)/rg``, gets a negative variator ratio and starts the car in
+the top step-up gear at rc_min with the clutch slipping, from where no controller recovers (an env
+issue, reported; standstill itself is handled)."""
+
+LABELS = {
+    "time_to_target_s": ("time to target", "s", 2),
+    "success": ("success", "—", 2),
+    "fuel_g": ("fuel", "g", 2),
+    "fuel_l_per_100km": ("fuel", "L/100 km", 1),
+    "engine_efficiency": ("engine eff.", "—", 3),
+    "rms_jerk": ("RMS jerk", "m/s³", 2),
+    "violation_steps": ("violations", "steps", 1),
+    "belt_zone_steps": ("belt > 90 %", "steps", 1),
+    "stop_steps": ("stop cmds", "steps", 1),
+    "max_engine_speed_rpm": ("max engine", "rpm", 0),
+    "belt_power_share": ("belt power", "share", 3),
+}
+"""Column label, unit and decimals per metric."""
+
+
+class PPOAgent:
+    """A trained PPO model with its observation normalisation (and residual baseline, if any).
+
+    Reads ``<model>.zip`` and the ``<model>.json`` written by :func:`agents.train.export_model`
+    (observation statistics of ``VecNormalize``, residual baseline and scale).
+    """
+
+    def __init__(self, path: str | Path, params: Any) -> None:
+        """Load ``path`` (.zip) for the env described by ``params``."""
+        from stable_baselines3 import PPO
+
+        path = Path(path)
+        if not path.exists():
+            raise ValueError(f"PPO model file not found: {path}")
+        self.model = PPO.load(str(path), device="cpu")
+        meta_path = path.with_suffix(".json")
+        self.meta = json.loads(meta_path.read_text()) if meta_path.exists() else {}
+        norm = self.meta.get("obs_normalization")
+        self._norm = None
+        if norm:
+            self._norm = (
+                np.asarray(norm["obs_mean"]),
+                np.sqrt(np.asarray(norm["obs_var"]) + norm["epsilon"]),
+                norm["clip_obs"],
+            )
+        self.residual = None
+        if self.meta.get("residual"):
+            from agents.residual import Residual
+
+            self.residual = Residual(
+                self.meta["residual"], params, self.meta.get("residual_scale", (0.5, 0.5))
+            )
+        self.name = "ppo"
+
+    def normalize(self, observation: np.ndarray) -> np.ndarray:
+        """The observation as the policy saw it in training (VecNormalize statistics)."""
+        if self._norm is None:
+            return observation
+        mean, std, clip = self._norm
+        return np.clip((observation - mean) / std, -clip, clip).astype(np.float32)
+
+    def predict(
+        self,
+        observation: np.ndarray,
+        state: Any = None,
+        episode_start: np.ndarray | None = None,
+        deterministic: bool = True,
+    ) -> tuple[np.ndarray, Any]:
+        """Env actions for raw observations (SB3's signature)."""
+        obs = np.atleast_2d(np.asarray(observation, dtype=np.float32))
+        a, state = self.model.predict(self.normalize(obs), state, episode_start, deterministic)
+        if self.residual is not None:
+            a = self.residual.compose(obs, a)
+        a = np.clip(a, -1.0, 1.0).astype(np.float32)
+        return (a[0] if np.ndim(observation) == 1 else a), state
+
+
+def parse_agents(spec: str) -> list[tuple[str, str | None]]:
+    """``"redline,ool,ppo:PATH"`` → ``[("redline", None), ("ool", None), ("ppo", "PATH")]``."""
+    from agents.baselines import BASELINES
+
+    out: list[tuple[str, str | None]] = []
+    for item in (s.strip() for s in spec.split(",")):
+        if not item:
+            continue
+        if item.startswith("ppo:"):
+            out.append(("ppo", item[4:]))
+        elif item in BASELINES:
+            out.append((item, None))
+        else:
+            raise ValueError(f"agent must be one of {sorted(BASELINES)} or ppo:PATH, got {item!r}")
+    if not out:
+        raise ValueError("--agents must name at least one agent")
+    return out
+
+
+def make_agent(name: str, arg: str | None, params: Any) -> Any:
+    """The agent object for a parsed ``--agents`` entry."""
+    from agents.baselines import make_baseline
+
+    return PPOAgent(arg, params) if name == "ppo" else make_baseline(name, params)
+
+
+def run_episodes(
+    env_id: str, agent_factory: Any, episodes: int, seed: int, env_kwargs: dict[str, Any] | None = None
+) -> list[EpisodeRecorder]:
+    """Run ``episodes`` episodes (one car each, seeds ``seed + i``) and record every step's info.
+
+    ``agent_factory(params)`` builds the agent from the env's parameters.
+    """
+    import gymnasium as gym
+
+    import cvpst_gym  # noqa: F401
+
+    venv = gym.make_vec(
+        env_id, num_envs=episodes, vectorization_mode="vector_entry_point", **(env_kwargs or {})
+    )
+    params = venv.unwrapped.params
+    agent = agent_factory(params)
+    obs, info = venv.reset(seed=seed)
+    recs = [EpisodeRecorder() for _ in range(episodes)]
+    for i, r in enumerate(recs):
+        r.add({k: v[i] for k, v in info.items() if not k.startswith("_")})
+    done = np.zeros(episodes, dtype=bool)
+    limit = params.max_episode_steps + 1
+    for _ in range(limit):
+        action, _ = agent.predict(obs, deterministic=True)
+        obs, _, term, trunc, info = venv.step(action)
+        for i in np.flatnonzero(~done):
+            recs[i].add({k: v[i] for k, v in info.items() if not k.startswith("_")})
+        done |= term | trunc
+        if done.all():
+            break
+    venv.close()
+    return recs
+
+
+def aggregate(summaries: list[dict[str, float]]) -> dict[str, dict[str, float]]:
+    """Mean and standard deviation of each metric over episodes (NaNs, e.g. misses, left out)."""
+    out = {}
+    for k in SUMMARY_KEYS:
+        v = np.array([s[k] for s in summaries], dtype=float)
+        f = v[np.isfinite(v)]
+        out[k] = {
+            "mean": float(f.mean()) if f.size else float("nan"),
+            "std": float(f.std()) if f.size else float("nan"),
+            "n": int(f.size),
+        }
+    return out
+
+
+def evaluate(
+    env_id: str,
+    agents: str,
+    episodes: int = 10,
+    seed: int = 0,
+    out: str | Path | None = None,
+    random_episodes: int | None = None,
+    results_md: str | Path | None = None,
+    plots: bool = True,
+    progress: bool = True,
+) -> dict[str, Any]:
+    """Evaluate every agent of ``agents`` on the same nominal and randomised episodes (module doc)."""
+    if episodes < 1:
+        raise ValueError(f"episodes must be >= 1, got episodes={episodes}")
+    parsed = parse_agents(agents)
+    n_rand = episodes if random_episodes is None else random_episodes
+    sets = {"nominal": ({}, episodes)}
+    if n_rand > 0:
+        sets["randomized"] = ({"randomize": RANDOMIZE}, n_rand)
+    jobs = [(s, name, arg) for s in sets for name, arg in parsed]
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(total=len(jobs), desc=f"evaluate {env_id}", unit="run")
+    results: dict[str, Any] = {"env_id": env_id, "seed": seed, "randomize": RANDOMIZE, "sets": {}}
+    traces: dict[str, dict[str, np.ndarray]] = {}
+    for set_name, name, arg in jobs:
+        kwargs, n = sets[set_name]
+        label = name if arg is None else f"ppo ({Path(arg).name})"
+        recs = run_episodes(env_id, lambda p, name=name, arg=arg: make_agent(name, arg, p), n, seed, kwargs)
+        summaries = [r.summary() for r in recs]
+        entry = results["sets"].setdefault(set_name, {"episodes": n, "agents": {}})
+        entry["agents"][label] = {"summary": aggregate(summaries), "episodes": summaries}
+        if set_name == "nominal":
+            traces[label] = recs[0].trace()
+        if bar is not None:
+            bar.update(1)
+    if bar is not None:
+        bar.close()
+    md = format_markdown(results)
+    if out is not None:
+        out = Path(out)
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "results.json").write_text(json.dumps(results, indent=2, default=_json_default) + "\n")
+        (out / "results.md").write_text(md + "\n")
+        if plots:
+            from agents.plots import plot_operating_points, plot_trajectories
+
+            plot_trajectories(traces, env_id).savefig(out / "trajectories.png", dpi=110)
+            plot_operating_points(traces, env_id).savefig(out / "operating_points.png", dpi=110)
+    if results_md is not None:
+        update_markdown(Path(results_md), env_id, md)
+    results["markdown"] = md
+    return results
+
+
+def _json_default(x: Any) -> Any:
+    if isinstance(x, np.generic):
+        return x.item()
+    raise TypeError(f"not JSON-able: {type(x).__name__}")
+
+
+def _cell(stat: dict[str, float], decimals: int) -> str:
+    if not np.isfinite(stat["mean"]):
+        return "—"
+    if stat["std"] > 0.5 * 10 ** (-decimals):
+        return f"{stat['mean']:.{decimals}f} ± {stat['std']:.{decimals}f}"
+    return f"{stat['mean']:.{decimals}f}"
+
+
+def format_markdown(results: dict[str, Any]) -> str:
+    """The tables of ``results`` (one per episode set), mean ± std over episodes."""
+    lines = [f"### {results['env_id']}", ""]
+    for set_name, entry in results["sets"].items():
+        what = "registered default task" if set_name == "nominal" else (
+            "default task, start randomised: "
+            + ", ".join(f"{k} ∈ [{lo:g}, {hi:g}]" for k, (lo, hi) in results["randomize"].items())
+        )  # fmt: skip
+        lines += [
+            f"**{set_name}** — {entry['episodes']} episodes, seeds {results['seed']}…"
+            f"{results['seed'] + entry['episodes'] - 1} ({what}). Time to target over the episodes "
+            "that reached it; success is the fraction that did.",
+            "",
+        ]
+        head = "| agent | " + " | ".join(f"{LABELS[k][0]} ({LABELS[k][1]})" for k in SUMMARY_KEYS) + " |"
+        lines += [head, "|---|" + "---|" * len(SUMMARY_KEYS)]
+        for label, res in entry["agents"].items():
+            s = res["summary"]
+            cells = [_cell(s[k], LABELS[k][2]) for k in SUMMARY_KEYS]
+            lines.append(f"| {label} | " + " | ".join(cells) + " |")
+        lines.append("")
+    return "\n".join(lines).rstrip()
+
+
+def update_markdown(path: Path, env_id: str, md: str) -> None:
+    """Write ``md`` between this env's markers in ``path`` (created if missing), keeping the rest."""
+    begin, end = f"<!-- cvpst evaluate {env_id}: begin -->", f"<!-- cvpst evaluate {env_id}: end -->"
+    block = f"{begin}\n{md}\n{end}"
+    text = path.read_text() if path.exists() else "# Results\n\nGenerated by `cvpst evaluate --results-md`.\n"
+    if begin in text and end in text:
+        pre, rest = text.split(begin, 1)
+        _, post = rest.split(end, 1)
+        text = pre + block + post
+    else:
+        text = text.rstrip() + "\n\n" + block + "\n"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(text)
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """The evaluation command's arguments (``cvpst evaluate`` and ``python -m agents.evaluate``)."""
+    p.add_argument("--env", required=True, help="env id, e.g. cvpst_gym/Accel-v0")
+    p.add_argument(
+        "--agents", default="redline,thesis-bfe,ool", help="comma list of redline, thesis-bfe, ool, ppo:PATH"
+    )
+    p.add_argument("--episodes", type=int, default=10, help="nominal episodes per agent")
+    p.add_argument(
+        "--random-episodes", type=int, default=None, help="randomised episodes (default: --episodes)"
+    )
+    p.add_argument("--seed", type=int, default=0, help="episode i uses seed + i")
+    p.add_argument("--out", default=None, help="directory for results.json/.md and the PNGs")
+    p.add_argument("--results-md", default=None, help="also write/update this env's section of this file")
+    p.add_argument("--no-plots", action="store_true")
+    p.add_argument("--no-progress", action="store_true")
+
+
+def run_from_args(args: argparse.Namespace) -> int:
+    """Run :func:`evaluate` from parsed arguments and print the tables."""
+    res = evaluate(
+        args.env,
+        args.agents,
+        episodes=args.episodes,
+        seed=args.seed,
+        out=args.out,
+        random_episodes=args.random_episodes,
+        results_md=args.results_md,
+        plots=not args.no_plots,
+        progress=not args.no_progress,
+    )
+    print(res["markdown"])
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m agents.evaluate``."""
+    p = argparse.ArgumentParser(prog="python -m agents.evaluate", description=__doc__.splitlines()[0])
+    add_arguments(p)
+    return run_from_args(p.parse_args(argv))
+
+
+if __name__ == "__main__":
+    sys.exit(main())

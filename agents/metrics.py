@@ -1,0 +1,113 @@
+"""Episode metrics from the env's per-step ``info`` dicts (physical quantities only, SI or named units).
+
+An :class:`EpisodeRecorder` collects the info of the reset and of every step of one episode and
+summarises it:
+
+=====================  =====================================================================
+key                    meaning
+=====================  =====================================================================
+time_to_target_s       time at which the speed first reaches the target, interpolated linearly
+                       inside the 0.1 s step that crosses it (NaN if never reached)
+success                1 if the target was reached, else 0
+fuel_g                 fuel burnt in the episode, g
+fuel_l_per_100km       fuel volume per distance, L/100 km (gasoline 0.745 kg/L, Heywood 1988)
+engine_efficiency      engine brake work / fuel energy (lower heating value 42.5 MJ/kg)
+rms_jerk               RMS of the step-to-step change of acceleration, m/s³
+violation_steps        steps over a hard limit: the engine over the redline (overspeed degree > 0)
+                       or the belt torque over its capacity (belt slip)
+belt_zone_steps        steps with the belt torque in the monitor's warning zone (belt degree > 0:
+                       over 90 % of capacity by default), not a violation
+stop_steps             steps in which the ratio command pushed the variator into a stop
+max_engine_speed_rpm   highest engine speed
+belt_power_share       mean share of the engine power through the belt (steps under power)
+=====================  =====================================================================
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+GASOLINE_DENSITY = 745.0
+"""Gasoline density, g/L (Heywood, *Internal Combustion Engine Fundamentals*, 1988, app. D)."""
+LOWER_HEATING_VALUE = 42.5e6
+"""Gasoline lower heating value, J/kg (as :class:`cvpst_gym.physics.engine.EngineParams`)."""
+
+TRACE_KEYS = (
+    "time_s", "speed_kmh", "acceleration", "engine_speed_rpm", "engine_torque_nm", "variator_ratio",
+    "throttle", "step_up_gear", "belt_power_share", "engine_power_kw", "fuel_g", "distance_m",
+    "engine_work_j", "constraint_overspeed", "constraint_belt", "constraint_stop", "belt_slip",
+    "target_speed_kmh", "target_reached",
+)  # fmt: skip
+"""Info keys kept per step."""
+
+SUMMARY_KEYS = (
+    "time_to_target_s", "success", "fuel_g", "fuel_l_per_100km", "engine_efficiency", "rms_jerk",
+    "violation_steps", "belt_zone_steps",
+    "stop_steps", "max_engine_speed_rpm", "belt_power_share",
+)  # fmt: skip
+"""Keys of :meth:`EpisodeRecorder.summary`, in table order."""
+
+
+@dataclass
+class EpisodeRecorder:
+    """Per-step info of one episode (the reset info first, if available)."""
+
+    rows: list[dict[str, float]] = field(default_factory=list)
+
+    def add(self, info: dict[str, Any]) -> None:
+        """Append one step's info (a scalar env's dict, or one sub-env's slice)."""
+        self.rows.append({k: float(info[k]) for k in TRACE_KEYS if k in info})
+
+    def trace(self) -> dict[str, np.ndarray]:
+        """The recorded quantities as arrays, one entry per recorded step."""
+        return {k: np.array([r.get(k, np.nan) for r in self.rows]) for k in TRACE_KEYS}
+
+    def summary(self) -> dict[str, float]:
+        """The metrics of the module docstring."""
+        return summarize(self.trace())
+
+
+def time_to_target(time: np.ndarray, speed: np.ndarray, target: float) -> float:
+    """First time ``speed`` reaches ``target`` (same units), linear inside the crossing step; NaN if never."""
+    idx = np.flatnonzero(speed >= target)
+    if idx.size == 0:
+        return float("nan")
+    k = int(idx[0])
+    if k == 0:
+        return float(time[0])
+    v0, v1 = speed[k - 1], speed[k]
+    s = (target - v0) / max(v1 - v0, 1e-12)
+    return float(time[k - 1] + s * (time[k] - time[k - 1]))
+
+
+def summarize(tr: dict[str, np.ndarray]) -> dict[str, float]:
+    """Episode metrics (module docstring) from a :meth:`EpisodeRecorder.trace`."""
+    t = tr["time_s"]
+    target = float(tr["target_speed_kmh"][-1])
+    ttt = time_to_target(t, tr["speed_kmh"], target)
+    fuel = float(tr["fuel_g"][-1] - tr["fuel_g"][0])
+    dist = float(tr["distance_m"][-1] - tr["distance_m"][0])
+    work = float(tr["engine_work_j"][-1] - tr["engine_work_j"][0])
+    dt = np.diff(t)
+    jerk = np.diff(tr["acceleration"]) / np.where(dt > 0, dt, np.nan)
+    jerk = jerk[np.isfinite(jerk)]
+    violated = (tr["constraint_overspeed"] > 0) | (tr["belt_slip"] > 0)
+    powered = tr["engine_power_kw"] > 0
+    share = tr["belt_power_share"][powered]
+    share = share[np.isfinite(share)]
+    return {
+        "time_to_target_s": ttt,
+        "success": float(np.isfinite(ttt)),
+        "fuel_g": fuel,
+        "fuel_l_per_100km": fuel / GASOLINE_DENSITY / (dist / 1e5) if dist > 0 else float("nan"),
+        "engine_efficiency": work / (fuel * 1e-3 * LOWER_HEATING_VALUE) if fuel > 0 else float("nan"),
+        "rms_jerk": float(np.sqrt(np.mean(jerk**2))) if jerk.size else 0.0,
+        "violation_steps": float(np.count_nonzero(violated[1:])),
+        "belt_zone_steps": float(np.count_nonzero(tr["constraint_belt"][1:] > 0)),
+        "stop_steps": float(np.count_nonzero(tr["constraint_stop"][1:] > 0)),
+        "max_engine_speed_rpm": float(np.nanmax(tr["engine_speed_rpm"])),
+        "belt_power_share": float(share.mean()) if share.size else float("nan"),
+    }

@@ -1,0 +1,371 @@
+"""Train PPO on the native vector env: ``python -m agents.train`` or ``cvpst train``.
+
+The configuration is rl-zoo3's YAML (``configs/ppo.yml``): one section per env id, a ``default:``
+section merged under it, ``n_timesteps``, ``n_envs``, ``policy``, ``normalize``, ``env_kwargs`` and
+PPO's keyword arguments. The cars of one run step together in
+:class:`~cvpst_gym.envs.vector_env.CVPSTVectorEnv` behind :class:`~cvpst_gym.wrappers.sb3.SB3VecEnv`,
+with SB3's ``VecNormalize`` (observation and reward). During training:
+
+* ``EvalCallback`` on the registered env's *default* task (no ``env_kwargs``), deterministic,
+  saving ``best_model.zip`` (+ ``best_vecnormalize.pkl``);
+* ``CheckpointCallback`` every ``--checkpoint-freq`` steps (model + VecNormalize statistics), which
+  ``--resume`` continues from;
+* :class:`~agents.callbacks.PhysicsMetricsCallback` logging ``cvpst/*`` physics metrics;
+* tensorboard logs under ``<out>/tb``, SB3's progress bar.
+
+At the end the run directory holds ``final_model.zip``, ``best_model.zip``, their VecNormalize
+statistics, ``config.yml`` (the resolved configuration) and ``versions.json``. ``--export PATH.zip``
+copies the best model to ``PATH.zip`` with ``PATH.yml`` (resolved config) and ``PATH.json``
+(versions and the observation-normalisation statistics that :mod:`agents.evaluate` applies).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import re
+import shutil
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+PPO_KEYS = (
+    "n_steps", "batch_size", "n_epochs", "gamma", "gae_lambda", "clip_range", "clip_range_vf",
+    "normalize_advantage", "ent_coef", "vf_coef", "max_grad_norm", "use_sde", "sde_sample_freq",
+    "target_kl", "learning_rate", "policy_kwargs",
+)  # fmt: skip
+"""PPO keyword arguments a config section may set."""
+RUN_KEYS = ("n_timesteps", "n_envs", "policy", "normalize", "env_kwargs")
+"""rl-zoo3's run keys (not passed to PPO)."""
+AGENT_KEYS = ("residual", "residual_scale")
+"""Keys of the top-level ``agents:`` section (per env id; rl-zoo3 ignores it): PPO acts as a
+residual on this baseline (:mod:`agents.residual`)."""
+DEFAULT_CONFIG = Path(__file__).resolve().parent.parent / "configs" / "ppo.yml"
+
+
+def load_config(path: str | Path, env_id: str) -> dict[str, Any]:
+    """The resolved section for ``env_id``: ``default:`` updated by the env's own section."""
+    path = Path(path)
+    with path.open(encoding="utf-8") as fh:
+        raw = yaml.safe_load(fh)
+    if not isinstance(raw, dict) or env_id not in raw:
+        keys = sorted(raw) if isinstance(raw, dict) else []
+        raise ValueError(f"{path}: no section for env {env_id!r} (sections: {keys})")
+    cfg = dict(raw.get("default") or {})
+    cfg.update(raw[env_id] or {})
+    agent = (raw.get("agents") or {}).get(env_id) or {}
+    if agent and not (isinstance(agent, dict) and set(agent) <= {"residual", "residual_scale"}):
+        raise ValueError(f"{path}: agents[{env_id!r}] may only set residual, residual_scale, got {agent!r}")
+    unknown = sorted(set(cfg) - set(PPO_KEYS) - set(RUN_KEYS))
+    if unknown:
+        raise ValueError(f"{path}: unknown keys in section {env_id!r}: {unknown}")
+    cfg.setdefault("n_timesteps", 1e5)
+    cfg.setdefault("n_envs", 16)
+    cfg.setdefault("policy", "MlpPolicy")
+    cfg.setdefault("normalize", True)
+    cfg.setdefault("env_kwargs", {})
+    cfg["residual"] = agent.get("residual")
+    cfg["residual_scale"] = list(agent.get("residual_scale", [0.5, 0.5]))
+    cfg["n_timesteps"] = int(float(cfg["n_timesteps"]))
+    cfg["n_envs"] = int(cfg["n_envs"])
+    if not isinstance(cfg["env_kwargs"], dict):
+        raise ValueError(f"env_kwargs must be a mapping, got {cfg['env_kwargs']!r}")
+    return cfg
+
+
+def learning_rate(value: Any) -> Any:
+    """A float, or rl-zoo3's ``"lin_<x>"`` (linear decay from x to 0) as a schedule."""
+    if isinstance(value, str):
+        m = re.fullmatch(r"lin_([0-9.eE+-]+)", value)
+        if not m:
+            raise ValueError(f"learning_rate must be a number or 'lin_<number>', got {value!r}")
+        x = float(m.group(1))
+        return lambda progress: progress * x
+    return float(value)
+
+
+def versions() -> dict[str, str]:
+    """Versions of Python and the packages that make a run reproducible."""
+    import gymnasium
+    import numpy
+    import stable_baselines3
+    import torch
+
+    import cvpst_gym
+
+    return {
+        "python": platform.python_version(),
+        "platform": platform.platform(),
+        "numpy": numpy.__version__,
+        "gymnasium": gymnasium.__version__,
+        "stable_baselines3": stable_baselines3.__version__,
+        "torch": torch.__version__,
+        "cvpst_gym": getattr(cvpst_gym, "__version__", "0.1.0"),
+    }
+
+
+def make_vec_env(
+    env_id: str,
+    n_envs: int,
+    env_kwargs: dict[str, Any],
+    seed: int | None,
+    residual: str | None = None,
+    residual_scale: list[float] | None = None,
+) -> Any:
+    """The native vector env of ``env_id`` behind the SB3 adapter and ``VecMonitor``, seeded ``seed + i``."""
+    import gymnasium as gym
+    from stable_baselines3.common.vec_env import VecMonitor
+
+    import cvpst_gym  # noqa: F401  (registers the ids)
+    from cvpst_gym.wrappers.sb3 import SB3VecEnv
+
+    venv = gym.make_vec(env_id, num_envs=n_envs, vectorization_mode="vector_entry_point", **env_kwargs)
+    env = VecMonitor(SB3VecEnv(venv))
+    if seed is not None:
+        env.seed(seed)
+    if residual is not None:
+        from agents.residual import Residual, ResidualVecEnv
+
+        # The baseline acts on the registered task definition (its time budget, target), which
+        # env_kwargs that only reshape the reward leave unchanged.
+        params = getattr(venv, "unwrapped", venv).params
+        env = ResidualVecEnv(env, Residual(residual, params, residual_scale or (0.5, 0.5)))
+    return env
+
+
+def _normalize_kwargs(normalize: Any, gamma: float) -> dict[str, Any] | None:
+    if normalize is False or normalize is None:
+        return None
+    kw: dict[str, Any] = {"norm_obs": True, "norm_reward": True}
+    if isinstance(normalize, dict):
+        kw.update(normalize)
+    kw["gamma"] = gamma
+    return kw
+
+
+def _vecnormalize_for(checkpoint: Path) -> Path | None:
+    """The VecNormalize statistics saved with a checkpoint, best or final model, if any."""
+    name = checkpoint.name
+    m = re.fullmatch(r"(.*)_(\d+)_steps\.zip", name)
+    candidates = []
+    if m:
+        candidates.append(checkpoint.with_name(f"{m.group(1)}_vecnormalize_{m.group(2)}_steps.pkl"))
+    stem = checkpoint.stem.replace("_model", "")
+    candidates += [checkpoint.with_name(f"{stem}_vecnormalize.pkl"), checkpoint.with_name("vecnormalize.pkl")]
+    return next((c for c in candidates if c.exists()), None)
+
+
+def train(
+    env_id: str,
+    config: str | Path = DEFAULT_CONFIG,
+    out: str | Path | None = None,
+    seed: int = 0,
+    timesteps: int | None = None,
+    n_envs: int | None = None,
+    resume: str | Path | None = None,
+    eval_freq: int = 10_000,
+    eval_episodes: int = 4,
+    checkpoint_freq: int = 50_000,
+    threads: int = 1,
+    progress_bar: bool = True,
+    tensorboard: bool = True,
+    export: str | Path | None = None,
+    verbose: int = 0,
+) -> Path:
+    """Train PPO on ``env_id`` as configured; return the run directory (module docstring)."""
+    import torch
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback, EvalCallback
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    from agents.callbacks import PhysicsMetricsCallback
+
+    torch.set_num_threads(threads)
+    cfg = load_config(config, env_id)
+    if timesteps is not None:
+        cfg["n_timesteps"] = int(timesteps)
+    if n_envs is not None:
+        cfg["n_envs"] = int(n_envs)
+    run = Path(out) if out else Path("runs") / f"{env_id.split('/')[-1]}-seed{seed}"
+    run.mkdir(parents=True, exist_ok=True)
+    ppo_kwargs = {k: cfg[k] for k in PPO_KEYS if k in cfg}
+    if "learning_rate" in ppo_kwargs:
+        ppo_kwargs["learning_rate"] = learning_rate(ppo_kwargs["learning_rate"])
+    gamma = float(ppo_kwargs.get("gamma", 0.99))
+    norm = _normalize_kwargs(cfg["normalize"], gamma)
+
+    res = {"residual": cfg["residual"], "residual_scale": cfg["residual_scale"]}
+    env = make_vec_env(env_id, cfg["n_envs"], cfg["env_kwargs"], seed, **res)
+    eval_env = make_vec_env(env_id, eval_episodes, {}, seed + 10_000, **res)
+    if norm is not None:
+        if resume is not None and (stats := _vecnormalize_for(Path(resume))) is not None:
+            env = VecNormalize.load(str(stats), env)
+            env.training = True
+        else:
+            env = VecNormalize(env, **norm)
+        eval_env = VecNormalize(eval_env, training=False, norm_obs=norm["norm_obs"], norm_reward=False)
+
+    resolved = {"env_id": env_id, "seed": seed, **cfg, "config_file": str(config)}
+    with (run / "config.yml").open("w", encoding="utf-8") as fh:
+        yaml.safe_dump(resolved, fh, sort_keys=False)
+    (run / "versions.json").write_text(json.dumps(versions(), indent=2) + "\n")
+
+    tb = str(run / "tb") if tensorboard else None
+    if resume is not None:
+        model = PPO.load(str(resume), env=env, device="cpu", tensorboard_log=tb)
+        reset = False
+    else:
+        model = PPO(
+            cfg["policy"], env, seed=seed, device="cpu", tensorboard_log=tb, verbose=verbose, **ppo_kwargs
+        )
+        reset = True
+
+    class _SaveBestStats(CheckpointCallback):
+        """Save the VecNormalize statistics next to the new best model (called by EvalCallback)."""
+
+        def _on_step(self) -> bool:
+            vn = self.model.get_vec_normalize_env()
+            if vn is not None:
+                vn.save(str(run / "best_vecnormalize.pkl"))
+            return True
+
+    per_env = max(eval_freq // cfg["n_envs"], 1)
+    callbacks = [
+        PhysicsMetricsCallback(),
+        EvalCallback(
+            eval_env,
+            n_eval_episodes=eval_episodes,
+            eval_freq=per_env,
+            best_model_save_path=str(run),
+            log_path=str(run / "eval"),
+            deterministic=True,
+            callback_on_new_best=_SaveBestStats(save_freq=1, save_path=str(run)),
+            verbose=verbose,
+        ),
+        CheckpointCallback(
+            save_freq=max(checkpoint_freq // cfg["n_envs"], 1),
+            save_path=str(run / "checkpoints"),
+            name_prefix="ppo",
+            save_vecnormalize=norm is not None,
+        ),
+    ]
+    t0 = time.time()
+    remaining = cfg["n_timesteps"] - (0 if reset else model.num_timesteps)
+    model.learn(
+        total_timesteps=max(remaining, 0),
+        callback=CallbackList(callbacks),
+        reset_num_timesteps=reset,
+        progress_bar=progress_bar,
+        tb_log_name="ppo",
+    )
+    model.save(str(run / "final_model.zip"))
+    vn = model.get_vec_normalize_env()
+    if vn is not None:
+        vn.save(str(run / "final_vecnormalize.pkl"))
+    if not (run / "best_model.zip").exists():
+        shutil.copy(run / "final_model.zip", run / "best_model.zip")
+        if vn is not None:
+            vn.save(str(run / "best_vecnormalize.pkl"))
+    resolved["wall_time_s"] = round(time.time() - t0, 1)
+    resolved["timesteps_done"] = int(model.num_timesteps)
+    with (run / "config.yml").open("w", encoding="utf-8") as fh:
+        yaml.safe_dump(resolved, fh, sort_keys=False)
+    if export is not None:
+        export_model(run, export)
+    env.close()
+    eval_env.close()
+    return run
+
+
+def export_model(run: str | Path, dest: str | Path, which: str = "best") -> Path:
+    """Copy ``<which>_model.zip`` of ``run`` to ``dest`` (.zip) with its .yml config and .json metadata.
+
+    The JSON holds the versions and the observation-normalisation statistics (``obs_mean``,
+    ``obs_var``, ``clip_obs``, ``epsilon``) so that the shipped model needs no pickle.
+    """
+    import pickle
+
+    run = Path(run)
+    dest = Path(dest)
+    dest.parent.mkdir(parents=True, exist_ok=True)
+    shutil.copy(run / f"{which}_model.zip", dest)
+    shutil.copy(run / "config.yml", dest.with_suffix(".yml"))
+    cfg = yaml.safe_load((run / "config.yml").read_text())
+    meta: dict[str, Any] = {
+        "versions": json.loads((run / "versions.json").read_text()),
+        "model": which,
+        "env_id": cfg["env_id"],
+        "residual": cfg.get("residual"),
+        "residual_scale": cfg.get("residual_scale"),
+    }
+    stats = run / f"{which}_vecnormalize.pkl"
+    if stats.exists():
+        with stats.open("rb") as fh:
+            vn = pickle.load(fh)  # our own file, written by VecNormalize.save
+        meta["obs_normalization"] = {
+            "obs_mean": vn.obs_rms.mean.tolist(),
+            "obs_var": vn.obs_rms.var.tolist(),
+            "clip_obs": float(vn.clip_obs),
+            "epsilon": float(vn.epsilon),
+        }
+    dest.with_suffix(".json").write_text(json.dumps(meta, indent=2) + "\n")
+    return dest
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """The training command's arguments (shared by ``cvpst train`` and ``python -m agents.train``)."""
+    p.add_argument("--env", required=True, help="env id, e.g. cvpst_gym/Accel-v0")
+    p.add_argument(
+        "--config", default=str(DEFAULT_CONFIG), help="rl-zoo3-style YAML (default configs/ppo.yml)"
+    )
+    p.add_argument("--out", default=None, help="run directory (default runs/<env>-seed<seed>)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--timesteps", type=int, default=None, help="override n_timesteps")
+    p.add_argument("--n-envs", type=int, default=None, help="override n_envs")
+    p.add_argument("--resume", default=None, help="checkpoint .zip to continue from")
+    p.add_argument("--eval-freq", type=int, default=10_000, help="evaluate every N steps")
+    p.add_argument("--eval-episodes", type=int, default=4)
+    p.add_argument("--checkpoint-freq", type=int, default=50_000)
+    p.add_argument("--threads", type=int, default=1, help="torch threads (default 1)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--no-tensorboard", action="store_true")
+    p.add_argument("--export", default=None, help="copy the best model here (.zip, + .yml, .json)")
+    p.add_argument("--verbose", type=int, default=0)
+
+
+def run_from_args(args: argparse.Namespace) -> int:
+    """Run :func:`train` from parsed arguments."""
+    run = train(
+        args.env,
+        config=args.config,
+        out=args.out,
+        seed=args.seed,
+        timesteps=args.timesteps,
+        n_envs=args.n_envs,
+        resume=args.resume,
+        eval_freq=args.eval_freq,
+        eval_episodes=args.eval_episodes,
+        checkpoint_freq=args.checkpoint_freq,
+        threads=args.threads,
+        progress_bar=not args.no_progress,
+        tensorboard=not args.no_tensorboard,
+        export=args.export,
+        verbose=args.verbose,
+    )
+    print(f"run directory: {run}")
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m agents.train``."""
+    p = argparse.ArgumentParser(prog="python -m agents.train", description=__doc__.splitlines()[0])
+    add_arguments(p)
+    return run_from_args(p.parse_args(argv))
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,45 @@
+# PPO hyperparameters in rl-zoo3's format: one section per env id, `default:` merged under it
+# (YAML merge keys, so rl-zoo3 sees the merged section too), `n_timesteps`, `normalize`, `env_kwargs`.
+#   cvpst train --config configs/ppo.yml --env cvpst_gym/Accel-v0
+#   python -m rl_zoo3.train --algo ppo --env cvpst_gym/Accel-v0 --gym-packages cvpst_gym --conf-file configs/ppo.yml
+# Evaluation (agents.evaluate, the EvalCallback) always uses the registered env's default task;
+# `env_kwargs` here only reshape the training reward (weights of cvpst_gym.envs.reward).
+default: &default
+  policy: MlpPolicy
+  n_envs: 16
+  normalize: true
+  n_steps: 128            # 16 x 128 = 2048 steps (25 Accel episodes) per rollout
+  batch_size: 256
+  n_epochs: 10
+  gamma: 0.99
+  gae_lambda: 0.95
+  learning_rate: !!float 3e-4
+  clip_range: 0.2
+  ent_coef: 0.0
+  max_grad_norm: 0.5
+  policy_kwargs:
+    net_arch: [64, 64]
+    log_std_init: -1.0
+
+# Not rl-zoo3 keys (it ignores this section): PPO acts as a residual on a baseline,
+# env action = clip(baseline(obs) + residual_scale * ppo_action, -1, 1)  (agents/residual.py).
+# rl-zoo3 trains plain PPO from the sections above.
+agents:
+  cvpst_gym/Accel-v0: {residual: redline, residual_scale: [0.5, 0.5]}
+  cvpst_gym/EcoAccel-v0: {residual: ool, residual_scale: [0.5, 0.5]}
+
+cvpst_gym/Accel-v0:
+  <<: *default
+  n_timesteps: !!float 4e5
+  env_kwargs:
+    # 1/s instead of 0.1/s: a 0.1 s gain is then worth 0.1 (not 0.01) against the progress of 1;
+    # overspeed and belt 20/s so that running past the redline never pays.
+    reward: {time: 1.0, overspeed: 20.0, belt: 20.0, stop: 0.5}
+
+cvpst_gym/EcoAccel-v0:
+  <<: *default
+  n_timesteps: !!float 4e5
+  env_kwargs:
+    # fuel 0.1/g (a 1 g saving is worth 0.1 against the progress of 1), the miss of the 15 s budget
+    # at 5 so that missing it never pays for the fuel it saves.
+    reward: {fuel: 0.1, miss: 5.0, overspeed: 20.0, belt: 20.0, stop: 0.5}

@@ -1,0 +1,26 @@
+"""``cvpst train``: PPO on the native vector env (:mod:`agents.train`)."""
+
+from __future__ import annotations
+
+import argparse
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
+    """Register ``cvpst train``."""
+    from agents.train import add_arguments
+
+    p = subparsers.add_parser(
+        "train",
+        help="train a PPO agent (rl-zoo3-style config, VecNormalize, eval, checkpoints, tensorboard)",
+        description="Train PPO on the native vector env through the SB3 adapter (agents.train).",
+    )
+    add_arguments(p)
+    p.set_defaults(func=run)
+    return p
+
+
+def run(args: argparse.Namespace) -> int:
+    """Train; return the exit code."""
+    from agents.train import run_from_args
+
+    return run_from_args(args)

@@ -1,0 +1,58 @@
+"""Training smoke test: a few thousand PPO steps, saved, reloaded, predicting identically."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from agents.evaluate import PPOAgent
+from agents.train import DEFAULT_CONFIG, load_config, train
+
+
+def test_smoke_train_save_reload_predict(tmp_path):
+    run = train(
+        "cvpst_gym/Accel-v0",
+        out=tmp_path / "run",
+        timesteps=2048,
+        n_envs=8,
+        eval_freq=1024,
+        eval_episodes=2,
+        checkpoint_freq=1024,
+        progress_bar=False,
+        export=tmp_path / "m.zip",
+    )
+    for f in ("final_model.zip", "best_model.zip", "config.yml", "versions.json"):
+        assert (run / f).exists(), f
+    assert list((run / "checkpoints").glob("ppo_*_steps.zip"))
+    assert list((run / "tb").rglob("events.out.tfevents.*"))
+    meta = json.loads((tmp_path / "m.json").read_text())
+    assert meta["residual"] == "redline" and len(meta["obs_normalization"]["obs_mean"]) == 12
+    import gymnasium as gym
+
+    env = gym.make("cvpst_gym/Accel-v0")
+    obs = np.stack([env.reset(seed=s)[0] for s in range(3)])
+    for _ in range(5):
+        obs2, *_ = env.step(env.action_space.sample())
+    obs = np.vstack([obs, obs2])
+    a = PPOAgent(tmp_path / "m.zip", env.unwrapped.params).predict(obs)[0]
+    b = PPOAgent(tmp_path / "m.zip", env.unwrapped.params).predict(obs)[0]
+    np.testing.assert_array_equal(a, b)
+    assert a.shape == (4, 2) and np.all(np.abs(a) <= 1)
+    # resume from the checkpoint continues the step count
+    ckpt = sorted((run / "checkpoints").glob("ppo_*_steps.zip"))[0]
+    run2 = train("cvpst_gym/Accel-v0", out=tmp_path / "run2", timesteps=3072, n_envs=8, resume=ckpt,
+                 eval_freq=10_000, progress_bar=False)  # fmt: skip
+    import yaml
+
+    assert yaml.safe_load((run2 / "config.yml").read_text())["timesteps_done"] >= 3072
+
+
+def test_config_sections():
+    for env_id in ("cvpst_gym/Accel-v0", "cvpst_gym/EcoAccel-v0"):
+        cfg = load_config(DEFAULT_CONFIG, env_id)
+        assert cfg["policy"] == "MlpPolicy" and cfg["normalize"] is True
+        assert cfg["n_timesteps"] > 0 and isinstance(cfg["env_kwargs"], dict)
+    with pytest.raises(ValueError, match="no section"):
+        load_config(DEFAULT_CONFIG, "cvpst_gym/Nope-v0")
