@@ -5,8 +5,9 @@ secant iteration) and the environments (zero-order-hold actions, :func:`advance`
 :func:`rk4`, which calls :func:`cvpst_gym.powertrain.evaluate`.
 
 The integrated state is a ``(N_STATE, n_cars)`` float64 array with rows :data:`SPEED`,
-:data:`DISTANCE`, :data:`VARIATOR_RATIO`, :data:`FUEL` and four energy accumulators (engine work,
-road-load work, transmission loss, clutch slip loss, all in J) used by the energy-balance checks.
+:data:`DISTANCE`, :data:`VARIATOR_RATIO`, :data:`FUEL` and five energy accumulators (engine work,
+road-load work, transmission loss, clutch slip loss, friction-brake work, all in J) used by the
+energy-balance checks.
 The discrete gear (step-up gear or step-box gear) is a separate int array.
 
 Accuracy: RK4's error is O(h⁴) wherever the dynamics are smooth. Under a zero-order-hold action
@@ -29,7 +30,9 @@ from cvpst_gym.powertrain import Outputs, Powertrain, Road, evaluate
 __all__ = ["Controls", "DriveState", "Outputs", "advance", "derivatives", "rk4", "step_up_shift"]
 
 SPEED, DISTANCE, VARIATOR_RATIO, FUEL, ENGINE_WORK, ROAD_WORK, TRANSMISSION_LOSS, CLUTCH_LOSS = range(8)
-N_STATE = 8
+BRAKE_WORK = 8
+"""Row of the work dissipated by the friction brakes, J."""
+N_STATE = 9
 
 
 class Controls(NamedTuple):
@@ -40,12 +43,15 @@ class Controls(NamedTuple):
         throttle: Throttle in [0, 1].
         hold_speed: Engine speed to hold, rad/s; NaN = rate mode. None = all cars in rate mode.
         disengaged: True while a shift interrupts the torque; None = never.
+        brake_force: Friction brake force at the tyres, N (≥ 0); None = no brake
+            (:func:`cvpst_gym.powertrain.evaluate`).
     """
 
     rc_rate: np.ndarray | float
     throttle: np.ndarray | float
     hold_speed: np.ndarray | None = None
     disengaged: np.ndarray | None = None
+    brake_force: np.ndarray | float | None = None
 
 
 ControlLaw = Callable[[float, np.ndarray, np.ndarray], Controls]
@@ -79,6 +85,7 @@ def derivatives(
         road,
         controls.disengaged,
         clutch_locked,
+        controls.brake_force,
     )
     accel = np.where((speed <= 0.0) & (out.acceleration < 0.0), 0.0, out.acceleration)
     dy = np.empty_like(y)
@@ -90,6 +97,7 @@ def derivatives(
     dy[ROAD_WORK] = out.road_load * speed
     dy[TRANSMISSION_LOSS] = out.transmission_loss_power
     dy[CLUTCH_LOSS] = out.clutch_loss_power
+    dy[BRAKE_WORK] = out.brake_power
     return dy, out
 
 
@@ -115,6 +123,7 @@ def _derivatives_one(pt, y, gear, controls, road, clutch_locked):
         road,
         _first(controls.disengaged),
         _first(clutch_locked),
+        _first(controls.brake_force),
     )
     accel = 0.0 if (speed <= 0.0 and out.acceleration < 0.0) else out.acceleration
     rc_rate = out.variator_ratio_rate if pt.transmission == "cvpst" else 0.0
@@ -122,6 +131,7 @@ def _derivatives_one(pt, y, gear, controls, road, clutch_locked):
         [
             [accel], [speed], [rc_rate], [out.fuel_rate], [out.engine_power],
             [out.road_load * speed], [out.transmission_loss_power], [out.clutch_loss_power],
+            [out.brake_power],
         ]
     )  # fmt: skip
     return dy, out
@@ -197,8 +207,8 @@ class DriveState:
             self.clutch_locked = self.input_speed(pt) >= pt.clutch_speed
 
 
-def _constant(rc_rate: np.ndarray, throttle: np.ndarray) -> ControlLaw:
-    controls = Controls(rc_rate, throttle)
+def _constant(rc_rate: np.ndarray, throttle: np.ndarray, brake_force: np.ndarray | None = None) -> ControlLaw:
+    controls = Controls(rc_rate, throttle, brake_force=brake_force)
     return lambda t, y, gear: controls
 
 
@@ -265,10 +275,13 @@ def _locate_lockup(pt, y, gear, t, h, law, road, tol=1e-8, max_iter=12):
     return b, yb
 
 
-def _subset_law(rate: np.ndarray, throttle: np.ndarray, idx: np.ndarray) -> ControlLaw:
+def _subset_law(
+    rate: np.ndarray, throttle: np.ndarray, idx: np.ndarray, brake_force: np.ndarray | None = None
+) -> ControlLaw:
     r = rate[idx] if rate.ndim else rate
     u = throttle[idx] if throttle.ndim else throttle
-    return _constant(r, u)
+    b = None if brake_force is None else brake_force[idx]
+    return _constant(r, u, b)
 
 
 def advance(
@@ -280,8 +293,9 @@ def advance(
     n_substeps: int = 1,
     road: Road | None = None,
     min_dwell: float = 0.5,
+    brake_force: np.ndarray | None = None,
 ) -> DriveState:
-    """Advance every car by ``dt`` under constant (zero-order-hold) ratio rate and throttle.
+    """Advance every car by ``dt`` under constant (zero-order-hold) ratio rate, throttle and brake.
 
     Inside each RK4 sub-step two kinds of event are located, so that no step straddles a
     discontinuity:
@@ -304,10 +318,13 @@ def advance(
         n_substeps: RK4 sub-steps per step.
         road: Per-car road conditions.
         min_dwell: Least time between two step-up shifts, s.
+        brake_force: Friction brake force per car, N (≥ 0); None = no brake.
     """
     n = state.gear.shape[0]
     rc_rate = np.broadcast_to(np.asarray(rc_rate, dtype=float), (n,))
     throttle = np.broadcast_to(np.asarray(throttle, dtype=float), (n,))
+    if brake_force is not None:
+        brake_force = np.broadcast_to(np.asarray(brake_force, dtype=float), (n,))
     h = dt / n_substeps
     everyone = np.arange(n)
     for _ in range(n_substeps):
@@ -320,7 +337,8 @@ def advance(
             sub = state if full else _take_state(state, idx)
             sub_road = road if full else _road_subset(road, idx)
             rem = remaining[idx]
-            _pass_once(pt, sub, rc_rate[idx], throttle[idx], rem, sub_road, min_dwell)
+            brake = None if brake_force is None else brake_force[idx]
+            _pass_once(pt, sub, rc_rate[idx], throttle[idx], rem, sub_road, min_dwell, brake)
             if not full:
                 _put_state(state, idx, sub)
             remaining[idx] = rem
@@ -350,6 +368,7 @@ def _pass_once(
     remaining: np.ndarray,
     road: Road | None,
     min_dwell: float,
+    brake_force: np.ndarray | None = None,
 ) -> None:
     """Integrate every car of ``state`` up to its next event or the end of ``remaining``; apply the
     event (stop, step-up shift, clutch lock-up). ``remaining`` is reduced in place."""
@@ -374,7 +393,14 @@ def _pass_once(
     stop_hit = t_stop < remaining
     if np.any(run > 0):
         y_new = rk4(
-            pt, state.y, state.gear, state.time, run, _constant(rate, throttle), road, state.clutch_locked
+            pt,
+            state.y,
+            state.gear,
+            state.time,
+            run,
+            _constant(rate, throttle, brake_force),
+            road,
+            state.clutch_locked,
         )
         if clutch:
             w_l = pt.clutch_speed
@@ -383,7 +409,7 @@ def _pass_once(
                 idx = np.nonzero(locks)[0]
                 t_lock, y_lock = _locate_lockup(
                     pt, state.y[:, idx], state.gear[idx], state.time[idx], run[idx],
-                    _subset_law(rate, throttle, idx), _road_subset(road, idx),
+                    _subset_law(rate, throttle, idx, brake_force), _road_subset(road, idx),
                 )  # fmt: skip
                 y_new[:, idx] = y_lock
                 run[idx] = t_lock

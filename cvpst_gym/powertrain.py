@@ -20,6 +20,12 @@ engine speed is below ``launch_speed``, the engine being held there and the clut
 torque (never negative). The clutch locks once the wheels bring the input shaft up to the launch
 speed and opens again if they pull it below; the integrators treat that as a discrete mode
 (``clutch_locked``) held over each step.
+
+Friction brakes (optional ``brake_force``, N at the tyres, per car): while the car moves the force
+opposes the motion and is added to the road load (its power is ``Outputs.brake_power``); at
+standstill it is static friction, holding the car against a net forward force up to its size and
+never pushing it backwards. Engine braking and the overrun fuel cut need no brake: they come from
+the engine model (closed throttle above idle).
 """
 
 from __future__ import annotations
@@ -132,6 +138,8 @@ class Outputs(NamedTuple):
     engine_power: np.ndarray
     transmission_loss_power: np.ndarray
     clutch_loss_power: np.ndarray
+    brake_power: np.ndarray
+    """Power the friction brakes dissipate, W (≥ 0; 0 at standstill, where they only hold)."""
 
 
 def evaluate(
@@ -145,6 +153,7 @@ def evaluate(
     road: Road | None = None,
     disengaged=None,
     clutch_locked=None,
+    brake_force=None,
 ) -> Outputs:
     """Evaluate the powertrain at one instant.
 
@@ -162,6 +171,9 @@ def evaluate(
         clutch_locked: Per car, the launch clutch's state as a discrete mode (the integrators
             freeze it over a step so that lock-up is an event, not a kink inside a step). None =
             decide from the speeds: slipping while the input shaft is below the launch speed.
+        brake_force: Per car, the friction brakes' force at the tyres, N (≥ 0; None = no brake).
+            While the car moves it opposes the motion, added to the road load; at standstill it
+            holds the car against up to that much net forward force and never pushes it backwards.
 
     Returns:
         :class:`Outputs` with the acceleration and every physical quantity of interest.
@@ -227,11 +239,23 @@ def evaluate(
     input_inertia = ops.where(slipping, i_t, pt.engine.inertia + i_t)
 
     load = veh.road_load(speed, v, road.grade_percent, road.wind, road.mass)
+    resist = load
+    if brake_force is not None:
+        brake = ops.maximum(ops.value(brake_force), 0.0)
+        moving = speed > 0.0
+        resist = load + ops.where(moving, brake, 0.0)
     rtf_rate = rtf_per_rc * rc_rate
     accel = veh.longitudinal_acceleration(
         input_torque, rtf, eta, rtf_rate, input_inertia, speed, v,
-        road.grade_percent, road.wind, road.mass, load=load,
+        road.grade_percent, road.wind, road.mass, load=resist,
     )  # fmt: skip
+    if brake_force is not None:
+        # At standstill the brakes are static friction: they cancel a forward net force up to
+        # ``brake`` and leave a backward one alone (the integrators stop a car rolling back).
+        eta_dir = veh.directional_efficiency(input_torque, eta)
+        m_eff = veh.effective_mass(rtf, eta_dir, input_inertia, v, road.mass)
+        held = ops.where(accel > 0.0, ops.maximum(accel - brake / m_eff, 0.0), accel)
+        accel = ops.where(moving, accel, held)
     if holding is not None:
         # Engine speed held: rtf a + ṙtf V = 0, so the input inertia drops out (module docstring).
         drive = input_torque * rtf * veh.directional_efficiency(input_torque, eta) / r
@@ -240,7 +264,7 @@ def evaluate(
             m_eff = veh.effective_mass(rtf, eta, input_inertia, v, road.mass)
         else:
             m_eff = m + v.wheel_side_inertia / (r * r)
-        a_hold = (drive - load) / m_eff
+        a_hold = (drive - resist) / m_eff  # holding needs speed > 0: the brake acts in full
         accel = ops.where(holding, a_hold, accel)
         rtf_rate_hold = -rtf * a_hold / ops.maximum(speed, 1e-9)
         rtf_rate = ops.where(holding, rtf_rate_hold, rtf_rate)
@@ -264,10 +288,11 @@ def evaluate(
     else:
         share = 0.0 * rtf
         belt = 0.0 * rtf
+    brake_power = 0.0 * speed if brake_force is None else ops.where(moving, brake, 0.0) * speed
     out = Outputs(
         accel, engine_speed, engine_torque, input_speed, input_torque, throttle,
         rc if is_cvpst else np.nan * rtf, rc_rate, rtf, rtf_rate, eta, belt, share, fuel, slipping,
-        load, engine_torque * engine_speed, trans_loss, clutch_loss,
+        load, engine_torque * engine_speed, trans_loss, clutch_loss, brake_power,
     )  # fmt: skip
     if ops.is_scalar(accel):
         return out
