@@ -13,7 +13,8 @@ import numpy as np
 if TYPE_CHECKING:  # pragma: no cover
     from matplotlib.figure import Figure
 
-COLORS = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown")
+COLORS = ("tab:blue", "tab:orange", "tab:green", "tab:purple", "tab:brown", "tab:pink")
+"""Agent colours (no red: the map draws its best-efficiency line in red)."""
 
 
 def _figure(**kwargs) -> Figure:
@@ -56,15 +57,16 @@ def plot_operating_points(traces: dict[str, dict[str, np.ndarray]], env_id: str)
     """Each agent's engine operating points (nominal episode) on the BSFC map."""
     from cvpst_gym.physics.engine import EngineParams
     from cvpst_gym.plots.engine_map import plot_engine_map
-    from cvpst_gym.units import RAD_S_PER_RPM
 
-    points = {}
-    for name, tr in traces.items():
-        powered = tr["engine_torque_nm"] > 0
-        points[name] = (tr["engine_speed_rpm"][powered] * RAD_S_PER_RPM, tr["engine_torque_nm"][powered])
     fig = plot_engine_map(
         EngineParams(),
-        operating_points=points,
-        title=f"{env_id}: engine operating points of each agent (nominal episode, one marker per 0.1 s)",
+        title=f"{env_id}: engine operating points per agent\n(nominal episode, one marker per 0.1 s step)",
     )
+    ax = fig.axes[0]
+    markers = "osD^vP"
+    for k, (name, tr) in enumerate(traces.items()):
+        powered = tr["engine_torque_nm"] > 0
+        ax.plot(tr["engine_speed_rpm"][powered], tr["engine_torque_nm"][powered], marker=markers[k % 6],
+                ms=4, lw=0.8, alpha=0.85, color=COLORS[k % len(COLORS)], label=name, zorder=7)  # fmt: skip
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.11), ncol=2, fontsize=8.5, frameon=False)
     return fig

@@ -13,13 +13,13 @@ default: &default
   n_epochs: 10
   gamma: 0.99
   gae_lambda: 0.95
-  learning_rate: !!float 3e-4
+  learning_rate: !!float 1e-4   # fine-tuning around the baseline (residual)
   clip_range: 0.2
   ent_coef: 0.0
   max_grad_norm: 0.5
   policy_kwargs:
     net_arch: [64, 64]
-    log_std_init: -1.0
+    log_std_init: -3.0          # exploration std 0.05 (x residual_scale 0.5) around the baseline
 
 # Not rl-zoo3 keys (it ignores this section): PPO acts as a residual on a baseline,
 # env action = clip(baseline(obs) + residual_scale * ppo_action, -1, 1)  (agents/residual.py).
@@ -30,16 +30,18 @@ agents:
 
 cvpst_gym/Accel-v0:
   <<: *default
-  n_timesteps: !!float 4e5
+  n_timesteps: !!float 1.5e6
   env_kwargs:
-    # 1/s instead of 0.1/s: a 0.1 s gain is then worth 0.1 (not 0.01) against the progress of 1;
-    # overspeed and belt 20/s so that running past the redline never pays.
-    reward: {time: 1.0, overspeed: 20.0, belt: 20.0, stop: 0.5}
+    # 1/s instead of 0.1/s: a 0.1 s gain is then worth 0.1 (not 0.01) against the progress of 1.
+    # The other weights stay at their defaults: heavier overspeed/belt penalties (tried: 20/s)
+    # taught the stochastic policy to keep a margin below the redline and lose ~0.7 s.
+    reward: {time: 1.0}
 
 cvpst_gym/EcoAccel-v0:
   <<: *default
-  n_timesteps: !!float 4e5
+  n_timesteps: !!float 1e6
+  learning_rate: !!float 3e-5     # at 1e-4 the deterministic policy drifted off the E-line after 50k steps
   env_kwargs:
     # fuel 0.1/g (a 1 g saving is worth 0.1 against the progress of 1), the miss of the 15 s budget
     # at 5 so that missing it never pays for the fuel it saves.
-    reward: {fuel: 0.1, miss: 5.0, overspeed: 20.0, belt: 20.0, stop: 0.5}
+    reward: {fuel: 0.1, miss: 5.0}
