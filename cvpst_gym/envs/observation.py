@@ -25,6 +25,10 @@ index  quantity                        unit   min     max
 Rows 3–5 and 9 follow the parameters (variator stops, number of step-up gears, the largest total
 ratio ``rt(rc_max) · rst1 · rf``, the task's time limit). Internally everything is SI; the units above
 are those of the ranges as written.
+
+The drive-cycle task (``task="cycle"``) appends :func:`cycle_entries`: the target previewed 1, 2, 5
+and 10 s ahead, the tracking error on a finer scale, and the last brake pedal (rows 12–17). Row 7 is
+then the target now, row 8 the gap to it and row 9 the time left in the episode.
 """
 
 from __future__ import annotations
@@ -75,7 +79,19 @@ def table(pt: Powertrain, time_limit: float) -> tuple[Entry, ...]:
 
 
 N_OBS = 12
-"""Length of the observation vector."""
+"""Length of the base observation vector (the Accel tasks'); a task may append entries."""
+
+MAX_TRACKING_ERROR = 20.0 / 3.6
+"""Range of the fine tracking-error entry, ±m/s (±20 km/h, ten times the ±2 km/h band)."""
+
+
+def cycle_entries(preview: tuple[float, ...]) -> tuple[Entry, ...]:
+    """Entries the drive-cycle task appends: target preview, tracking error, brake pedal."""
+    return (
+        *(Entry(f"target_speed_{p:g}s", "m/s", 0.0, MAX_SPEED) for p in preview),
+        Entry("tracking_error", "m/s", -MAX_TRACKING_ERROR, MAX_TRACKING_ERROR),
+        Entry("brake", "-", 0.0, 1.0),
+    )
 
 
 class Scaling(NamedTuple):
@@ -93,7 +109,7 @@ def scaling(entries: tuple[Entry, ...]) -> Scaling:
 
 
 def scale(s: Scaling, raw: np.ndarray) -> np.ndarray:
-    """Scale raw physical observations ``(n, N_OBS)`` to float32 in [-1, 1], NaN-safe."""
+    """Scale raw physical observations ``(n, n_entries)`` to float32 in [-1, 1], NaN-safe."""
     o = (raw - s.centre) * s.inv_half
     o = np.nan_to_num(o, nan=0.0, posinf=1.0, neginf=-1.0)
     return np.clip(o, -1.0, 1.0).astype(np.float32)

@@ -2,7 +2,7 @@
 
 Per step of length Δt, for a car at speed V (before V₀, after V₁), target Vt, start speed Vs:
 
-``r = r_progress + r_time + r_fuel + r_overspeed + r_belt + r_stop + r_slip + r_miss``
+``r = r_progress + r_time + r_fuel + r_overspeed + r_belt + r_stop + r_slip + r_miss + r_tracking``
 
 =============  ===========================================================  ==================
 term           formula                                                      unit of the weight
@@ -16,11 +16,16 @@ r_stop         ``−w_stop · d_stop · Δt``                                   
 r_slip         ``−w_slip`` once, when sustained belt slip ends the episode  —
 r_miss         ``−w_miss · (1 + max(Vt − V₁, 0) / (Vt − Vs))`` once, when a  —
                budgeted task runs out of time
+r_tracking     ``−w_tracking · min((V₁ − Vt)² / b², 25) · Δt`` (drive cycles:  1/s
+               b = the ±2 km/h band; capped at 5 bands = 10 km/h)
 =============  ===========================================================  ==================
 
 The d's are the constraint degrees of :mod:`cvpst_gym.envs.constraints`. :data:`PRESETS` holds the
 weights of each task: Accel pays for time (0.1 per second against a total progress of 1), EcoAccel
 for fuel (0.02 per gram: a full-throttle 0–100 km/h burns ≈ 40–50 g) and for missing the budget.
+Cycle pays for tracking (1 per second at the edge of the band, 0.25 at half of it) and for fuel
+(0.05 per gram: the default car burns ≈ 0.3–0.5 g/s on the cycles, so a tracker inside the band
+pays about as much for fuel as for its tracking error); progress and time are off.
 """
 
 from __future__ import annotations
@@ -31,7 +36,7 @@ import numpy as np
 
 from cvpst_gym.envs.constraints import Degrees
 
-TERMS = ("progress", "time", "fuel", "overspeed", "belt", "stop", "slip", "miss")
+TERMS = ("progress", "time", "fuel", "overspeed", "belt", "stop", "slip", "miss", "tracking")
 """Reward terms, in the order they are summed and reported (``info["reward_<term>"]``)."""
 
 
@@ -55,6 +60,8 @@ class RewardWeights:
     """One-off penalty when sustained belt slip terminates the episode."""
     miss: float = 0.0
     """One-off penalty scale when a budgeted task misses its target (EcoAccel)."""
+    tracking: float = 0.0
+    """Penalty per second of tracking error at the band's edge (drive cycles), 1/s."""
 
     def __post_init__(self) -> None:
         """Every weight must be a finite number >= 0."""
@@ -67,6 +74,7 @@ class RewardWeights:
 PRESETS: dict[str, RewardWeights] = {
     "accel": RewardWeights(),
     "eco_accel": RewardWeights(time=0.0, fuel=0.02, miss=1.0),
+    "cycle": RewardWeights(progress=0.0, time=0.0, fuel=0.05, tracking=1.0),
 }
 """Default weights per task."""
 
@@ -82,8 +90,12 @@ def reward_terms(
     deg: Degrees,
     slip_end: np.ndarray,
     missed: np.ndarray,
+    tracking_error: np.ndarray | None = None,
 ) -> dict[str, np.ndarray]:
-    """Each weighted reward term per car (module docstring), keyed by :data:`TERMS`."""
+    """Each weighted reward term per car (module docstring), keyed by :data:`TERMS`.
+
+    ``tracking_error`` is ``(V₁ − Vt) / b`` for drive cycles (None: no tracking term).
+    """
     span = np.maximum(target - start_speed, 1e-6)
     gap = np.maximum(target - speed_after, 0.0)
     progress = (np.minimum(speed_after, target) - np.minimum(speed_before, target)) / span
@@ -97,4 +109,12 @@ def reward_terms(
         "stop": -w.stop * dt * deg.stop,
         "slip": np.where(slip_end, -w.slip, 0.0),
         "miss": np.where(missed, -w.miss * (1.0 + gap / span), 0.0),
+        "tracking": zero
+        if tracking_error is None
+        else -w.tracking * dt * np.minimum(tracking_error * tracking_error, TRACKING_CAP),
     }
+
+
+TRACKING_CAP = 25.0
+"""Cap of the normalised squared tracking error (5 bands = 10 km/h off): a car far off the trace
+(after a stall or a very slow launch) is not punished without bound."""

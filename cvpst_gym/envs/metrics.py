@@ -1,0 +1,92 @@
+"""Drive-cycle metrics: fuel economy, tracking quality, engine efficiency and shifts.
+
+One function, :func:`cycle_metrics`, used by the env (``info`` at every step of a cycle episode:
+the metrics so far, which at the episode's last step are the episode's) and reusable by evaluation
+code from the accumulated quantities. Definitions:
+
+=========================  ====================================================================
+key                        definition
+=========================  ====================================================================
+``fuel_l_per_100km``       fuel volume per distance, L/100 km, gasoline at 0.745 kg/L
+                           (NaN until the car has covered 10 m)
+``fuel_mpg``               US miles per gallon, ``235.215 / (L/100 km)``
+``tracking_rms_kmh``       ``sqrt(Σ (V − Vt)² Δt / T)`` over the step ends, km/h
+``outside_band_frac``      fraction of the episode's time with ``|V − Vt|`` beyond the band
+                           (±2 km/h by default), sampled at the step ends
+``engine_efficiency``      engine work / fuel energy, with the work summed over the steps where it
+                           was positive (engine braking is not subtracted) and the fuel at its
+                           lower heating value (42.5 MJ/kg)
+``shift_count``            shifts of the step-up gearbox
+=========================  ====================================================================
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from cvpst_gym.units import KMH_PER_MS
+
+GASOLINE_DENSITY = 0.745
+"""Gasoline density, kg/L (EN 228 allows 0.720–0.775; 0.745 is the usual reference value)."""
+MPG_US_PER_L100KM = 235.215
+"""US mpg = 235.215 / (L/100 km) (1 US gal = 3.785411784 L, 1 mi = 1.609344 km)."""
+MIN_DISTANCE = 10.0
+"""Distance below which fuel economy is not defined (NaN), m."""
+
+METRIC_KEYS = (
+    "fuel_l_per_100km",
+    "fuel_mpg",
+    "tracking_rms_kmh",
+    "outside_band_frac",
+    "engine_efficiency",
+    "shift_count",
+)
+"""Keys returned by :func:`cycle_metrics`."""
+
+
+def cycle_metrics(
+    fuel_kg,
+    distance_m,
+    time_s,
+    sq_error,
+    outside_band_s,
+    engine_work_j,
+    shifts,
+    lower_heating_value: float = 42.5e6,
+) -> dict[str, np.ndarray]:
+    """Episode metrics from accumulated quantities (scalars or one value per car).
+
+    Args:
+        fuel_kg: Fuel burnt, kg.
+        distance_m: Distance driven, m.
+        time_s: Time driven, s.
+        sq_error: ``Σ (V − Vt)² Δt``, m²/s.
+        outside_band_s: Time outside the tracking band, s.
+        engine_work_j: Positive engine work, J.
+        shifts: Number of step-up shifts.
+        lower_heating_value: Fuel lower heating value, J/kg.
+    """
+    fuel = np.asarray(fuel_kg, dtype=float)
+    dist = np.asarray(distance_m, dtype=float)
+    t = np.asarray(time_s, dtype=float)
+    far = dist >= MIN_DISTANCE
+    litres = fuel / GASOLINE_DENSITY
+    l100 = np.where(far, litres / np.where(far, dist, 1.0) * 1e5, np.nan)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        mpg = np.where(far & (l100 > 0), MPG_US_PER_L100KM / np.where(l100 > 0, l100, 1.0), np.nan)
+    run = t > 0
+    t_safe = np.where(run, t, 1.0)
+    rms = np.where(run, np.sqrt(np.asarray(sq_error, dtype=float) / t_safe), 0.0) * KMH_PER_MS
+    outside = np.where(run, np.asarray(outside_band_s, dtype=float) / t_safe, 0.0)
+    energy = fuel * lower_heating_value
+    eff = np.where(
+        energy > 0, np.asarray(engine_work_j, dtype=float) / np.where(energy > 0, energy, 1.0), 0.0
+    )
+    return {
+        "fuel_l_per_100km": l100,
+        "fuel_mpg": mpg,
+        "tracking_rms_kmh": rms,
+        "outside_band_frac": outside,
+        "engine_efficiency": eff,
+        "shift_count": np.asarray(shifts, dtype=float),
+    }
