@@ -8,8 +8,9 @@ code from the accumulated quantities. Definitions:
 key                        definition
 =========================  ====================================================================
 ``fuel_l_per_100km``       fuel volume per distance, L/100 km, gasoline at 0.745 kg/L
-                           (NaN until the car has covered 10 m)
-``fuel_mpg``               US miles per gallon, ``235.215 / (L/100 km)``
+                           (0 until the car has covered 10 m: undefined there, and ``info``
+                           must stay comparable step for step, which NaN is not)
+``fuel_mpg``               US miles per gallon, ``235.215 / (L/100 km)`` (0 until 10 m)
 ``tracking_rms_kmh``       ``sqrt(Σ (V − Vt)² Δt / T)`` over the step ends, km/h
 ``outside_band_frac``      fraction of the episode's time with ``|V − Vt|`` beyond the band
                            (±2 km/h by default), sampled at the step ends
@@ -31,7 +32,7 @@ GASOLINE_DENSITY = 0.745
 MPG_US_PER_L100KM = 235.215
 """US mpg = 235.215 / (L/100 km) (1 US gal = 3.785411784 L, 1 mi = 1.609344 km)."""
 MIN_DISTANCE = 10.0
-"""Distance below which fuel economy is not defined (NaN), m."""
+"""Distance below which fuel economy is not defined (reported as 0), m."""
 
 METRIC_KEYS = (
     "fuel_l_per_100km",
@@ -71,9 +72,8 @@ def cycle_metrics(
     t = np.asarray(time_s, dtype=float)
     far = dist >= MIN_DISTANCE
     litres = fuel / GASOLINE_DENSITY
-    l100 = np.where(far, litres / np.where(far, dist, 1.0) * 1e5, np.nan)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        mpg = np.where(far & (l100 > 0), MPG_US_PER_L100KM / np.where(l100 > 0, l100, 1.0), np.nan)
+    l100 = np.where(far, litres / np.where(far, dist, 1.0) * 1e5, 0.0)
+    mpg = np.where(far & (l100 > 0), MPG_US_PER_L100KM / np.where(l100 > 0, l100, 1.0), 0.0)
     run = t > 0
     t_safe = np.where(run, t, 1.0)
     rms = np.where(run, np.sqrt(np.asarray(sq_error, dtype=float) / t_safe), 0.0) * KMH_PER_MS
