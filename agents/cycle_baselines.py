@@ -238,7 +238,7 @@ def run_cycles(
         for i in np.flatnonzero(terminated | truncated):
             results.setdefault(names[i], {k: float(info[k][i]) for k in keys})
     venv.close()
-    return results
+    return {name: results[name] for name in names}
 
 
 def markdown_table(results: dict[str, dict[str, float]]) -> str:
