@@ -25,6 +25,6 @@ residual: redline
 residual_scale:
 - 0.5
 - 0.5
-config_file: /tmp/wt/configs/ppo.yml
+config_file: configs/ppo.yml  # trained from a temporary worktree of commit 5bb42b7
 wall_time_s: 530.4
 timesteps_done: 1501184

@@ -26,7 +26,7 @@ residual: ool
 residual_scale:
 - 0.5
 - 0.5
-config_file: /tmp/wt/configs/ppo.yml
+config_file: configs/ppo.yml  # trained from a temporary worktree of commit 5bb42b7
 stopped_at_timesteps: 580000
 best_model_timesteps: 100000
 note: 'stopped by hand at 580000 steps: the default-task eval reward had declined
