@@ -233,3 +233,19 @@ def test_eco_accel_misses_budget_with_penalty():
     assert trunc and not term
     assert info["time_s"] == pytest.approx(15.0)
     assert info["reward_miss"] == pytest.approx(-2.0)
+
+
+@pytest.mark.parametrize("kmh", [0.5, 2.0, 5.0, 6.5, 8.0, 30.0, 90.0])
+def test_rolling_start_picks_a_sensible_ratio(kmh):
+    """A rolling start at any speed gets a valid ratio: rc_max in first gear below ~6 km/h (where no
+    ratio reaches mid-range engine speed), never the top gear at rc_min with a slipping clutch."""
+    from cvpst_gym.envs import core
+
+    pt = gym.make("cvpst_gym/Accel-v0").unwrapped.params.powertrain
+    rc, gear = core.initial_ratio(pt, np.array([kmh / 3.6]))
+    assert pt.cvpst.rc_min <= rc[0] <= pt.cvpst.rc_max
+    if kmh < 6.0:
+        assert gear[0] == 0 and rc[0] == pytest.approx(pt.cvpst.rc_max)
+    rtf = pt.transmission_ratio(rc, gear)[0] * pt.vehicle.final_drive_ratio
+    w = rtf * kmh / 3.6 / pt.vehicle.wheel_radius
+    assert w <= pt.engine.max_speed

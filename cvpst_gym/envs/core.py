@@ -399,9 +399,14 @@ def initial_ratio(pt: Powertrain, speed: np.ndarray) -> tuple[np.ndarray, np.nda
     c = pt.cvpst
     e = pt.engine
     w_mid = 0.5 * (e.idle_speed + e.max_speed)
-    want = w_mid * pt.vehicle.wheel_radius / np.maximum(speed, 1e-9)
-    rc0 = pt.variator_ratio_for_total(want, np.zeros(speed.shape, dtype=np.int64))
-    gear = np.where(rc0 >= c.rc_min, 0, pt.n_gears - 1).astype(np.int64)
+    rf = pt.vehicle.final_drive_ratio
+    first = np.zeros(speed.shape, dtype=np.int64)
+    rtf_max = pt.transmission_ratio(c.rc_max, first) * rf  # the largest total ratio there is
+    rtf_min_first = pt.transmission_ratio(c.rc_min, first) * rf
+    # Below ~6 km/h even rc_max cannot bring the engine to w_mid: take the largest ratio (the
+    # inverse of eq. 4-4 has no solution there and would give a negative rc).
+    want = np.minimum(w_mid * pt.vehicle.wheel_radius / np.maximum(speed, 1e-9), rtf_max)
+    gear = np.where(want >= rtf_min_first, 0, pt.n_gears - 1).astype(np.int64)
     rc = np.clip(pt.variator_ratio_for_total(want, gear), c.rc_min, c.rc_max)
     return np.where(speed > 0, rc, c.rc_max), np.where(speed > 0, gear, 0)
 
