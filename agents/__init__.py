@@ -1,0 +1,1 @@
+"""Agents for the CVPST environments: baselines, PPO training and evaluation."""

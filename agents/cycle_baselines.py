@@ -1,5 +1,7 @@
-"""Baseline driver for ``cvpst_gym/Cycle-v0``: a PI speed tracker with feedforward on the pedal and
-the best-efficiency operating line on the ratio, acting through SB3's ``predict``.
+"""Baseline driver for ``cvpst_gym/Cycle-v0``: PI + feedforward on the pedal, E-line on the ratio.
+
+A PI speed tracker with feedforward drives the pedal and the best-efficiency operating line sets the
+ratio, acting through SB3's ``predict``.
 
 :class:`CycleTracker` reads only the observation (unscaled with the env's published observation
 table, :func:`cvpst_gym.envs.core.observation_table`) and the env's public parameters (the car's
@@ -207,8 +209,11 @@ class CycleTracker:
 def run_cycles(
     names: tuple[str, ...] = ("udds", "hwfet", "us06", "wltc_3b"), **env_kwargs: Any
 ) -> dict[str, dict[str, float]]:
-    """Drive each cycle once with :class:`CycleTracker`, all in one native vector env (one car per
-    cycle), and return each cycle's episode metrics (``info`` at its last step)."""
+    """Drive each cycle once with :class:`CycleTracker` and return each cycle's episode metrics.
+
+    All cycles run in one native vector env (one car per cycle); the metrics are ``info`` at each
+    car's last step.
+    """
     import gymnasium as gym
 
     import cvpst_gym  # noqa: F401  (registers the ids)

@@ -370,8 +370,10 @@ def _pass_once(
     min_dwell: float,
     brake_force: np.ndarray | None = None,
 ) -> None:
-    """Integrate every car of ``state`` up to its next event or the end of ``remaining``; apply the
-    event (stop, step-up shift, clutch lock-up). ``remaining`` is reduced in place."""
+    """Integrate every car of ``state`` up to its next event or the end of ``remaining``.
+
+    Then apply the event (stop, step-up shift, clutch lock-up). ``remaining`` is reduced in place.
+    """
     n = state.gear.shape[0]
     cvpst = pt.transmission == "cvpst"
     clutch = pt.launch == "clutch"

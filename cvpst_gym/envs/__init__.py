@@ -1,5 +1,6 @@
-"""Gymnasium environments of the CVPST car: ``cvpst_gym/Accel-v0``, ``cvpst_gym/EcoAccel-v0`` and
-``cvpst_gym/Cycle-v0``.
+"""Gymnasium environments of the CVPST car.
+
+The ids: ``cvpst_gym/Accel-v0``, ``cvpst_gym/EcoAccel-v0`` and ``cvpst_gym/Cycle-v0``.
 
 Importing :mod:`cvpst_gym` registers the ids (scalar entry point and native ``vector_entry_point``).
 """

@@ -394,8 +394,11 @@ _PER_CAR = (
 
 
 def initial_ratio(pt: Powertrain, speed: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Variator ratio and step-up gear at reset: rc_max in first gear from standstill; when rolling,
-    the ratio that puts the engine midway between idle and redline (first gear if it can)."""
+    """Variator ratio and step-up gear at reset.
+
+    From standstill: rc_max in first gear. When rolling: the ratio that puts the engine midway
+    between idle and redline (first gear if it can).
+    """
     c = pt.cvpst
     e = pt.engine
     w_mid = 0.5 * (e.idle_speed + e.max_speed)

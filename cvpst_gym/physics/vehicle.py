@@ -102,8 +102,10 @@ def air_density(pressure, temperature_c):
 
 
 def aerodynamic_drag(speed, params: VehicleParams, wind=None):
-    """``DA = ½ ρ CD A (V + Vw)²`` (eq. 3-9, 3-12), N, signed so that a tailwind faster than the
-    car pushes it (``(V + Vw)|V + Vw|``)."""
+    """Aerodynamic drag ``DA = ½ ρ CD A (V + Vw)²`` (eq. 3-9, 3-12), N.
+
+    Signed, ``(V + Vw)|V + Vw|``, so that a tailwind faster than the car pushes it.
+    """
     vw = params.wind_speed if wind is None else wind
     rel = ops.value(speed) + vw
     return (0.5 * params.density * params.drag_coefficient * params.frontal_area) * rel * ops.absolute(rel)
@@ -183,7 +185,9 @@ def longitudinal_acceleration(
         input_inertia: Rotating inertia at the transmission input that moves with the wheels, kg·m².
         speed: Vehicle speed V, m/s.
         params: Vehicle parameters.
-        grade_percent, wind, mass: Per-car overrides of the road and payload.
+        grade_percent: Per-car road grade, percent (None = the vehicle's).
+        wind: Per-car wind against the car, m/s (None = the vehicle's).
+        mass: Per-car total mass, kg (None = the vehicle's mass plus payload).
         load: The road load (N) if the caller has already computed it.
     """
     r = params.wheel_radius

@@ -81,8 +81,10 @@ def minimum_bsfc(params: eng.EngineParams, grid: BsfcGrid | None = None) -> Bsfc
 
 
 def write_bsfc_csv(grid: BsfcGrid, path) -> None:
-    """Write the grid as CSV: header ``rpm,<torque N·m>...``, one row per speed, BSFC g/kWh cells
-    (empty where the engine cannot run there)."""
+    """Write the grid as CSV: header ``rpm,<torque N·m>...``, one row per speed, BSFC g/kWh cells.
+
+    Cells are empty where the engine cannot run.
+    """
     from pathlib import Path
 
     lines = ["# BSFC g/kWh; rows: engine speed rpm; columns: brake torque N·m; empty above WOT"]
