@@ -67,6 +67,7 @@ class CycleTracker:
         ki: float = 0.3,
         integral_limit: float = 2.0,
         shift_hysteresis: float = 0.03,
+        idle_margin: float = 0.02,
     ) -> None:
         """Drive the env described by ``params`` (``env.unwrapped.params``; a drive-cycle task).
 
@@ -76,6 +77,8 @@ class CycleTracker:
             ki: Integral gain, 1/s².
             integral_limit: Bound on the integral of the speed error, m.
             shift_hysteresis: Relative margin on the target ratio before asking for a shift.
+            idle_margin: Least engine speed aimed at, relative margin above the clutch's lock-up
+                (idle) speed.
         """
         if not isinstance(params.task, FollowCycle):
             raise ValueError(f"CycleTracker needs a drive-cycle env (task='cycle'), got {params.task.name!r}")
@@ -85,6 +88,7 @@ class CycleTracker:
         self.params = params
         self.kp, self.ki, self.integral_limit = kp, ki, integral_limit
         self.shift_hysteresis = shift_hysteresis
+        self.idle_margin = idle_margin
         table = observation_table(params)
         names = [e.name for e in table]
         self._col = {k: names.index(v) for k, v in _NAMES.items()}
@@ -149,7 +153,12 @@ class CycleTracker:
 
         # 2. ratio on the best-efficiency line
         power = np.maximum(force * speed / eta, 0.0)
-        w_best = self.line.speed_for(power)
+        # The line sits at idle (= the clutch's lock-up speed) below ~10 kW; aim a margin above it so
+        # that the locked clutch is never read as slipping (which asked for rc_max on every other
+        # step: the ratio and pedal hunted 0.7 ↔ 1.1 and 0.9 ↔ 0 at 0.1 s on HWFET's cruise).
+        w_best = np.clip(
+            self.line.speed_for(power), pt.clutch_speed * (1.0 + self.idle_margin), 0.97 * e_p.max_speed
+        )  # and a margin below the redline, which ratio transients otherwise cross
         rtf_want = w_best * r / np.maximum(speed, 0.1)
         g_ratio = pt.gear_ratio(gear)
         rtf_lo = pt.transmission_ratio(c.rc_min, gear) * v_p.final_drive_ratio
@@ -159,12 +168,27 @@ class CycleTracker:
         down_ok = (gear > 0) & (rtf_want > rtf_hi * (1.0 + h))
         rtf_goal = np.where(up_ok | down_ok, rtf_want, np.clip(rtf_want, rtf_lo, rtf_hi))
         rc_goal = pt.variator_ratio_for_total(rtf_goal, gear)
-        # a shift is asked by pushing past the stop; otherwise stay inside the stops
-        rc_goal = np.where(up_ok, c.rc_min - 1.0, np.where(down_ok, c.rc_max + 1.0, rc_goal))
         input_speed = rtf * speed / r
-        slipping = input_speed < pt.clutch_speed * (1.0 + 1e-6)
+        slipping = input_speed < pt.clutch_speed * (1.0 - 1e-6)
         rc_goal = np.where(slipping, c.rc_max, rc_goal)
         a0 = np.clip((rc_goal - rc) / (p.rc_rate_max * dt), -1.0, 1.0)
+        # A shift is asked by running into the stop; the gearbox then resets rc so that the total
+        # ratio is unchanged and rc keeps moving at the same rate in the new gear. The rate covers
+        # both distances, to the stop in this gear and on to the goal in the next (a full-rate push
+        # overshot: after a downshift at 67 km/h on US06 the engine reached 4600 rpm).
+        shift = (up_ok | down_ok) & ~slipping
+        if np.any(shift):
+            new_gear = np.clip(np.where(up_ok, gear + 1, gear - 1), 0, pt.n_gears - 1)
+            rtf_stop = np.where(up_ok, rtf_lo, rtf_hi)
+            rc_jump = np.clip(pt.variator_ratio_for_total(rtf_stop, new_gear), c.rc_min, c.rc_max)
+            rc_new = np.clip(pt.variator_ratio_for_total(rtf_want, new_gear), c.rc_min, c.rc_max)
+            dist = np.where(
+                up_ok,
+                np.maximum(rc - c.rc_min, 0.0) + np.maximum(rc_jump - rc_new, 1e-3),
+                np.maximum(c.rc_max - rc, 0.0) + np.maximum(rc_new - rc_jump, 1e-3),
+            )
+            rate = np.clip(dist / (p.rc_rate_max * dt), 0.0, 1.0)
+            a0 = np.where(shift, np.where(up_ok, -rate, rate), a0)
         into_stop = ((rc >= c.rc_max - 1e-6) & (gear == 0) & (a0 > 0)) | (
             (rc <= c.rc_min + 1e-6) & (gear == pt.n_gears - 1) & (a0 < 0)
         )
