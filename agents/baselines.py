@@ -46,9 +46,11 @@ from typing import Any
 
 import numpy as np
 
+from agents.cycle_baselines import CycleTracker
 from cvpst_gym.envs import observation as obs_mod
 from cvpst_gym.envs.baselines import EngineSpeedTracker
 from cvpst_gym.envs.core import EnvParams
+from cvpst_gym.envs.tasks import FollowCycle
 from cvpst_gym.physics import engine as eng
 from cvpst_gym.physics import vehicle as veh
 from cvpst_gym.schedules import TorqueLine, throttle_for_torque
@@ -61,6 +63,11 @@ class _ObservationController:
     name = "controller"
 
     def __init__(self, params: EnvParams) -> None:
+        if isinstance(params.task, FollowCycle):
+            raise ValueError(
+                f"{self.name} drives a reach-speed env (Accel, EcoAccel), got the drive-cycle task; "
+                f"use one of {sorted(CYCLE_BASELINES)}"
+            )
         self.params = params
         s = obs_mod.scaling(obs_mod.table(params.powertrain, params.task.time_limit))
         self._centre, self._half = s.centre, 1.0 / s.inv_half
@@ -277,11 +284,19 @@ BASELINES: dict[str, type[_ObservationController]] = {
     "thesis-bfe": ThesisBestFuel,
     "ool": OptimalOperatingLine,
 }
-"""Baseline name (as on the ``cvpst evaluate --agents`` list) → class."""
+"""Reach-speed baselines (Accel, EcoAccel): name (as on the ``cvpst evaluate --agents`` list) → class."""
+
+CYCLE_BASELINES: dict[str, type[CycleTracker]] = {
+    "cycle-tracker": CycleTracker,
+}
+"""Drive-cycle baselines (Cycle-v0, :mod:`agents.cycle_baselines`): name → class."""
+
+AGENTS: dict[str, type[Any]] = {**BASELINES, **CYCLE_BASELINES}
+"""Every baseline name ``cvpst evaluate --agents`` and the residual PPO (:mod:`agents.residual`) accept."""
 
 
-def make_baseline(name: str, params: EnvParams, **kwargs: Any) -> _ObservationController:
-    """The baseline called ``name`` (a key of :data:`BASELINES`) for the env described by ``params``."""
-    if name not in BASELINES:
-        raise ValueError(f"baseline must be one of {sorted(BASELINES)}, got {name!r}")
-    return BASELINES[name](params, **kwargs)
+def make_baseline(name: str, params: EnvParams, **kwargs: Any) -> Any:
+    """The baseline called ``name`` (a key of :data:`AGENTS`) for the env described by ``params``."""
+    if name not in AGENTS:
+        raise ValueError(f"baseline must be one of {sorted(AGENTS)}, got {name!r}")
+    return AGENTS[name](params, **kwargs)

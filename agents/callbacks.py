@@ -2,8 +2,9 @@
 
 The metrics are the ones :mod:`agents.metrics` computes for evaluation, accumulated from the
 per-step ``info`` dicts the env returns (no access to the env's internals): time to target, fuel
-per episode, constraint violations and mean engine efficiency, averaged over the episodes that
-ended since the last rollout was logged.
+per episode, constraint violations and mean engine efficiency (on drive cycles: fuel economy,
+tracking RMS and time in the band), averaged over the episodes that ended since the last rollout
+was logged.
 """
 
 from __future__ import annotations
@@ -14,6 +15,12 @@ import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
 from agents.metrics import EpisodeRecorder
+
+LOGGED_KEYS = (
+    "time_to_target_s", "success", "fuel_g", "violation_steps", "engine_efficiency",
+    "fuel_l_per_100km", "tracking_rms_kmh", "time_in_band",
+)  # fmt: skip
+"""Summary keys logged under ``cvpst/`` where the episodes have them (the last three: drive cycles)."""
 
 
 class PhysicsMetricsCallback(BaseCallback):
@@ -42,9 +49,8 @@ class PhysicsMetricsCallback(BaseCallback):
     def _on_rollout_end(self) -> None:
         if not self._done:
             return
-        keys = ("time_to_target_s", "success", "fuel_g", "violation_steps", "engine_efficiency")
-        for k in keys:
-            vals = np.array([d[k] for d in self._done], dtype=float)
+        for k in LOGGED_KEYS:
+            vals = np.array([d[k] for d in self._done if k in d], dtype=float)
             vals = vals[np.isfinite(vals)]
             if vals.size:
                 self.logger.record(f"cvpst/{k}", float(vals.mean()))

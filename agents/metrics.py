@@ -21,6 +21,12 @@ stop_steps             steps in which the ratio command pushed the variator into
 max_engine_speed_rpm   highest engine speed
 belt_power_share       mean share of the engine power through the belt (steps under power)
 =====================  =====================================================================
+
+On a drive cycle (Cycle-v0, whose ``info`` carries the episode metrics of
+:func:`cvpst_gym.envs.metrics.cycle_metrics`) :meth:`EpisodeRecorder.summary` gives
+:data:`CYCLE_SUMMARY_KEYS` instead: the env's metrics at the episode's last step (fuel economy in
+L/100 km and US mpg, tracking RMS, the fraction of time inside the band, engine efficiency, step-up
+shifts), with the fuel in g, the distance, and the constraint counts and highest engine speed above.
 """
 
 from __future__ import annotations
@@ -29,6 +35,8 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+
+from cvpst_gym.envs.metrics import METRIC_KEYS
 
 GASOLINE_DENSITY = 745.0
 """Gasoline density, g/L (Heywood, *Internal Combustion Engine Fundamentals*, 1988, app. D)."""
@@ -40,15 +48,23 @@ TRACE_KEYS = (
     "throttle", "step_up_gear", "belt_power_share", "engine_power_kw", "fuel_g", "distance_m",
     "engine_work_j", "constraint_overspeed", "constraint_belt", "constraint_stop", "belt_slip",
     "target_speed_kmh", "target_reached",
+    "total_ratio", "tracking_error_kmh", "pedal", "cycle_time_s", *METRIC_KEYS,
 )  # fmt: skip
-"""Info keys kept per step."""
+"""Info keys kept per step (the drive-cycle ones only where the env has them)."""
 
 SUMMARY_KEYS = (
     "time_to_target_s", "success", "fuel_g", "fuel_l_per_100km", "engine_efficiency", "rms_jerk",
     "violation_steps", "belt_zone_steps",
     "stop_steps", "max_engine_speed_rpm", "belt_power_share",
 )  # fmt: skip
-"""Keys of :meth:`EpisodeRecorder.summary`, in table order."""
+"""Keys of :meth:`EpisodeRecorder.summary` on the reach-speed envs, in table order."""
+
+CYCLE_SUMMARY_KEYS = (
+    "fuel_l_per_100km", "fuel_mpg", "tracking_rms_kmh", "time_in_band", "engine_efficiency",
+    "shift_count", "fuel_g", "distance_km", "violation_steps", "belt_zone_steps", "stop_steps",
+    "max_engine_speed_rpm",
+)  # fmt: skip
+"""Keys of :meth:`EpisodeRecorder.summary` on a drive cycle, in table order."""
 
 
 @dataclass
@@ -65,9 +81,14 @@ class EpisodeRecorder:
         """The recorded quantities as arrays, one entry per recorded step."""
         return {k: np.array([r.get(k, np.nan) for r in self.rows]) for k in TRACE_KEYS}
 
+    @property
+    def is_cycle(self) -> bool:
+        """True if the episode is a drive cycle (its info carries the cycle metrics)."""
+        return bool(self.rows) and "outside_band_frac" in self.rows[-1]
+
     def summary(self) -> dict[str, float]:
-        """The metrics of the module docstring."""
-        return summarize(self.trace())
+        """The metrics of the module docstring (:data:`CYCLE_SUMMARY_KEYS` on a drive cycle)."""
+        return summarize_cycle(self.trace()) if self.is_cycle else summarize(self.trace())
 
 
 def time_to_target(time: np.ndarray, speed: np.ndarray, target: float) -> float:
@@ -110,4 +131,28 @@ def summarize(tr: dict[str, np.ndarray]) -> dict[str, float]:
         "stop_steps": float(np.count_nonzero(tr["constraint_stop"][1:] > 0)),
         "max_engine_speed_rpm": float(np.nanmax(tr["engine_speed_rpm"])),
         "belt_power_share": float(share.mean()) if share.size else float("nan"),
+    }
+
+
+def summarize_cycle(tr: dict[str, np.ndarray]) -> dict[str, float]:
+    """Drive-cycle episode metrics (module docstring) from a :meth:`EpisodeRecorder.trace`.
+
+    The fuel economy, tracking, band, efficiency and shift numbers are the env's own
+    (:func:`cvpst_gym.envs.metrics.cycle_metrics` in the last step's ``info``), not recomputed.
+    """
+    base = summarize(tr)
+    last = {k: float(tr[k][-1]) for k in METRIC_KEYS}
+    return {
+        "fuel_l_per_100km": last["fuel_l_per_100km"],
+        "fuel_mpg": last["fuel_mpg"],
+        "tracking_rms_kmh": last["tracking_rms_kmh"],
+        "time_in_band": 1.0 - last["outside_band_frac"],
+        "engine_efficiency": last["engine_efficiency"],
+        "shift_count": last["shift_count"],
+        "fuel_g": base["fuel_g"],
+        "distance_km": float(tr["distance_m"][-1] - tr["distance_m"][0]) / 1000.0,
+        "violation_steps": base["violation_steps"],
+        "belt_zone_steps": base["belt_zone_steps"],
+        "stop_steps": base["stop_steps"],
+        "max_engine_speed_rpm": base["max_engine_speed_rpm"],
     }

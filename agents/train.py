@@ -6,8 +6,9 @@ PPO's keyword arguments. The cars of one run step together in
 :class:`~cvpst_gym.envs.vector_env.CVPSTVectorEnv` behind :class:`~cvpst_gym.wrappers.sb3.SB3VecEnv`,
 with SB3's ``VecNormalize`` (observation and reward). During training:
 
-* ``EvalCallback`` on the registered env's *default* task (no ``env_kwargs``), deterministic,
-  saving ``best_model.zip`` (+ ``best_vecnormalize.pkl``);
+* ``EvalCallback`` on the registered env's *default* task (no ``env_kwargs``; or the config's
+  ``agents: {env: {eval_env_kwargs: ...}}``), deterministic, saving ``best_model.zip``
+  (+ ``best_vecnormalize.pkl``);
 * ``CheckpointCallback`` every ``--checkpoint-freq`` steps (model + VecNormalize statistics), which
   ``--resume`` continues from;
 * :class:`~agents.callbacks.PhysicsMetricsCallback` logging ``cvpst/*`` physics metrics;
@@ -41,9 +42,11 @@ PPO_KEYS = (
 """PPO keyword arguments a config section may set."""
 RUN_KEYS = ("n_timesteps", "n_envs", "policy", "normalize", "env_kwargs")
 """rl-zoo3's run keys (not passed to PPO)."""
-AGENT_KEYS = ("residual", "residual_scale")
+AGENT_KEYS = ("residual", "residual_scale", "eval_env_kwargs")
 """Keys of the top-level ``agents:`` section (per env id; rl-zoo3 ignores it): PPO acts as a
-residual on this baseline (:mod:`agents.residual`)."""
+residual on this baseline (:mod:`agents.residual`); ``eval_env_kwargs`` are the keywords of the
+``EvalCallback``'s env (default none: the registered task), e.g. whole training cycles for
+Cycle-v0, whose registered default (all four whole cycles) would select the model on held-out ones."""
 DEFAULT_CONFIG = Path(__file__).resolve().parent.parent / "configs" / "ppo.yml"
 
 
@@ -58,8 +61,8 @@ def load_config(path: str | Path, env_id: str) -> dict[str, Any]:
     cfg = dict(raw.get("default") or {})
     cfg.update(raw[env_id] or {})
     agent = (raw.get("agents") or {}).get(env_id) or {}
-    if agent and not (isinstance(agent, dict) and set(agent) <= {"residual", "residual_scale"}):
-        raise ValueError(f"{path}: agents[{env_id!r}] may only set residual, residual_scale, got {agent!r}")
+    if agent and not (isinstance(agent, dict) and set(agent) <= set(AGENT_KEYS)):
+        raise ValueError(f"{path}: agents[{env_id!r}] may only set {', '.join(AGENT_KEYS)}, got {agent!r}")
     unknown = sorted(set(cfg) - set(PPO_KEYS) - set(RUN_KEYS))
     if unknown:
         raise ValueError(f"{path}: unknown keys in section {env_id!r}: {unknown}")
@@ -70,6 +73,7 @@ def load_config(path: str | Path, env_id: str) -> dict[str, Any]:
     cfg.setdefault("env_kwargs", {})
     cfg["residual"] = agent.get("residual")
     cfg["residual_scale"] = list(agent.get("residual_scale", [0.5, 0.5]))
+    cfg["eval_env_kwargs"] = dict(agent.get("eval_env_kwargs") or {})
     cfg["n_timesteps"] = int(float(cfg["n_timesteps"]))
     cfg["n_envs"] = int(cfg["n_envs"])
     if not isinstance(cfg["env_kwargs"], dict):
@@ -115,8 +119,13 @@ def make_vec_env(
     seed: int | None,
     residual: str | None = None,
     residual_scale: list[float] | None = None,
+    policy_params: Any = None,
 ) -> Any:
-    """The native vector env of ``env_id`` behind the SB3 adapter and ``VecMonitor``, seeded ``seed + i``."""
+    """The native vector env of ``env_id`` behind the SB3 adapter and ``VecMonitor``, seeded ``seed + i``.
+
+    ``policy_params`` (the training env's parameters) puts the observations the policy sees on
+    that env's scaling (:mod:`agents.obs_map`; the evaluation env of a windowed training run).
+    """
     import gymnasium as gym
     from stable_baselines3.common.vec_env import VecMonitor
 
@@ -134,6 +143,12 @@ def make_vec_env(
         # env_kwargs that only reshape the reward leave unchanged.
         params = getattr(venv, "unwrapped", venv).params
         env = ResidualVecEnv(env, Residual(residual, params, residual_scale or (0.5, 0.5)))
+    if policy_params is not None:
+        from agents.obs_map import MappedObservationVecEnv, ObservationMap
+
+        mapping = ObservationMap(getattr(venv, "unwrapped", venv).params, policy_params)
+        if not mapping.identity:
+            env = MappedObservationVecEnv(env, mapping)
     return env
 
 
@@ -200,7 +215,12 @@ def train(
 
     res = {"residual": cfg["residual"], "residual_scale": cfg["residual_scale"]}
     env = make_vec_env(env_id, cfg["n_envs"], cfg["env_kwargs"], seed, **res)
-    eval_env = make_vec_env(env_id, eval_episodes, {}, seed + 10_000, **res)
+    from agents.obs_map import training_params
+
+    eval_env = make_vec_env(
+        env_id, eval_episodes, cfg["eval_env_kwargs"], seed + 10_000, **res,
+        policy_params=training_params(env_id, cfg["env_kwargs"]),
+    )  # fmt: skip
     if norm is not None:
         if resume is not None and (stats := _vecnormalize_for(Path(resume))) is not None:
             env = VecNormalize.load(str(stats), env)
@@ -301,6 +321,7 @@ def export_model(run: str | Path, dest: str | Path, which: str = "best") -> Path
         "env_id": cfg["env_id"],
         "residual": cfg.get("residual"),
         "residual_scale": cfg.get("residual_scale"),
+        "env_kwargs": cfg.get("env_kwargs") or {},
     }
     stats = run / f"{which}_vecnormalize.pkl"
     if stats.exists():

@@ -2,8 +2,9 @@
 # (YAML merge keys, so rl-zoo3 sees the merged section too), `n_timesteps`, `normalize`, `env_kwargs`.
 #   cvpst train --config configs/ppo.yml --env cvpst_gym/Accel-v0
 #   python -m rl_zoo3.train --algo ppo --env cvpst_gym/Accel-v0 --gym-packages cvpst_gym --conf-file configs/ppo.yml
-# Evaluation (agents.evaluate, the EvalCallback) always uses the registered env's default task;
-# `env_kwargs` here only reshape the training reward (weights of cvpst_gym.envs.reward).
+# Evaluation (agents.evaluate, the EvalCallback) uses the registered env's default task; for the
+# Accel envs `env_kwargs` here only reshape the training reward (weights of cvpst_gym.envs.reward),
+# for Cycle-v0 they pick the training cycles and windows (agents.evaluate: whole cycles).
 default: &default
   policy: MlpPolicy
   n_envs: 16
@@ -27,6 +28,12 @@ default: &default
 agents:
   cvpst_gym/Accel-v0: {residual: redline, residual_scale: [0.5, 0.5]}
   cvpst_gym/EcoAccel-v0: {residual: ool, residual_scale: [0.5, 0.5]}
+  # Cycle-v0: residual on the PI + feedforward tracker (agents/cycle_baselines.py). Model selection
+  # on the whole UDDS (a training cycle; US06 and WLTC 3b stay held out of training and selection).
+  cvpst_gym/Cycle-v0:
+    residual: cycle-tracker
+    residual_scale: [0.5, 0.2]
+    eval_env_kwargs: {cycle: udds}
 
 cvpst_gym/Accel-v0:
   <<: *default
@@ -45,3 +52,13 @@ cvpst_gym/EcoAccel-v0:
     # fuel 0.1/g (a 1 g saving is worth 0.1 against the progress of 1), the miss of the 15 s budget
     # at 5 so that missing it never pays for the fuel it saves.
     reward: {fuel: 0.1, miss: 5.0}
+
+cvpst_gym/Cycle-v0:
+  <<: *default
+  n_timesteps: !!float 6e5   # ~7 min on one shared core (training budget 20 min)
+  env_kwargs:
+    # 150 s windows from random offsets of UDDS and HWFET (US06 and WLTC 3b held out); reward as
+    # registered (tracking 1/s at the ±2 km/h band edge, fuel 0.05/g).
+    cycle: [udds, hwfet]
+    window_s: 150.0
+    random_offset: true
