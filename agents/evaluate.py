@@ -10,11 +10,19 @@ sets are run:
 * ``randomized`` — the same task with the start drawn at each reset (:data:`RANDOMIZE`: grade,
   payload, wind and initial speed), the draws fixed by the seeds.
 
+On the drive-cycle env (``cvpst_gym/Cycle-v0``) the sets are the cycles instead (``--cycles``,
+default all four shipped): each agent drives each **whole** cycle from its start, the registered
+car and road (the env is deterministic, so one episode per cycle is the default), and the table
+per cycle has the drive-cycle metrics (:data:`agents.metrics.CYCLE_SUMMARY_KEYS`: L/100 km, mpg,
+tracking RMS, time inside the ±2 km/h band, engine efficiency, step-up shifts, constraint counts).
+
 Outputs in ``--out``: ``results.json`` (per-episode metrics and mean ± std, :mod:`agents.metrics`),
 ``results.md`` (the tables), ``trajectories.png`` (speed, engine speed, variator ratio, throttle
 against time, first nominal episode of each agent) and ``operating_points.png`` (the same
-episodes on the BSFC map). ``--results-md FILE`` writes/updates this env's section of a Markdown
-file (``docs/results.md``) between markers, leaving the rest of the file alone.
+episodes on the BSFC map); on a drive cycle ``trajectories_<cycle>.png`` per cycle (target and
+agents' speed, tracking error, engine speed and total ratio against time). ``--results-md FILE``
+writes/updates this env's section of a Markdown file (``docs/results.md``) between markers,
+leaving the rest of the file alone.
 """
 
 from __future__ import annotations
@@ -27,7 +35,7 @@ from typing import Any
 
 import numpy as np
 
-from agents.metrics import SUMMARY_KEYS, EpisodeRecorder
+from agents.metrics import CYCLE_SUMMARY_KEYS, SUMMARY_KEYS, EpisodeRecorder
 
 RANDOMIZE: dict[str, list[float]] = {
     "grade_percent": [-3.0, 5.0],
@@ -53,8 +61,19 @@ LABELS = {
     "stop_steps": ("stop cmds", "steps", 1),
     "max_engine_speed_rpm": ("max engine", "rpm", 0),
     "belt_power_share": ("belt power", "share", 3),
+    "fuel_mpg": ("fuel economy", "mpg US", 1),
+    "tracking_rms_kmh": ("tracking RMS", "km/h", 3),
+    "time_in_band": ("in ±2 km/h band", "%", 2),
+    "shift_count": ("step-up shifts", "—", 0),
+    "distance_km": ("distance", "km", 2),
 }
 """Column label, unit and decimals per metric."""
+CYCLE_DECIMALS = {"fuel_l_per_100km": 2, "fuel_g": 1}
+"""Decimals of the drive-cycle tables where they differ from :data:`LABELS` (agents differ by ~1 %)."""
+PERCENT = ("time_in_band",)
+"""Metrics stored as fractions and shown in %."""
+DEFAULT_AGENTS = {"reach": "redline,thesis-bfe,ool", "cycle": "cycle-tracker"}
+"""``--agents`` when not given, per kind of env."""
 
 
 class PPOAgent:
@@ -65,8 +84,15 @@ class PPOAgent:
     """
 
     def __init__(self, path: str | Path, params: Any) -> None:
-        """Load ``path`` (.zip) for the env described by ``params``."""
+        """Load ``path`` (.zip) for the env described by ``params``.
+
+        The policy sees the observation on its training env's scaling (:mod:`agents.obs_map`:
+        a Cycle-v0 model trained on windows, evaluated on whole cycles); the residual baseline
+        acts on the env's own observation.
+        """
         from stable_baselines3 import PPO
+
+        from agents.obs_map import ObservationMap, training_params
 
         path = Path(path)
         if not path.exists():
@@ -74,6 +100,14 @@ class PPOAgent:
         self.model = PPO.load(str(path), device="cpu")
         meta_path = path.with_suffix(".json")
         self.meta = json.loads(meta_path.read_text()) if meta_path.exists() else {}
+        env_kwargs = self.meta.get("env_kwargs")
+        if env_kwargs is None and path.with_suffix(".yml").exists():
+            import yaml
+
+            env_kwargs = (yaml.safe_load(path.with_suffix(".yml").read_text()) or {}).get("env_kwargs")
+        self._map = None
+        if self.meta.get("env_id"):
+            self._map = ObservationMap(params, training_params(self.meta["env_id"], env_kwargs))
         norm = self.meta.get("obs_normalization")
         self._norm = None
         if norm:
@@ -107,16 +141,17 @@ class PPOAgent:
     ) -> tuple[np.ndarray, Any]:
         """Env actions for raw observations (SB3's signature)."""
         obs = np.atleast_2d(np.asarray(observation, dtype=np.float32))
-        a, state = self.model.predict(self.normalize(obs), state, episode_start, deterministic)
+        seen = obs if self._map is None else self._map(obs)
+        a, state = self.model.predict(self.normalize(seen), state, episode_start, deterministic)
         if self.residual is not None:
-            a = self.residual.compose(obs, a)
+            a = self.residual.compose(obs, a, episode_start)
         a = np.clip(a, -1.0, 1.0).astype(np.float32)
         return (a[0] if np.ndim(observation) == 1 else a), state
 
 
 def parse_agents(spec: str) -> list[tuple[str, str | None]]:
     """``"redline,ool,ppo:PATH"`` → ``[("redline", None), ("ool", None), ("ppo", "PATH")]``."""
-    from agents.baselines import BASELINES
+    from agents.baselines import AGENTS as BASELINES
 
     out: list[tuple[str, str | None]] = []
     for item in (s.strip() for s in spec.split(",")):
@@ -174,10 +209,12 @@ def run_episodes(
     return recs
 
 
-def aggregate(summaries: list[dict[str, float]]) -> dict[str, dict[str, float]]:
+def aggregate(
+    summaries: list[dict[str, float]], keys: tuple[str, ...] = SUMMARY_KEYS
+) -> dict[str, dict[str, float]]:
     """Mean and standard deviation of each metric over episodes (NaNs, e.g. misses, left out)."""
     out = {}
-    for k in SUMMARY_KEYS:
+    for k in keys:
         v = np.array([s[k] for s in summaries], dtype=float)
         f = v[np.isfinite(v)]
         out[k] = {
@@ -188,42 +225,95 @@ def aggregate(summaries: list[dict[str, float]]) -> dict[str, dict[str, float]]:
     return out
 
 
+def is_cycle_env(env_id: str) -> bool:
+    """True if ``env_id`` is registered with the drive-cycle task."""
+    import gymnasium as gym
+
+    import cvpst_gym  # noqa: F401
+
+    return gym.spec(env_id).kwargs.get("task") == "cycle"
+
+
+def parse_cycles(spec: str | None) -> list[str]:
+    """``"udds,us06"`` → ``["udds", "us06"]`` (None: all four shipped cycles)."""
+    from cvpst_gym.cycles import CYCLES
+
+    if spec is None:
+        return list(CYCLES)
+    names = list(dict.fromkeys(s.strip() for s in spec.split(",") if s.strip()))
+    bad = [n for n in names if n not in CYCLES]
+    if bad or not names:
+        raise ValueError(f"cycles must be a comma list of {list(CYCLES)}, got {spec!r}")
+    return names
+
+
 def evaluate(
     env_id: str,
-    agents: str,
-    episodes: int = 10,
+    agents: str | None = None,
+    episodes: int | None = None,
     seed: int = 0,
     out: str | Path | None = None,
     random_episodes: int | None = None,
     results_md: str | Path | None = None,
     plots: bool = True,
     progress: bool = True,
+    cycles: str | None = None,
+    env_kwargs: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
-    """Evaluate every agent of ``agents`` on the same nominal and randomised episodes (module doc)."""
+    """Evaluate every agent of ``agents`` on the same episodes (module docstring).
+
+    Reach-speed envs: ``episodes`` nominal (default 10) and ``random_episodes`` randomised
+    (default ``episodes``). Drive-cycle env: ``episodes`` whole runs (default 1) of each cycle of
+    ``cycles`` (default all four); no randomised set. ``env_kwargs`` are added to every set's env
+    (e.g. ``{"window_s": 20.0}``: the first 20 s of each cycle, for quick checks).
+    """
+    cycle_env = is_cycle_env(env_id)
+    if not cycle_env and cycles is not None:
+        raise ValueError(f"cycles apply to a drive-cycle env (cvpst_gym/Cycle-v0), got env {env_id!r}")
+    if episodes is None:
+        episodes = 1 if cycle_env else 10
     if episodes < 1:
         raise ValueError(f"episodes must be >= 1, got episodes={episodes}")
-    parsed = parse_agents(agents)
-    n_rand = episodes if random_episodes is None else random_episodes
-    sets = {"nominal": ({}, episodes)}
-    if n_rand > 0:
-        sets["randomized"] = ({"randomize": RANDOMIZE}, n_rand)
+    parsed = parse_agents(agents or DEFAULT_AGENTS["cycle" if cycle_env else "reach"])
+    sets: dict[str, tuple[dict[str, Any], int]]
+    if cycle_env:
+        if random_episodes:
+            raise ValueError(
+                f"random_episodes applies to the reach-speed envs, got random_episodes={random_episodes} "
+                f"for {env_id!r}"
+            )
+        sets = {name: ({"cycle": name}, episodes) for name in parse_cycles(cycles)}
+    else:
+        n_rand = episodes if random_episodes is None else random_episodes
+        sets = {"nominal": ({}, episodes)}
+        if n_rand > 0:
+            sets["randomized"] = ({"randomize": RANDOMIZE}, n_rand)
     jobs = [(s, name, arg) for s in sets for name, arg in parsed]
     bar = None
     if progress:
         from tqdm.auto import tqdm
 
         bar = tqdm(total=len(jobs), desc=f"evaluate {env_id}", unit="run")
-    results: dict[str, Any] = {"env_id": env_id, "seed": seed, "randomize": RANDOMIZE, "sets": {}}
-    traces: dict[str, dict[str, np.ndarray]] = {}
+    results: dict[str, Any] = {"env_id": env_id, "seed": seed, "sets": {}}
+    if cycle_env:
+        from agents.obs_map import training_params
+
+        results["cycle_band_kmh"] = training_params(env_id, {}).task.band * 3.6
+    else:
+        results["randomize"] = RANDOMIZE
+    keys = CYCLE_SUMMARY_KEYS if cycle_env else SUMMARY_KEYS
+    traces: dict[str, dict[str, dict[str, np.ndarray]]] = {}
     for set_name, name, arg in jobs:
         kwargs, n = sets[set_name]
         label = name if arg is None else f"ppo ({Path(arg).name})"
-        recs = run_episodes(env_id, lambda p, name=name, arg=arg: make_agent(name, arg, p), n, seed, kwargs)
+        set_kwargs = {**(env_kwargs or {}), **kwargs}
+        factory = lambda p, name=name, arg=arg: make_agent(name, arg, p)  # noqa: E731
+        recs = run_episodes(env_id, factory, n, seed, set_kwargs)
         summaries = [r.summary() for r in recs]
         entry = results["sets"].setdefault(set_name, {"episodes": n, "agents": {}})
-        entry["agents"][label] = {"summary": aggregate(summaries), "episodes": summaries}
-        if set_name == "nominal":
-            traces[label] = recs[0].trace()
+        entry["agents"][label] = {"summary": aggregate(summaries, keys), "episodes": summaries}
+        if set_name != "randomized":
+            traces.setdefault(set_name, {})[label] = recs[0].trace()
         if bar is not None:
             bar.update(1)
     if bar is not None:
@@ -234,11 +324,17 @@ def evaluate(
         out.mkdir(parents=True, exist_ok=True)
         (out / "results.json").write_text(json.dumps(results, indent=2, default=_json_default) + "\n")
         (out / "results.md").write_text(md + "\n")
-        if plots:
+        if plots and cycle_env:
+            from agents.plots import plot_cycle_trajectories
+
+            for cycle, tr in traces.items():
+                fig = plot_cycle_trajectories(tr, env_id, cycle, results["cycle_band_kmh"])
+                fig.savefig(out / f"trajectories_{cycle}.png", dpi=110)
+        elif plots:
             from agents.plots import plot_operating_points, plot_trajectories
 
-            plot_trajectories(traces, env_id).savefig(out / "trajectories.png", dpi=110)
-            plot_operating_points(traces, env_id).savefig(out / "operating_points.png", dpi=110)
+            plot_trajectories(traces["nominal"], env_id).savefig(out / "trajectories.png", dpi=110)
+            plot_operating_points(traces["nominal"], env_id).savefig(out / "operating_points.png", dpi=110)
     if results_md is not None:
         update_markdown(Path(results_md), env_id, md)
     results["markdown"] = md
@@ -251,16 +347,47 @@ def _json_default(x: Any) -> Any:
     raise TypeError(f"not JSON-able: {type(x).__name__}")
 
 
-def _cell(stat: dict[str, float], decimals: int) -> str:
+def _cell(stat: dict[str, float], decimals: int, factor: float = 1.0) -> str:
     if not np.isfinite(stat["mean"]):
         return "—"
-    if stat["std"] > 0.5 * 10 ** (-decimals):
-        return f"{stat['mean']:.{decimals}f} ± {stat['std']:.{decimals}f}"
-    return f"{stat['mean']:.{decimals}f}"
+    mean, std = factor * stat["mean"], factor * stat["std"]
+    if std > 0.5 * 10 ** (-decimals):
+        return f"{mean:.{decimals}f} ± {std:.{decimals}f}"
+    return f"{mean:.{decimals}f}"
+
+
+def _table(entry: dict[str, Any], keys: tuple[str, ...], decimals: dict[str, int] | None = None) -> list[str]:
+    head = "| agent | " + " | ".join(f"{LABELS[k][0]} ({LABELS[k][1]})" for k in keys) + " |"
+    lines = [head, "|---|" + "---|" * len(keys)]
+    digits = {k: LABELS[k][2] for k in keys} | (decimals or {})
+    for label, res in entry["agents"].items():
+        s = res["summary"]
+        cells = [_cell(s[k], digits[k], 100.0 if k in PERCENT else 1.0) for k in keys]
+        lines.append(f"| {label} | " + " | ".join(cells) + " |")
+    return lines
+
+
+def format_cycle_markdown(results: dict[str, Any]) -> str:
+    """The drive-cycle tables of ``results`` (one per cycle)."""
+    band = results["cycle_band_kmh"]
+    lines = [f"### {results['env_id']}", ""]
+    for cycle, entry in results["sets"].items():
+        n = entry["episodes"]
+        runs = "1 run" if n == 1 else f"{n} runs, seeds {results['seed']}…{results['seed'] + n - 1}"
+        lines += [
+            f"**{cycle}** — the whole cycle from its start, {runs} (registered car and road). "
+            f"Band ±{band:g} km/h at every 0.1 s step end; violations are steps over a hard limit.",
+            "",
+            *_table(entry, CYCLE_SUMMARY_KEYS, CYCLE_DECIMALS),
+            "",
+        ]
+    return "\n".join(lines).rstrip()
 
 
 def format_markdown(results: dict[str, Any]) -> str:
-    """The tables of ``results`` (one per episode set), mean ± std over episodes."""
+    """The tables of ``results`` (one per episode set or cycle), mean ± std over episodes."""
+    if "cycle_band_kmh" in results:
+        return format_cycle_markdown(results)
     lines = [f"### {results['env_id']}", ""]
     for set_name, entry in results["sets"].items():
         what = "registered default task" if set_name == "nominal" else (
@@ -273,12 +400,7 @@ def format_markdown(results: dict[str, Any]) -> str:
             "that reached it; success is the fraction that did.",
             "",
         ]
-        head = "| agent | " + " | ".join(f"{LABELS[k][0]} ({LABELS[k][1]})" for k in SUMMARY_KEYS) + " |"
-        lines += [head, "|---|" + "---|" * len(SUMMARY_KEYS)]
-        for label, res in entry["agents"].items():
-            s = res["summary"]
-            cells = [_cell(s[k], LABELS[k][2]) for k in SUMMARY_KEYS]
-            lines.append(f"| {label} | " + " | ".join(cells) + " |")
+        lines += _table(entry, SUMMARY_KEYS)
         lines.append("")
     return "\n".join(lines).rstrip()
 
@@ -302,11 +424,19 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     """The evaluation command's arguments (``cvpst evaluate`` and ``python -m agents.evaluate``)."""
     p.add_argument("--env", required=True, help="env id, e.g. cvpst_gym/Accel-v0")
     p.add_argument(
-        "--agents", default="redline,thesis-bfe,ool", help="comma list of redline, thesis-bfe, ool, ppo:PATH"
+        "--agents",
+        default=None,
+        help="comma list of redline, thesis-bfe, ool (reach-speed envs), cycle-tracker (Cycle-v0), "
+        "ppo:PATH (default: the env's baselines)",
     )
-    p.add_argument("--episodes", type=int, default=10, help="nominal episodes per agent")
     p.add_argument(
-        "--random-episodes", type=int, default=None, help="randomised episodes (default: --episodes)"
+        "--episodes", type=int, default=None, help="nominal episodes per agent (default 10; 1 per cycle)"
+    )
+    p.add_argument(
+        "--random-episodes", type=int, default=None, help="randomised episodes (default --episodes; Accel)"
+    )
+    p.add_argument(
+        "--cycles", default=None, help="Cycle-v0: comma list of udds, hwfet, us06, wltc_3b (default all)"
     )
     p.add_argument("--seed", type=int, default=0, help="episode i uses seed + i")
     p.add_argument("--out", default=None, help="directory for results.json/.md and the PNGs")
@@ -327,6 +457,7 @@ def run_from_args(args: argparse.Namespace) -> int:
         results_md=args.results_md,
         plots=not args.no_plots,
         progress=not args.no_progress,
+        cycles=args.cycles,
     )
     print(res["markdown"])
     return 0

@@ -70,3 +70,42 @@ def plot_operating_points(traces: dict[str, dict[str, np.ndarray]], env_id: str)
                 ms=4, lw=0.8, alpha=0.85, color=COLORS[k % len(COLORS)], label=name, zorder=7)  # fmt: skip
     ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.11), ncol=2, fontsize=8.5, frameon=False)
     return fig
+
+
+def plot_cycle_trajectories(
+    traces: dict[str, dict[str, np.ndarray]], env_id: str, cycle: str, band_kmh: float = 2.0
+) -> Figure:
+    """One drive cycle: target and agents' speed, tracking error, engine speed and total ratio vs time."""
+    fig = _figure(figsize=(13.0, 10.0))
+    axes = fig.subplots(4, 1, sharex=True, height_ratios=(3.0, 1.6, 2.0, 1.6))
+    first = next(iter(traces.values()))
+    t_key = "cycle_time_s" if np.all(np.isfinite(first["cycle_time_s"])) else "time_s"
+    ax = axes[0]
+    ax.plot(first[t_key], first["target_speed_kmh"], color="k", lw=2.2, alpha=0.35, label="target (trace)")
+    panels = (
+        (axes[0], "speed_kmh", "Vehicle speed (km/h)"),
+        (axes[1], "tracking_error_kmh", "Speed error V − Vt (km/h)"),
+        (axes[2], "engine_speed_rpm", "Engine speed (rpm)"),
+        (axes[3], "total_ratio", "Total ratio rtf (–)"),
+    )
+    for k, (name, tr) in enumerate(traces.items()):
+        style = "-" if k % 2 == 0 else "--"
+        outside = 100.0 * (1.0 - tr["outside_band_frac"][-1])
+        for ax, key, _ in panels:
+            ax.plot(tr[t_key], tr[key], color=COLORS[k % len(COLORS)], ls=style, lw=0.9,
+                    label=f"{name} ({outside:.2f} % in band)" if key == "speed_kmh" else name)  # fmt: skip
+    for ax, _, label in panels:
+        ax.set_ylabel(label)
+        ax.grid(True, lw=0.3, alpha=0.6)
+    axes[1].axhspan(-band_kmh, band_kmh, color="0.85", zorder=0, label=f"±{band_kmh:g} km/h band")
+    err = np.concatenate([tr["tracking_error_kmh"] for tr in traces.values()])
+    lim = max(2.0 * band_kmh, float(np.nanmax(np.abs(err))) * 1.1 if err.size else 0.0)
+    axes[1].set_ylim(-lim, lim)
+    axes[2].axhline(3500.0, color="k", lw=0.8, ls=":", label="redline 3500 rpm")
+    axes[0].legend(fontsize=8, loc="upper left", ncol=3)
+    axes[1].legend(fontsize=8, loc="upper left", ncol=4)
+    axes[2].legend(fontsize=8, loc="upper left", ncol=4)
+    axes[-1].set_xlabel("Cycle time (s)")
+    axes[-1].set_xlim(float(first[t_key][0]), float(first[t_key][-1]))
+    fig.suptitle(f"{env_id} on {cycle}: whole cycle, each agent against the trace (env step 0.1 s)")
+    return fig

@@ -1,4 +1,4 @@
-"""``cvpst evaluate``: baselines and PPO on the same episodes, tables and plots (:mod:`agents.evaluate`)."""
+"""``cvpst evaluate``: agents on the same episodes or drive cycles, tables, plots (:mod:`agents.evaluate`)."""
 
 from __future__ import annotations
 
@@ -11,10 +11,11 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
 
     p = subparsers.add_parser(
         "evaluate",
-        help="evaluate baselines and PPO agents on the same nominal and randomised episodes",
+        help="evaluate baselines and PPO agents on the same episodes (or whole drive cycles)",
         description=(
-            "Run each agent on the same episodes of the registered task (nominal and randomised); "
-            "write Markdown/JSON tables and trajectory and BSFC-map plots."
+            "Run each agent on the same episodes of the registered task (nominal and randomised; "
+            "on cvpst_gym/Cycle-v0 each whole cycle of --cycles); write Markdown/JSON tables and "
+            "trajectory (and BSFC-map) plots."
         ),
     )
     add_arguments(p)
