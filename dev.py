@@ -65,6 +65,12 @@ def demo() -> None:
             "--agents", f"redline,thesis-bfe,ool,ppo:{models / 'ppo_ecoaccel.zip'}",
             "--episodes", "10", "--out", "out/evaluate-ecoaccel",
         )  # fmt: skip
+    if (models / "ppo_cycle.zip").exists():  # one held-out cycle, ~25 s; all four: ~3 min
+        run(
+            cvpst, "evaluate", "--env", "cvpst_gym/Cycle-v0",
+            "--agents", f"cycle-tracker,ppo:{models / 'ppo_cycle.zip'}",
+            "--cycles", "us06", "--out", "out/evaluate-cycle",
+        )  # fmt: skip
 
 
 def test(extra: list[str]) -> None:
