@@ -708,48 +708,59 @@ def design_cvpst(inp: DesignInput | None = None) -> DesignResult:
     def rcm_from_belt_torque(t_cvt: float) -> float:
         return rc_max * t_cvt / (temax - t_cvt)  # eq. 4-26, T_PGT = Temax − T_CVT
 
+    def given(value: float | None, name: str) -> float:
+        # The case number says which of the three inputs are given (DesignInput.case).
+        if value is None:  # pragma: no cover - DesignInput.case never picks a missing input
+            raise ValueError(f"{name} is needed for design case {case}, got {name}=None")
+        return value
+
+    tb = inp.belt_torque
+    share = inp.belt_share
+    c0_in = inp.crossover
     rcm: float | None
     if case == 0:
         rcm = None
     elif case == 1:
-        if inp.belt_torque >= temax:
+        if given(tb, "belt_torque") >= temax:
             raise ValueError(
                 "belt_torque must be below engine_torque when it is the only belt limit given "
                 f"(case 1, eq. 4-26 needs T_PGT = Temax - Tbmax > 0), got "
-                f"belt_torque={inp.belt_torque} N·m, engine_torque={temax} N·m"
+                f"belt_torque={given(tb, 'belt_torque')} N·m, engine_torque={temax} N·m"
             )
-        rcm = rcm_from_belt_torque(inp.belt_torque)
+        rcm = rcm_from_belt_torque(given(tb, "belt_torque"))
     elif case == 2:
-        rcm = crossover_ratio_for_belt_share(inp.belt_share, rc_max)
+        rcm = crossover_ratio_for_belt_share(given(share, "belt_share"), rc_max)
     elif case == 3:
-        rcm = crossover_variator_ratio(inp.crossover, rc_max, rc_min)
+        rcm = crossover_variator_ratio(given(c0_in, "crossover"), rc_max, rc_min)
     elif case == 4:
-        if inp.belt_torque / temax > inp.belt_share:
-            t_cvt = inp.belt_share * temax
+        if given(tb, "belt_torque") / temax > given(share, "belt_share"):
+            t_cvt = given(share, "belt_share") * temax
         else:
-            t_cvt = inp.belt_torque
+            t_cvt = given(tb, "belt_torque")
             messages.append(MSG_BELT_WEAK_CASE4)
         rcm = rcm_from_belt_torque(t_cvt)
     elif case == 5:
-        rcm = crossover_variator_ratio(inp.crossover, rc_max, rc_min)
+        rcm = float(crossover_variator_ratio(given(c0_in, "crossover"), rc_max, rc_min))
         # The program divides by Temax − Tbmax; a belt at least as strong as the engine never
         # limits the design, so its rcm bound is infinite here.
-        rcm1 = rcm_from_belt_torque(inp.belt_torque) if inp.belt_torque < temax else math.inf
+        rcm1 = (
+            rcm_from_belt_torque(given(tb, "belt_torque")) if given(tb, "belt_torque") < temax else math.inf
+        )
         if rcm > rcm1:
             rcm = rcm1
             messages.append(MSG_BELT_WEAK_CASE5)
     elif case == 6:
-        rcm = crossover_ratio_for_belt_share(inp.belt_share, rc_max)
-        rcm1 = crossover_variator_ratio(inp.crossover, rc_max, rc_min)
+        rcm = crossover_ratio_for_belt_share(given(share, "belt_share"), rc_max)
+        rcm1 = crossover_variator_ratio(given(c0_in, "crossover"), rc_max, rc_min)
         if rcm < rcm1:
             messages.append(MSG_BASED_ON_PERCENTAGE)
         else:
             messages.append(MSG_BASED_ON_CROSSOVER)
             rcm = rcm1
     else:  # case 7: no message in the program
-        t_cvt = min(inp.belt_torque, inp.belt_share * temax)
+        t_cvt = min(given(tb, "belt_torque"), given(share, "belt_share") * temax)
         rcm = rcm_from_belt_torque(t_cvt)
-        rcm = min(rcm, crossover_variator_ratio(inp.crossover, rc_max, rc_min))
+        rcm = min(rcm, crossover_variator_ratio(given(c0_in, "crossover"), rc_max, rc_min))
 
     if rcm is None:
         rt_min = inp.rt_min
