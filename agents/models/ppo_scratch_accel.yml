@@ -1,0 +1,42 @@
+env_id: cvpst_gym/Accel-v0
+seed: 0
+policy: MlpPolicy
+n_envs: 16
+normalize: true
+n_steps: 256
+batch_size: 1024
+n_epochs: 10
+gamma: 0.99
+gae_lambda: 0.95
+learning_rate: 0.0003
+clip_range: 0.2
+ent_coef: 0.0
+max_grad_norm: 0.5
+policy_kwargs:
+  net_arch:
+  - 64
+  - 64
+  log_std_init: -0.5
+n_timesteps: 1000000
+env_kwargs:
+  randomize:
+    grade_percent:
+    - -3
+    - 5
+    payload_kg:
+    - 0
+    - 300
+    wind_kmh:
+    - -20
+    - 30
+    initial_speed_kmh:
+    - 0
+    - 30
+residual: null
+residual_scale:
+- 0.5
+- 0.5
+eval_env_kwargs: {}
+config_file: configs/ppo_scratch.yml  # trained from an identical copy (run dir runs/scratch-accel-c), seed 0
+wall_time_s: 251.9
+timesteps_done: 1003520

@@ -1,0 +1,31 @@
+# Plain PPO from scratch on Accel-v0 (no residual baseline), rl-zoo3's format as configs/ppo.yml.
+#   cvpst train --config configs/ppo_scratch.yml --env cvpst_gym/Accel-v0 --out runs/scratch-accel
+#   python -m rl_zoo3.train --algo ppo --env cvpst_gym/Accel-v0 --gym-packages cvpst_gym --conf-file configs/ppo_scratch.yml
+# No `agents:` section: the policy's action is the env action. Evaluation (agents.evaluate, the
+# EvalCallback) uses the registered default task; `env_kwargs` only change the training episodes.
+# Results and the runs that were tried: docs/results.md, "PPO from scratch (Accel-v0)".
+default: &default
+  policy: MlpPolicy
+  n_envs: 16
+  normalize: true
+  n_steps: 256            # 16 x 256 = 4096 steps per rollout
+  batch_size: 1024
+  n_epochs: 10
+  gamma: 0.99
+  gae_lambda: 0.95
+  learning_rate: !!float 3e-4
+  clip_range: 0.2
+  ent_coef: 0.0
+  max_grad_norm: 0.5
+  policy_kwargs:
+    net_arch: [64, 64]
+    log_std_init: -0.5          # exploration std 0.61 on the [-1, 1] actions
+
+cvpst_gym/Accel-v0:
+  <<: *default
+  n_timesteps: !!float 1e6    # ~4.2 min on one shared core
+  # Reward as registered. Training starts drawn from agents.evaluate's RANDOMIZE ranges: trained on
+  # the nominal start only (seeds 0 and 1), PPO reached 100 km/h in 0/10 and 1/10 randomised
+  # episodes at the same nominal time.
+  env_kwargs:
+    randomize: {grade_percent: [-3, 5], payload_kg: [0, 300], wind_kmh: [-20, 30], initial_speed_kmh: [0, 30]}
