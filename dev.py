@@ -54,9 +54,12 @@ def demo() -> None:
     run(cvpst, "reproduce", "--out", "out/reproduce")
     models = ROOT / "agents" / "models"
     if (models / "ppo_accel.zip").exists():
+        ppo = f"ppo:{models / 'ppo_accel.zip'}"
+        if (models / "ppo_scratch_accel.zip").exists():  # plain PPO beside the residual one
+            ppo += f",ppo:{models / 'ppo_scratch_accel.zip'}"
         run(
             cvpst, "evaluate", "--env", "cvpst_gym/Accel-v0",
-            "--agents", f"redline,thesis-bfe,ool,ppo:{models / 'ppo_accel.zip'}",
+            "--agents", f"redline,thesis-bfe,ool,{ppo}",
             "--episodes", "10", "--out", "out/evaluate-accel",
         )  # fmt: skip
     if (models / "ppo_ecoaccel.zip").exists():

@@ -41,13 +41,10 @@ RANDOMIZE: dict[str, list[float]] = {
     "grade_percent": [-3.0, 5.0],
     "payload_kg": [0.0, 300.0],
     "wind_kmh": [-20.0, 30.0],
-    "initial_speed_kmh": [8.0, 30.0],
+    "initial_speed_kmh": [0.0, 30.0],
 }
-"""Ranges of the randomised episodes (reset options of the env, drawn uniformly). Initial speeds start
-at 8 km/h: between standstill and about 6 km/h the env's ``initial_ratio`` asks for a total ratio
-above the CVPST's asymptote ``(1 + rg)/rg``, gets a negative variator ratio and starts the car in
-the top step-up gear at rc_min with the clutch slipping, from where no controller recovers (an env
-issue, reported; standstill itself is handled)."""
+"""Ranges of the randomised episodes (reset options of the env, drawn uniformly). Rolling starts
+below ~6 km/h begin at rc_max in first gear (``cvpst_gym.envs.core.initial_ratio``)."""
 
 LABELS = {
     "time_to_target_s": ("time to target", "s", 2),
