@@ -196,8 +196,7 @@ class DriveState:
 
     def input_speed(self, pt: Powertrain) -> np.ndarray:
         """Speed of the transmission input shaft, rad/s."""
-        rtf = pt.transmission_ratio(self.y[VARIATOR_RATIO], self.gear) * pt.vehicle.final_drive_ratio
-        return rtf * np.maximum(self.y[SPEED], 0.0) / pt.vehicle.wheel_radius
+        return input_speed(pt, self.y, self.gear)
 
     def update_clutch(self, pt: Powertrain) -> None:
         """Lock the launch clutch where the input shaft has reached the launch speed, open it below."""
@@ -239,7 +238,8 @@ def _road_subset(road: Road | None, idx: np.ndarray) -> Road | None:
     return Road(pick(road.grade_percent), pick(road.wind), pick(road.mass))
 
 
-def _input_speed(pt: Powertrain, y: np.ndarray, gear: np.ndarray) -> np.ndarray:
+def input_speed(pt: Powertrain, y: np.ndarray, gear) -> np.ndarray:
+    """Kinematic speed of the transmission input shaft, ``rtf V / r`` (eq. 3-5), rad/s, per car."""
     rtf = pt.transmission_ratio(y[VARIATOR_RATIO], gear) * pt.vehicle.final_drive_ratio
     return rtf * np.maximum(y[SPEED], 0.0) / pt.vehicle.wheel_radius
 
@@ -254,16 +254,16 @@ def _locate_lockup(pt, y, gear, t, h, law, road, tol=1e-8, max_iter=12):
     slipping = np.zeros(y.shape[1], dtype=bool)
     a = np.zeros(y.shape[1])
     b = np.array(h, dtype=float)
-    ga = _input_speed(pt, y, gear) - w_l
+    ga = input_speed(pt, y, gear) - w_l
     yb = rk4(pt, y, gear, t, b, law, road, slipping)
-    gb = _input_speed(pt, yb, gear) - w_l
+    gb = input_speed(pt, yb, gear) - w_l
     side = np.zeros(y.shape[1], dtype=np.int8)
     for _ in range(max_iter):
         with np.errstate(divide="ignore", invalid="ignore"):
             c = b - gb * (b - a) / (gb - ga)
         c = np.where(np.isfinite(c) & (c > a) & (c < b), c, 0.5 * (a + b))
         yc = rk4(pt, y, gear, t, c, law, road, slipping)
-        gc = _input_speed(pt, yc, gear) - w_l
+        gc = input_speed(pt, yc, gear) - w_l
         pos = gc >= 0
         ga = np.where(pos & (side == 1), 0.5 * ga, ga)
         gb = np.where(~pos & (side == -1), 0.5 * gb, gb)
@@ -406,7 +406,7 @@ def _pass_once(
         )
         if clutch:
             w_l = pt.clutch_speed
-            locks = ~state.clutch_locked & (run > 0) & (_input_speed(pt, y_new, state.gear) >= w_l)
+            locks = ~state.clutch_locked & (run > 0) & (input_speed(pt, y_new, state.gear) >= w_l)
             if np.any(locks):
                 idx = np.nonzero(locks)[0]
                 t_lock, y_lock = _locate_lockup(
@@ -433,5 +433,5 @@ def _pass_once(
         step_up_shift(pt, state, up, state.gear + 1)
         step_up_shift(pt, state, down, state.gear - 1)
     if clutch:  # the clutch opens where the wheels pulled the input shaft below its speed
-        w_in = _input_speed(pt, state.y, state.gear)
+        w_in = input_speed(pt, state.y, state.gear)
         state.clutch_locked = state.clutch_locked & (w_in >= pt.clutch_speed * (1 - 1e-9))

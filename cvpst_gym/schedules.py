@@ -50,12 +50,15 @@ class TorqueLine:
         n = ops.value(engine_speed) / RAD_S_PER_RPM
         return ops.minimum(self.c + (self.top - self.c) * n / self.top_rpm, self.top)
 
+    def throttle(self, pt: Powertrain, y, gear) -> float:
+        """Throttle that puts the engine of the (one-car) state ``y`` on this line."""
+        w = _engine_speed(pt, y, gear)
+        return throttle_for_torque(pt, w, self(w))
+
 
 def _engine_speed(pt: Powertrain, y, gear):
     """Kinematic engine speed (rad/s) of the state, clutch-held speed respected."""
-    g = int(np.asarray(gear).reshape(-1)[0])
-    rtf = pt.transmission_ratio(float(y[itg.VARIATOR_RATIO, 0]), g) * pt.vehicle.final_drive_ratio
-    w = rtf * max(float(y[itg.SPEED, 0]), 0.0) / pt.vehicle.wheel_radius
+    w = float(itg.input_speed(pt, y[:, 0], int(np.asarray(gear).reshape(-1)[0])))  # one car, floats
     if pt.launch == "clutch":
         w = max(w, pt.clutch_speed)
     return w
@@ -117,8 +120,7 @@ class StepBestFuel(_StepBox):
         return self.upshift_rpm * RAD_S_PER_RPM
 
     def _throttle(self, pt, t, y, gear):
-        w = _engine_speed(pt, y, gear)
-        return throttle_for_torque(pt, w, self.line(w))
+        return self.line.throttle(pt, y, gear)
 
 
 @dataclass
@@ -184,8 +186,7 @@ class CVPSTBestFuel(_CVPSTStages):
     line: TorqueLine = TorqueLine()
 
     def _throttle(self, pt, t, y, gear):
-        w = _engine_speed(pt, y, gear)
-        return throttle_for_torque(pt, w, self.line(w))
+        return self.line.throttle(pt, y, gear)
 
 
 def schedule_for(transmission: str, schedule: str, shift_time: float = 0.0):

@@ -267,9 +267,7 @@ def simulate(
         ev = schedule.events(pt, mode, tt, yy, int(gg[0]))
         extra = [yy[itg.SPEED, 0] - target_speed]
         if clutch and not locked[0]:  # lock-up: wheels bring the input shaft to the held speed
-            rtf = pt.transmission_ratio(yy[itg.VARIATOR_RATIO, 0], gg[0]) * pt.vehicle.final_drive_ratio
-            w_in = rtf * max(float(yy[itg.SPEED, 0]), 0.0) / pt.vehicle.wheel_radius
-            extra.append(float(w_in - pt.clutch_speed))
+            extra.append(float(itg.input_speed(pt, yy[:, 0], int(gg[0]))) - pt.clutch_speed)
         return np.append(ev, extra)
 
     rows.append(_record(pt, law, t, y, gear, road, locked))
