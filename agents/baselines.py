@@ -49,7 +49,7 @@ import numpy as np
 from agents.cycle_baselines import CycleTracker
 from cvpst_gym.envs import observation as obs_mod
 from cvpst_gym.envs.baselines import EngineSpeedTracker
-from cvpst_gym.envs.core import EnvParams
+from cvpst_gym.envs.params import EnvParams
 from cvpst_gym.envs.tasks import FollowCycle
 from cvpst_gym.physics import engine as eng
 from cvpst_gym.physics import vehicle as veh

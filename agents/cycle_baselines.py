@@ -4,7 +4,7 @@ A PI speed tracker with feedforward drives the pedal and the best-efficiency ope
 ratio, acting through SB3's ``predict``.
 
 :class:`CycleTracker` reads only the observation (unscaled with the env's published observation
-table, :func:`cvpst_gym.envs.core.observation_table`) and the env's public parameters (the car's
+table, :func:`cvpst_gym.envs.params.observation_table`) and the env's public parameters (the car's
 data sheet: mass, drag, wheel radius, engine curves). Per step, for each car:
 
 1. **Demand.** The previewed target acceleration ``a_ff = Vt(+1 s) − Vt(now)`` (the traces are
@@ -38,7 +38,7 @@ from typing import Any
 
 import numpy as np
 
-from cvpst_gym.envs.core import EnvParams, observation_table
+from cvpst_gym.envs.params import EnvParams, observation_table
 from cvpst_gym.envs.tasks import FollowCycle
 from cvpst_gym.physics import cvpst as cv
 from cvpst_gym.physics import engine as eng

@@ -44,7 +44,7 @@ RANDOMIZE: dict[str, list[float]] = {
     "initial_speed_kmh": [0.0, 30.0],
 }
 """Ranges of the randomised episodes (reset options of the env, drawn uniformly). Rolling starts
-below ~6 km/h begin at rc_max in first gear (``cvpst_gym.envs.core.initial_ratio``)."""
+below ~6 km/h begin at rc_max in first gear (``cvpst_gym.envs.state.initial_ratio``)."""
 
 LABELS = {
     "time_to_target_s": ("time to target", "s", 2),

@@ -1,7 +1,7 @@
 """The observation of one env configuration in the scaling of another (a trained policy's).
 
 The env's observation is each physical quantity mapped affinely from its range to [-1, 1]
-(:func:`cvpst_gym.envs.core.observation_table`). The ranges depend on the configuration in one
+(:func:`cvpst_gym.envs.params.observation_table`). The ranges depend on the configuration in one
 place: the *time left* entry spans the task's longest episode. A Cycle-v0 policy trained on 150 s
 windows has seen time left ∈ [0, 150] s on that scale; evaluated on a whole 1369 s UDDS, the same
 entry would arrive on a 1369 s scale. :class:`ObservationMap` unscales with the env's table and
@@ -17,7 +17,7 @@ import numpy as np
 from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvObs, VecEnvStepReturn
 
-from cvpst_gym.envs.core import EnvParams, observation_table
+from cvpst_gym.envs.params import EnvParams, observation_table
 
 
 class ObservationMap:
@@ -51,7 +51,7 @@ def training_params(env_id: str, env_kwargs: dict[str, Any] | None) -> EnvParams
     import gymnasium as gym
 
     import cvpst_gym  # noqa: F401  (registers the ids)
-    from cvpst_gym.envs.core import make_params
+    from cvpst_gym.envs.params import make_params
 
     return make_params(**{**gym.spec(env_id).kwargs, **(env_kwargs or {})})
 

@@ -18,7 +18,7 @@ from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvObs, VecEnvStepReturn
 
 from agents.baselines import make_baseline
-from cvpst_gym.envs.core import EnvParams
+from cvpst_gym.envs.params import EnvParams
 
 
 class Residual:

@@ -1,8 +1,10 @@
 """Time integration of the powertrain: classical Runge-Kutta with exactly located ratio events.
 
-One integrator for everything: the simulator (continuous-time schedules, event location by
-secant iteration) and the environments (zero-order-hold actions, :func:`advance`). Both call
-:func:`rk4`, which calls :func:`cvpst_gym.powertrain.evaluate`.
+One integrator for everything: the simulator (the thesis's schedules, event location by secant
+iteration) and the environments (zero-order-hold actions, :func:`advance`). Both run the compiled
+per-car kernels of this module (:func:`rk4_k`, :func:`advance_car_k`), which call
+:func:`cvpst_gym.powertrain.evaluate_k`. :func:`advance_k` steps N cars, each with its own events
+and its own convergence test, so a car's trajectory does not depend on the batch it is in.
 
 The integrated state is a ``(N_STATE, n_cars)`` float64 array with rows :data:`SPEED`,
 :data:`DISTANCE`, :data:`VARIATOR_RATIO`, :data:`FUEL` and five energy accumulators (engine work,
@@ -14,18 +16,54 @@ Accuracy: RK4's error is O(h⁴) wherever the dynamics are smooth. Under a zero-
 the variator ratio moves linearly in time, so the instant it reaches a stop is known in closed
 form: :func:`advance` splits the sub-step there, applies the step-up shift (the ratio reset so
 that the total ratio is continuous, thesis eq. 5-13) and integrates the rest. What remains
-unresolved inside a sub-step are the kinks of clutch lock-up and of the redline fuel cut.
+unresolved inside a sub-step is the kink of the redline fuel cut.
+
+Controls are data, not callbacks (:class:`Controls`): a ratio rate, a throttle, an engine speed to
+hold, a torque interruption, a brake force, and optionally a straight torque line ``Te(N)`` that the
+throttle follows at every RK4 stage (the thesis's best-fuel-economy schedules).
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import math
 from dataclasses import dataclass
 from typing import NamedTuple
 
+import numba
 import numpy as np
 
-from cvpst_gym.powertrain import Outputs, Powertrain, Road, evaluate
+from cvpst_gym.physics.cvpst import C_RC_MAX, C_RC_MIN
+from cvpst_gym.physics.engine import friction_torque_k, wot_torque_k
+from cvpst_gym.physics.jit import njit, njit_parallel
+from cvpst_gym.powertrain import (
+    CLUTCH_LOCKED,
+    CLUTCH_SLIPPING,
+    N_OUT,
+    O_BRAKE_POWER,
+    O_CLUTCH_LOSS,
+    O_ENGINE_POWER,
+    O_FUEL_RATE,
+    O_ROAD_LOAD,
+    O_TRANSMISSION_LOSS,
+    O_VARIATOR_RATIO_RATE,
+    P_CLUTCH_SPEED,
+    P_N_GEARS,
+    P_RIGID,
+    P_STEP,
+    PC,
+    PE,
+    PP,
+    V_RF,
+    Outputs,
+    Powertrain,
+    Road,
+    evaluate_k,
+    input_speed_k,
+    pack,
+    transmission_ratio_k,
+    variator_ratio_for_total_k,
+)  # fmt: skip
+from cvpst_gym.units import RAD_S_PER_RPM
 
 __all__ = ["Controls", "DriveState", "Outputs", "advance", "derivatives", "rk4", "step_up_shift"]
 
@@ -33,29 +71,460 @@ SPEED, DISTANCE, VARIATOR_RATIO, FUEL, ENGINE_WORK, ROAD_WORK, TRANSMISSION_LOSS
 BRAKE_WORK = 8
 """Row of the work dissipated by the friction brakes, J."""
 N_STATE = 9
+STATE_NAMES = (
+    "speed", "distance", "variator_ratio", "fuel", "engine_work", "road_work", "transmission_loss",
+    "clutch_loss", "brake_work",
+)  # fmt: skip
+"""Names of the state rows, for error messages."""
+
+# Layout of a control row (:class:`Controls` as the kernels read it).
+U_RATE, U_THROTTLE, U_HOLD, U_DISENGAGED, U_BRAKE, U_LINE_C, U_LINE_TOP, U_LINE_RPM = range(8)
+N_U = 8
 
 
 class Controls(NamedTuple):
-    """Controls applied to the powertrain (arrays, one value per car).
+    """Controls applied to the powertrain (floats or arrays, one value per car).
 
     Attributes:
         rc_rate: Variator ratio rate d rc/dt, 1/s (rate mode).
-        throttle: Throttle in [0, 1].
+        throttle: Throttle in [0, 1] (ignored where ``torque_line`` is given).
         hold_speed: Engine speed to hold, rad/s; NaN = rate mode. None = all cars in rate mode.
         disengaged: True while a shift interrupts the torque; None = never.
         brake_force: Friction brake force at the tyres, N (≥ 0); None = no brake
             (:func:`cvpst_gym.powertrain.evaluate`).
+        torque_line: ``(c, top, top_rpm)``: at every instant the throttle puts the engine on the
+            straight torque line ``Te = min(c + (top − c) N / top_rpm, top)`` (N·m, N in rpm);
+            None = the fixed ``throttle``.
     """
 
     rc_rate: np.ndarray | float
     throttle: np.ndarray | float
-    hold_speed: np.ndarray | None = None
-    disengaged: np.ndarray | None = None
+    hold_speed: np.ndarray | float | None = None
+    disengaged: np.ndarray | bool | None = None
     brake_force: np.ndarray | float | None = None
+    torque_line: tuple[float, float, float] | None = None
 
 
-ControlLaw = Callable[[float, np.ndarray, np.ndarray], Controls]
-"""A continuous-time control law ``(t, y, gear) -> Controls``, evaluated at every RK4 stage."""
+def _control_rows(controls: Controls, n: int) -> np.ndarray:
+    """The controls as an ``(n, N_U)`` float array (layout ``U_*``)."""
+    u = np.empty((n, N_U))
+    u[:, U_RATE] = controls.rc_rate
+    u[:, U_THROTTLE] = controls.throttle
+    u[:, U_HOLD] = np.nan if controls.hold_speed is None else controls.hold_speed
+    u[:, U_DISENGAGED] = 0.0 if controls.disengaged is None else np.asarray(controls.disengaged, dtype=float)
+    u[:, U_BRAKE] = 0.0 if controls.brake_force is None else controls.brake_force
+    line = (np.nan, np.nan, np.nan) if controls.torque_line is None else controls.torque_line
+    u[:, U_LINE_C], u[:, U_LINE_TOP], u[:, U_LINE_RPM] = line
+    return u
+
+
+def _road_rows(road: Road | None, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Grade, wind and mass per car (NaN = the vehicle's)."""
+    road = road or Road()
+    cols = []
+    for x in (road.grade_percent, road.wind, road.mass):
+        c = np.empty(n)
+        c[:] = np.nan if x is None else x
+        cols.append(c)
+    return cols[0], cols[1], cols[2]
+
+
+# ---------------------------------------------------------------------------------------------
+# Kernels (one car)
+# ---------------------------------------------------------------------------------------------
+
+
+@njit
+def throttle_for_torque_k(pe: np.ndarray, engine_speed: float, torque: float) -> float:
+    """Throttle in [0, 1] that makes the engine deliver ``torque`` (N·m) at ``engine_speed`` (rad/s)."""
+    tf = friction_torque_k(pe, engine_speed)
+    wot = wot_torque_k(pe, engine_speed)
+    return min(max((torque + tf) / max(wot + tf, 1e-9), 0.0), 1.0)
+
+
+@njit
+def line_torque_k(c: float, top: float, top_rpm: float, engine_speed: float) -> float:
+    """The straight torque line ``min(c + (top − c) N / top_rpm, top)``, N·m, N in rpm (thesis 6.2.2)."""
+    n = engine_speed / RAD_S_PER_RPM
+    return min(c + (top - c) * n / top_rpm, top)
+
+
+@njit
+def engine_speed_k(P, y: np.ndarray, gear: int) -> float:
+    """Kinematic engine speed of state ``y``: the input shaft's, or the clutch's held speed if higher."""
+    w = input_speed_k(P, y[SPEED], y[VARIATOR_RATIO], gear)
+    if P[PP][P_RIGID] == 0.0:
+        w = max(w, P[PP][P_CLUTCH_SPEED])
+    return w
+
+
+@njit
+def line_throttle_k(P, y: np.ndarray, gear: int, c: float, top: float, top_rpm: float) -> float:
+    """Throttle that puts the engine of state ``y`` on a straight torque line (:func:`line_torque_k`)."""
+    w = engine_speed_k(P, y, gear)
+    return throttle_for_torque_k(P[PE], w, line_torque_k(c, top, top_rpm, w))
+
+
+@njit
+def derivatives_k(P, y, gear, u, grade, wind, mass, clutch_mode, dy, out) -> None:
+    """Time derivative of the state ``y`` of one car into ``dy``; powertrain outputs into ``out``."""
+    speed = max(y[SPEED], 0.0)
+    throttle = u[U_THROTTLE]
+    if not math.isnan(u[U_LINE_C]):
+        throttle = line_throttle_k(P, y, gear, u[U_LINE_C], u[U_LINE_TOP], u[U_LINE_RPM])
+    accel = evaluate_k(
+        P, speed, y[VARIATOR_RATIO], gear, u[U_RATE], throttle, u[U_HOLD], grade, wind, mass,
+        u[U_DISENGAGED] != 0.0, clutch_mode, u[U_BRAKE], out,
+    )  # fmt: skip
+    if speed <= 0.0 and accel < 0.0:
+        accel = 0.0
+    dy[SPEED] = accel
+    dy[DISTANCE] = speed
+    dy[VARIATOR_RATIO] = out[O_VARIATOR_RATIO_RATE] if P[PP][P_STEP] == 0.0 else 0.0
+    dy[FUEL] = out[O_FUEL_RATE]
+    dy[ENGINE_WORK] = out[O_ENGINE_POWER]
+    dy[ROAD_WORK] = out[O_ROAD_LOAD] * speed
+    dy[TRANSMISSION_LOSS] = out[O_TRANSMISSION_LOSS]
+    dy[CLUTCH_LOSS] = out[O_CLUTCH_LOSS]
+    dy[BRAKE_WORK] = out[O_BRAKE_POWER]
+
+
+@njit
+def rk4_k(P, y, gear, h, u, grade, wind, mass, clutch_mode, y_out, work) -> None:
+    """One classical RK4 step of length ``h`` from ``y`` into ``y_out`` (``work``: 5 × N_STATE + N_OUT)."""
+    k1, k2, k3, k4, yt = work[0], work[1], work[2], work[3], work[4]
+    out = work[5, :N_OUT]
+    derivatives_k(P, y, gear, u, grade, wind, mass, clutch_mode, k1, out)
+    for j in range(N_STATE):
+        yt[j] = y[j] + 0.5 * h * k1[j]
+    derivatives_k(P, yt, gear, u, grade, wind, mass, clutch_mode, k2, out)
+    for j in range(N_STATE):
+        yt[j] = y[j] + 0.5 * h * k2[j]
+    derivatives_k(P, yt, gear, u, grade, wind, mass, clutch_mode, k3, out)
+    for j in range(N_STATE):
+        yt[j] = y[j] + h * k3[j]
+    derivatives_k(P, yt, gear, u, grade, wind, mass, clutch_mode, k4, out)
+    for j in range(N_STATE):
+        y_out[j] = y[j] + (h / 6.0) * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
+    y_out[SPEED] = max(y_out[SPEED], 0.0)
+
+
+W_ROWS, W_COLS = 9, max(N_STATE, N_OUT, N_U)
+"""Scratch space of one car's step (:func:`work_buffer`): rows 0–3 the RK4 slopes, 4 a stage state,
+5 the outputs, 6 and 7 trial states, 8 the control row."""
+
+
+def work_buffer() -> np.ndarray:
+    """Scratch space for :func:`rk4_k` and the event location around it (one per thread)."""
+    return np.zeros((W_ROWS, W_COLS))
+
+
+@njit
+def locate_lockup_k(P, y, gear, h, u, grade, wind, mass, y_lock, y_try, work, tol=1e-8, max_iter=12) -> float:
+    """The time in (0, h] at which the input shaft reaches the clutch speed (Illinois), and the state there.
+
+    The car is slipping at the start and locked-up by ``h``; the root is returned from the locked
+    side, the state (integrated with the slipping dynamics) in ``y_lock``. The iteration stops on
+    this car's own bracket, so the answer does not depend on any other car.
+    """
+    w_l = P[PP][P_CLUTCH_SPEED]
+    a = 0.0
+    b = h
+    ga = input_speed_k(P, y[SPEED], y[VARIATOR_RATIO], gear) - w_l
+    rk4_k(P, y, gear, b, u, grade, wind, mass, CLUTCH_SLIPPING, y_lock, work)
+    gb = input_speed_k(P, y_lock[SPEED], y_lock[VARIATOR_RATIO], gear) - w_l
+    side = 0
+    for _ in range(max_iter):
+        den = gb - ga
+        c = b - gb * (b - a) / den if den != 0.0 else 0.5 * (a + b)
+        if not (math.isfinite(c) and a < c < b):
+            c = 0.5 * (a + b)
+        rk4_k(P, y, gear, c, u, grade, wind, mass, CLUTCH_SLIPPING, y_try, work)
+        gc = input_speed_k(P, y_try[SPEED], y_try[VARIATOR_RATIO], gear) - w_l
+        if gc >= 0.0:
+            if side == 1:
+                ga = 0.5 * ga
+            b, gb = c, gc
+            y_lock[:] = y_try
+            side = 1
+        else:
+            if side == -1:
+                gb = 0.5 * gb
+            a, ga = c, gc
+            side = -1
+        if b - a < tol:
+            break
+    return b
+
+
+@njit
+def shift_k(P, y, gear: int, new_gear: int) -> None:
+    """Shift the step-up gearbox keeping the total ratio (eq. 5-13): the variator ratio is reset."""
+    rc_min, rc_max = P[PC][C_RC_MIN], P[PC][C_RC_MAX]
+    total = transmission_ratio_k(P, gear, y[VARIATOR_RATIO]) * P[0][V_RF]
+    y[VARIATOR_RATIO] = min(max(variator_ratio_for_total_k(P, new_gear, total), rc_min), rc_max)
+
+
+@njit
+def advance_car_k(
+    P, y, gear, clock, rc_rate, throttle, brake, grade, wind, mass, dt, n_substeps, min_dwell, work
+):
+    """Advance one car by ``dt`` under constant ratio rate, throttle and brake (see :func:`advance`).
+
+    ``y`` (N_STATE) is updated in place; ``clock`` holds ``[time, since_shift, clutch_locked]`` and is
+    updated too; ``work`` is a :func:`work_buffer`. Returns the new gear.
+    """
+    pp = P[PP]
+    cvpst = pp[P_STEP] == 0.0
+    clutch = pp[P_RIGID] == 0.0
+    w_l = pp[P_CLUTCH_SPEED]
+    rc_min, rc_max = P[PC][C_RC_MIN], P[PC][C_RC_MAX]
+    top = int(pp[P_N_GEARS]) - 1
+    y_new = work[6, :N_STATE]
+    y_try = work[7, :N_STATE]
+    u = work[8, :N_U]
+    u[U_RATE] = 0.0
+    u[U_THROTTLE] = throttle
+    u[U_HOLD] = np.nan
+    u[U_DISENGAGED] = 0.0
+    u[U_BRAKE] = brake
+    u[U_LINE_C] = np.nan
+    u[U_LINE_TOP] = np.nan
+    u[U_LINE_RPM] = np.nan
+    h = dt / n_substeps
+    for _ in range(n_substeps):
+        remaining = h
+        for _pass in range(6):  # run to a stop or lock-up, shift, run on
+            if _pass > 0 and not remaining > 1e-15:
+                break
+            if cvpst:
+                rc = y[VARIATOR_RATIO]
+                at_min = rc <= rc_min + 1e-12 and rc_rate < 0.0
+                at_max = rc >= rc_max - 1e-12 and rc_rate > 0.0
+                rate = 0.0 if (at_min or at_max) else rc_rate
+                if rate < 0.0:
+                    t_stop = (rc_min - rc) / rate
+                elif rate > 0.0:
+                    t_stop = (rc_max - rc) / rate
+                else:
+                    t_stop = math.inf
+            else:
+                rate = 0.0
+                t_stop = math.inf
+            run = min(remaining, max(t_stop, 0.0))
+            stop_hit = t_stop < remaining
+            if run > 0.0:
+                u[U_RATE] = rate
+                locked = clock[2] != 0.0
+                mode = CLUTCH_LOCKED if locked else CLUTCH_SLIPPING
+                rk4_k(P, y, gear, run, u, grade, wind, mass, mode, y_new, work)
+                if clutch and not locked:
+                    if input_speed_k(P, y_new[SPEED], y_new[VARIATOR_RATIO], gear) >= w_l:
+                        run = locate_lockup_k(P, y, gear, run, u, grade, wind, mass, y_new, y_try, work)
+                        stop_hit = False
+                        clock[2] = 1.0
+                y[:] = y_new
+                if cvpst and stop_hit:
+                    y[VARIATOR_RATIO] = rc_min if rate < 0.0 else rc_max
+                clock[0] += run
+                clock[1] += run
+                remaining -= run
+            if cvpst:
+                rc = y[VARIATOR_RATIO]
+                dwell_ok = clock[1] >= min_dwell
+                if rc <= rc_min + 1e-12 and rc_rate < 0.0 and gear < top and dwell_ok:
+                    shift_k(P, y, gear, gear + 1)
+                    gear += 1
+                    clock[1] = 0.0
+                elif rc >= rc_max - 1e-12 and rc_rate > 0.0 and gear > 0 and dwell_ok:
+                    shift_k(P, y, gear, gear - 1)
+                    gear -= 1
+                    clock[1] = 0.0
+            if clutch and clock[2] != 0.0:  # the clutch opens where the wheels pulled the shaft below
+                if not input_speed_k(P, y[SPEED], y[VARIATOR_RATIO], gear) >= w_l * (1 - 1e-9):
+                    clock[2] = 0.0
+    return gear
+
+
+@njit
+def _first_non_finite_k(y: np.ndarray) -> int:
+    """Index of the first non-finite entry of ``y``, or -1."""
+    for j in range(y.size):
+        if not math.isfinite(y[j]):
+            return j
+    return -1
+
+
+@njit
+def _advance_range_k(
+    P,
+    y,
+    gear,
+    time,
+    since_shift,
+    locked,
+    rc_rate,
+    throttle,
+    brake,
+    grade,
+    wind,
+    mass,
+    dt,
+    n_substeps,
+    min_dwell,
+    bad,
+    start,
+    stop,
+):
+    work = np.zeros((W_ROWS, W_COLS))
+    yi = np.empty(N_STATE)
+    clock = np.empty(3)
+    for i in range(start, stop):
+        for j in range(N_STATE):
+            yi[j] = y[j, i]
+        clock[0] = time[i]
+        clock[1] = since_shift[i]
+        clock[2] = 1.0 if locked[i] else 0.0
+        gear[i] = advance_car_k(
+            P, yi, gear[i], clock, rc_rate[i], throttle[i], brake[i], grade[i], wind[i], mass[i],
+            dt, n_substeps, min_dwell, work,
+        )  # fmt: skip
+        for j in range(N_STATE):
+            y[j, i] = yi[j]
+        time[i] = clock[0]
+        since_shift[i] = clock[1]
+        locked[i] = clock[2] != 0.0
+        bad[i] = _first_non_finite_k(yi)
+
+
+@njit
+def advance_k(
+    P,
+    y,
+    gear,
+    time,
+    since_shift,
+    locked,
+    rc_rate,
+    throttle,
+    brake,
+    grade,
+    wind,
+    mass,
+    dt,
+    n_substeps,
+    min_dwell,
+    bad,
+):
+    """Advance N cars (state ``y`` of shape ``(N_STATE, N)``), each with its own events; in place.
+
+    ``bad[i]`` is set to the first non-finite state row of car ``i`` after the step (else -1).
+    """
+    _advance_range_k(
+        P,
+        y,
+        gear,
+        time,
+        since_shift,
+        locked,
+        rc_rate,
+        throttle,
+        brake,
+        grade,
+        wind,
+        mass,
+        dt,
+        n_substeps,
+        min_dwell,
+        bad,
+        0,
+        gear.size,
+    )
+
+
+CHUNK = 64
+"""Cars per task of the parallel kernel (each task has its own scratch space)."""
+
+
+@njit_parallel
+def advance_parallel_k(
+    P,
+    y,
+    gear,
+    time,
+    since_shift,
+    locked,
+    rc_rate,
+    throttle,
+    brake,
+    grade,
+    wind,
+    mass,
+    dt,
+    n_substeps,
+    min_dwell,
+    bad,
+):
+    """:func:`advance_k` with the cars split over Numba's threads (the result does not depend on it)."""
+    n = gear.size
+    n_chunks = (n + CHUNK - 1) // CHUNK
+    for k in numba.prange(n_chunks):
+        _advance_range_k(
+            P,
+            y,
+            gear,
+            time,
+            since_shift,
+            locked,
+            rc_rate,
+            throttle,
+            brake,
+            grade,
+            wind,
+            mass,
+            dt,
+            n_substeps,
+            min_dwell,
+            bad,
+            k * CHUNK,
+            min((k + 1) * CHUNK, n),
+        )
+
+
+@njit
+def _derivatives_batch_k(P, y, gear, u, grade, wind, mass, clutch, dy, rows) -> None:
+    yi = np.empty(N_STATE)
+    di = np.empty(N_STATE)
+    for i in range(gear.size):
+        for j in range(N_STATE):
+            yi[j] = y[j, i]
+        derivatives_k(P, yi, gear[i], u[i], grade[i], wind[i], mass[i], clutch[i], di, rows[i])
+        for j in range(N_STATE):
+            dy[j, i] = di[j]
+
+
+@njit
+def _rk4_batch_k(P, y, gear, h, u, grade, wind, mass, clutch, y_out) -> None:
+    work = np.zeros((W_ROWS, W_COLS))
+    yi = np.empty(N_STATE)
+    yo = np.empty(N_STATE)
+    for i in range(gear.size):
+        for j in range(N_STATE):
+            yi[j] = y[j, i]
+        rk4_k(P, yi, gear[i], h[i], u[i], grade[i], wind[i], mass[i], clutch[i], yo, work)
+        for j in range(N_STATE):
+            y_out[j, i] = yo[j]
+
+
+# ---------------------------------------------------------------------------------------------
+# Front-ends for Python callers (the simulator, the envs' reset, tests)
+# ---------------------------------------------------------------------------------------------
+
+
+def _clutch_modes(clutch_locked: np.ndarray | None, n: int) -> np.ndarray:
+    if clutch_locked is None:
+        return np.full(n, -1, dtype=np.int64)
+    return np.broadcast_to(np.asarray(clutch_locked, dtype=bool), (n,)).astype(np.int64)
 
 
 def derivatives(
@@ -66,84 +535,25 @@ def derivatives(
     road: Road | None,
     clutch_locked: np.ndarray | None = None,
 ) -> tuple[np.ndarray, Outputs]:
-    """Time derivative of the integrated state, and the powertrain outputs at ``y``.
-
-    A single car (``y.shape[1] == 1``) is evaluated on Python floats, which is an order of
-    magnitude faster than NumPy on one-element arrays; the physics code is the same.
-    """
-    if y.shape[1] == 1:
-        return _derivatives_one(pt, y, gear, controls, road, clutch_locked)
-    speed = np.maximum(y[SPEED], 0.0)
-    out = evaluate(
-        pt,
-        speed,
-        y[VARIATOR_RATIO],
-        gear,
-        controls.rc_rate,
-        controls.throttle,
-        controls.hold_speed,
-        road,
-        controls.disengaged,
-        clutch_locked,
-        controls.brake_force,
-    )
-    accel = np.where((speed <= 0.0) & (out.acceleration < 0.0), 0.0, out.acceleration)
-    dy = np.empty_like(y)
-    dy[SPEED] = accel
-    dy[DISTANCE] = speed
-    dy[VARIATOR_RATIO] = out.variator_ratio_rate if pt.transmission == "cvpst" else 0.0
-    dy[FUEL] = out.fuel_rate
-    dy[ENGINE_WORK] = out.engine_power
-    dy[ROAD_WORK] = out.road_load * speed
-    dy[TRANSMISSION_LOSS] = out.transmission_loss_power
-    dy[CLUTCH_LOSS] = out.clutch_loss_power
-    dy[BRAKE_WORK] = out.brake_power
-    return dy, out
-
-
-def _first(x):
-    """The single value of a one-car argument, as a Python scalar (None stays None)."""
-    if x is None or isinstance(x, (float, int, bool)):
-        return x
-    return np.asarray(x).reshape(-1)[0].item()
-
-
-def _derivatives_one(pt, y, gear, controls, road, clutch_locked):
-    speed = max(float(y[SPEED, 0]), 0.0)
-    if road is not None and any(v is not None for v in (road.grade_percent, road.wind, road.mass)):
-        road = Road(_first(road.grade_percent), _first(road.wind), _first(road.mass))
-    out = evaluate(
-        pt,
-        speed,
-        float(y[VARIATOR_RATIO, 0]),
-        int(np.asarray(gear).reshape(-1)[0]),
-        _first(controls.rc_rate),
-        _first(controls.throttle),
-        _first(controls.hold_speed),
-        road,
-        _first(controls.disengaged),
-        _first(clutch_locked),
-        _first(controls.brake_force),
-    )
-    accel = 0.0 if (speed <= 0.0 and out.acceleration < 0.0) else out.acceleration
-    rc_rate = out.variator_ratio_rate if pt.transmission == "cvpst" else 0.0
-    dy = np.array(
-        [
-            [accel], [speed], [rc_rate], [out.fuel_rate], [out.engine_power],
-            [out.road_load * speed], [out.transmission_loss_power], [out.clutch_loss_power],
-            [out.brake_power],
-        ]
+    """Time derivative of the integrated state ``(N_STATE, n)``, and the powertrain outputs at ``y``."""
+    n = y.shape[1]
+    gear_i = np.broadcast_to(np.asarray(gear, dtype=np.int64), (n,)).copy()
+    grade, wind, mass = _road_rows(road, n)
+    dy = np.empty((N_STATE, n))
+    rows = np.empty((n, N_OUT))
+    _derivatives_batch_k(
+        pack(pt), np.ascontiguousarray(y, dtype=float), gear_i, _control_rows(controls, n), grade, wind, mass,
+        _clutch_modes(clutch_locked, n), dy, rows,
     )  # fmt: skip
-    return dy, out
+    return dy, Outputs.from_rows(rows)
 
 
 def rk4(
     pt: Powertrain,
     y: np.ndarray,
     gear: np.ndarray,
-    t: float | np.ndarray,
     h: float | np.ndarray,
-    law: ControlLaw,
+    controls: Controls,
     road: Road | None = None,
     clutch_locked: np.ndarray | None = None,
 ) -> np.ndarray:
@@ -152,16 +562,16 @@ def rk4(
     ``clutch_locked`` (per car) is held for the whole step; None lets the powertrain decide from
     the speeds at every stage.
     """
-    lk = clutch_locked
-    k1, _ = derivatives(pt, y, gear, law(t, y, gear), road, lk)
-    y2 = y + 0.5 * h * k1
-    k2, _ = derivatives(pt, y2, gear, law(t + 0.5 * h, y2, gear), road, lk)
-    y3 = y + 0.5 * h * k2
-    k3, _ = derivatives(pt, y3, gear, law(t + 0.5 * h, y3, gear), road, lk)
-    y4 = y + h * k3
-    k4, _ = derivatives(pt, y4, gear, law(t + h, y4, gear), road, lk)
-    out = y + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-    out[SPEED] = np.maximum(out[SPEED], 0.0)
+    n = y.shape[1]
+    out = np.empty((N_STATE, n))
+    grade, wind, mass = _road_rows(road, n)
+    hh = np.empty(n)
+    hh[:] = h
+    _rk4_batch_k(
+        pack(pt), np.ascontiguousarray(y, dtype=float),
+        np.broadcast_to(np.asarray(gear, dtype=np.int64), (n,)).copy(), hh, _control_rows(controls, n),
+        grade, wind, mass, _clutch_modes(clutch_locked, n), out,
+    )  # fmt: skip
     return out
 
 
@@ -206,82 +616,27 @@ class DriveState:
             self.clutch_locked = self.input_speed(pt) >= pt.clutch_speed
 
 
-def _constant(rc_rate: np.ndarray, throttle: np.ndarray, brake_force: np.ndarray | None = None) -> ControlLaw:
-    controls = Controls(rc_rate, throttle, brake_force=brake_force)
-    return lambda t, y, gear: controls
-
-
-def step_up_shift(pt: Powertrain, state: DriveState, mask: np.ndarray, new_gear: np.ndarray) -> None:
-    """Shift the step-up gearbox of the cars in ``mask`` keeping the total ratio (eq. 5-13)."""
-    if not np.any(mask):
-        return
-    c = pt.cvpst
-    # Cars outside the mask may be asked for a gear that does not exist (top + 1, -1): keep the
-    # index valid for them; their new gear is discarded below.
-    new_gear = np.clip(new_gear, 0, pt.n_gears - 1)
-    rc = state.y[VARIATOR_RATIO]
-    total = pt.transmission_ratio(rc, state.gear) * pt.vehicle.final_drive_ratio
-    rc_new = np.clip(pt.variator_ratio_for_total(total, new_gear), c.rc_min, c.rc_max)
-    state.y[VARIATOR_RATIO] = np.where(mask, rc_new, rc)
-    state.gear = np.where(mask, new_gear, state.gear)
-    state.since_shift = np.where(mask, 0.0, state.since_shift)
-
-
-def _road_subset(road: Road | None, idx: np.ndarray) -> Road | None:
-    """The road conditions of the cars ``idx`` (array fields indexed, scalars kept)."""
-    if road is None:
-        return None
-
-    def pick(x):
-        return x[idx] if isinstance(x, np.ndarray) and x.ndim > 0 else x
-
-    return Road(pick(road.grade_percent), pick(road.wind), pick(road.mass))
-
-
 def input_speed(pt: Powertrain, y: np.ndarray, gear) -> np.ndarray:
     """Kinematic speed of the transmission input shaft, ``rtf V / r`` (eq. 3-5), rad/s, per car."""
     rtf = pt.transmission_ratio(y[VARIATOR_RATIO], gear) * pt.vehicle.final_drive_ratio
     return rtf * np.maximum(y[SPEED], 0.0) / pt.vehicle.wheel_radius
 
 
-def _locate_lockup(pt, y, gear, t, h, law, road, tol=1e-8, max_iter=12):
-    """Per car, the time in (0, h] at which the input shaft reaches the clutch speed (Illinois).
-
-    All cars are slipping at the start (g < 0) and locked-up by ``h`` (g ≥ 0); returns the root
-    from the g ≥ 0 side and the state there, integrated with the slipping dynamics.
-    """
-    w_l = pt.clutch_speed
-    slipping = np.zeros(y.shape[1], dtype=bool)
-    a = np.zeros(y.shape[1])
-    b = np.array(h, dtype=float)
-    ga = input_speed(pt, y, gear) - w_l
-    yb = rk4(pt, y, gear, t, b, law, road, slipping)
-    gb = input_speed(pt, yb, gear) - w_l
-    side = np.zeros(y.shape[1], dtype=np.int8)
-    for _ in range(max_iter):
-        with np.errstate(divide="ignore", invalid="ignore"):
-            c = b - gb * (b - a) / (gb - ga)
-        c = np.where(np.isfinite(c) & (c > a) & (c < b), c, 0.5 * (a + b))
-        yc = rk4(pt, y, gear, t, c, law, road, slipping)
-        gc = input_speed(pt, yc, gear) - w_l
-        pos = gc >= 0
-        ga = np.where(pos & (side == 1), 0.5 * ga, ga)
-        gb = np.where(~pos & (side == -1), 0.5 * gb, gb)
-        b, gb, yb = np.where(pos, c, b), np.where(pos, gc, gb), np.where(pos, yc, yb)
-        a, ga = np.where(pos, a, c), np.where(pos, ga, gc)
-        side = np.where(pos, 1, -1).astype(np.int8)
-        if np.all(b - a < tol):
-            break
-    return b, yb
+def step_up_shift(pt: Powertrain, state: DriveState, mask: np.ndarray, new_gear: np.ndarray) -> None:
+    """Shift the step-up gearbox of the cars in ``mask`` keeping the total ratio (eq. 5-13)."""
+    p = pack(pt)
+    new_gear = np.broadcast_to(np.asarray(new_gear, dtype=np.int64), state.gear.shape)
+    for i in np.flatnonzero(np.broadcast_to(mask, state.gear.shape)):
+        yi = np.ascontiguousarray(state.y[:, i])
+        shift_k(p, yi, int(state.gear[i]), int(new_gear[i]))
+        state.y[:, i] = yi
+        state.gear[i] = new_gear[i]
+        state.since_shift[i] = 0.0
 
 
-def _subset_law(
-    rate: np.ndarray, throttle: np.ndarray, idx: np.ndarray, brake_force: np.ndarray | None = None
-) -> ControlLaw:
-    r = rate[idx] if rate.ndim else rate
-    u = throttle[idx] if throttle.ndim else throttle
-    b = None if brake_force is None else brake_force[idx]
-    return _constant(r, u, b)
+PARALLEL_MIN_CARS = 2048
+"""Batches at least this large run on Numba's thread pool (``NUMBA_NUM_THREADS`` or
+``numba.set_num_threads`` set its size); smaller ones run on the calling thread."""
 
 
 def advance(
@@ -307,7 +662,7 @@ def advance(
       ``min_dwell`` seconds have passed since the last shift (hysteresis against hunting).
       Otherwise the ratio stays at its stop;
     * the launch clutch locking up: the instant the input shaft reaches the clutch speed is found
-      by Illinois iteration on the RK4 step length, only for the cars that lock up in that step.
+      by Illinois iteration on the RK4 step length, per car.
 
     Args:
         pt: Powertrain.
@@ -319,119 +674,35 @@ def advance(
         road: Per-car road conditions.
         min_dwell: Least time between two step-up shifts, s.
         brake_force: Friction brake force per car, N (≥ 0); None = no brake.
+
+    Raises:
+        ValueError: If a car's state stops being finite, naming the quantity and the car.
     """
     n = state.gear.shape[0]
-    rc_rate = np.broadcast_to(np.asarray(rc_rate, dtype=float), (n,))
-    throttle = np.broadcast_to(np.asarray(throttle, dtype=float), (n,))
+    grade, wind, mass = _road_rows(road, n)
+    rate = np.empty(n)
+    rate[:] = rc_rate
+    u = np.empty(n)
+    u[:] = throttle
+    brake = np.zeros(n)
     if brake_force is not None:
-        brake_force = np.broadcast_to(np.asarray(brake_force, dtype=float), (n,))
-    h = dt / n_substeps
-    everyone = np.arange(n)
-    for _ in range(n_substeps):
-        remaining = np.full(n, h)
-        idx = everyone
-        for _pass in range(6):  # run to a stop or lock-up, shift, run on: only the cars with time left
-            if idx.size == 0:
-                break
-            full = idx.size == n
-            sub = state if full else _take_state(state, idx)
-            sub_road = road if full else _road_subset(road, idx)
-            rem = remaining[idx]
-            brake = None if brake_force is None else brake_force[idx]
-            _pass_once(pt, sub, rc_rate[idx], throttle[idx], rem, sub_road, min_dwell, brake)
-            if not full:
-                _put_state(state, idx, sub)
-            remaining[idx] = rem
-            idx = idx[rem > 1e-15]
+        brake[:] = brake_force
+    bad = np.empty(n, dtype=np.int64)
+    kernel = advance_parallel_k if n >= PARALLEL_MIN_CARS else advance_k
+    kernel(
+        pack(pt), state.y, state.gear, state.time, state.since_shift, state.clutch_locked, rate, u, brake,
+        grade, wind, mass, float(dt), int(n_substeps), float(min_dwell), bad,
+    )  # fmt: skip
+    check_finite(bad)
     return state
 
 
-def _take_state(state: DriveState, idx: np.ndarray) -> DriveState:
-    return DriveState(
-        state.y[:, idx], state.gear[idx], state.time[idx], state.since_shift[idx], state.clutch_locked[idx]
-    )
-
-
-def _put_state(state: DriveState, idx: np.ndarray, sub: DriveState) -> None:
-    state.y[:, idx] = sub.y
-    state.gear[idx] = sub.gear
-    state.time[idx] = sub.time
-    state.since_shift[idx] = sub.since_shift
-    state.clutch_locked[idx] = sub.clutch_locked
-
-
-def _pass_once(
-    pt: Powertrain,
-    state: DriveState,
-    rc_rate: np.ndarray,
-    throttle: np.ndarray,
-    remaining: np.ndarray,
-    road: Road | None,
-    min_dwell: float,
-    brake_force: np.ndarray | None = None,
-) -> None:
-    """Integrate every car of ``state`` up to its next event or the end of ``remaining``.
-
-    Then apply the event (stop, step-up shift, clutch lock-up). ``remaining`` is reduced in place.
-    """
-    n = state.gear.shape[0]
-    cvpst = pt.transmission == "cvpst"
-    clutch = pt.launch == "clutch"
-    c = pt.cvpst
-    top = pt.n_gears - 1
-    if cvpst:
-        rc = state.y[VARIATOR_RATIO]
-        at_min = (rc <= c.rc_min + 1e-12) & (rc_rate < 0)
-        at_max = (rc >= c.rc_max - 1e-12) & (rc_rate > 0)
-        rate = np.where(at_min | at_max, 0.0, rc_rate)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            t_stop = np.where(
-                rate < 0, (c.rc_min - rc) / rate, np.where(rate > 0, (c.rc_max - rc) / rate, np.inf)
-            )
-    else:
-        rate = np.zeros(n)
-        t_stop = np.full(n, np.inf)
-    run = np.minimum(remaining, np.maximum(t_stop, 0.0))
-    stop_hit = t_stop < remaining
-    if np.any(run > 0):
-        y_new = rk4(
-            pt,
-            state.y,
-            state.gear,
-            state.time,
-            run,
-            _constant(rate, throttle, brake_force),
-            road,
-            state.clutch_locked,
+def check_finite(bad: np.ndarray) -> None:
+    """Raise ``ValueError`` naming the first car whose state row ``bad[i] >= 0`` is not finite."""
+    cars = np.flatnonzero(bad >= 0)
+    if cars.size:
+        i = int(cars[0])
+        raise ValueError(
+            f"state must stay finite, got a non-finite {STATE_NAMES[int(bad[i])]} for car {i} "
+            f"({cars.size} car(s) affected)"
         )
-        if clutch:
-            w_l = pt.clutch_speed
-            locks = ~state.clutch_locked & (run > 0) & (input_speed(pt, y_new, state.gear) >= w_l)
-            if np.any(locks):
-                idx = np.nonzero(locks)[0]
-                t_lock, y_lock = _locate_lockup(
-                    pt, state.y[:, idx], state.gear[idx], state.time[idx], run[idx],
-                    _subset_law(rate, throttle, idx, brake_force), _road_subset(road, idx),
-                )  # fmt: skip
-                y_new[:, idx] = y_lock
-                run[idx] = t_lock
-                stop_hit[idx] = False
-                state.clutch_locked[idx] = True
-        state.y = y_new
-        if cvpst:
-            state.y[VARIATOR_RATIO] = np.where(
-                stop_hit, np.where(rate < 0, c.rc_min, c.rc_max), state.y[VARIATOR_RATIO]
-            )
-        state.time = state.time + run
-        state.since_shift = state.since_shift + run
-        remaining -= run
-    if cvpst:
-        rc = state.y[VARIATOR_RATIO]
-        dwell_ok = state.since_shift >= min_dwell
-        up = (rc <= c.rc_min + 1e-12) & (rc_rate < 0) & (state.gear < top) & dwell_ok
-        down = (rc >= c.rc_max - 1e-12) & (rc_rate > 0) & (state.gear > 0) & dwell_ok
-        step_up_shift(pt, state, up, state.gear + 1)
-        step_up_shift(pt, state, down, state.gear - 1)
-    if clutch:  # the clutch opens where the wheels pulled the input shaft below its speed
-        w_in = input_speed(pt, state.y, state.gear)
-        state.clutch_locked = state.clutch_locked & (w_in >= pt.clutch_speed * (1 - 1e-9))

@@ -4,8 +4,9 @@
 equation of motion. The simulator (:mod:`cvpst_gym.simulator`) and both environments
 (:mod:`cvpst_gym.envs`) integrate it with :mod:`cvpst_gym.integrate`; nothing else does physics.
 
-Everything is batch-first: each state and control entry is a scalar or an array with one value
-per car, and every output has that shape.
+The composition is written once, for one car on plain floats, as the compiled kernel
+:func:`evaluate_k` (it writes every output into a row of floats, layout ``O_*``); :func:`evaluate`
+is its front-end for Python callers, broadcasting scalars or arrays with one value per car.
 
 Ratio control comes in two modes, per car:
 
@@ -30,7 +31,9 @@ the engine model (closed throttle above idle).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
+from functools import lru_cache
 from typing import NamedTuple
 
 import numpy as np
@@ -38,8 +41,35 @@ import numpy as np
 from cvpst_gym.physics import cvpst as cv
 from cvpst_gym.physics import engine as eng
 from cvpst_gym.physics import gearbox as gb
-from cvpst_gym.physics import ops
 from cvpst_gym.physics import vehicle as veh
+from cvpst_gym.physics.cvpst import (
+    C_DATA,
+    C_ETA_STEP,
+    C_RC_MAX,
+    C_RC_MIN,
+    C_RCG,
+    C_RG,
+    belt_power_share_k,
+    cvpst_efficiency_k,
+    cvpst_ratio_derivative_k,
+    cvpst_ratio_k,
+    variator_ratio_for_k,
+)  # fmt: skip
+from cvpst_gym.physics.engine import E_IDLE, E_INERTIA, engine_torque_k, fuel_rate_k
+from cvpst_gym.physics.jit import njit
+from cvpst_gym.physics.vehicle import (
+    V_ETA_F,
+    V_INERTIA_MODEL,
+    V_IT,
+    V_IW,
+    V_RADIUS,
+    V_RF,
+    directional_efficiency_k,
+    effective_mass_k,
+    longitudinal_acceleration_k,
+    road_load_k,
+    total_mass_k,
+)  # fmt: skip
 
 
 @dataclass(frozen=True, slots=True)
@@ -78,33 +108,256 @@ class Powertrain:
             return len(self.cvpst.step_up_ratios)
         return len(self.gearbox.ratios)
 
+    @property
+    def packed(self) -> tuple[np.ndarray, ...]:
+        """The flat parameter vectors the kernels read (:func:`pack`)."""
+        return pack(self)
+
     def gear_ratio(self, gear):
         """Ratio of the discrete gear (step-up ratio rst for the CVPST; gear ratio otherwise)."""
-        if self.transmission == "cvpst":
-            return ops.take(self.cvpst.step_up_ratios, gear)
-        return gb.gear_ratio(gear, self.gearbox)
+        return _gear_call(gear_ratio_k, self, gear)
 
     def transmission_ratio(self, rc, gear):
         """Transmission ratio engine→final-drive input (rt · rst for the CVPST)."""
-        if self.transmission == "cvpst":
-            c = self.cvpst
-            return cv.cvpst_ratio(rc, c.rg, c.rcg) * self.gear_ratio(gear)
-        return gb.gear_ratio(gear, self.gearbox)
+        return _gear_call(transmission_ratio_k, self, gear, rc)
 
     def transmission_efficiency(self, rc, gear):
         """Efficiency of transmission and final drive."""
-        v = self.vehicle
-        if self.transmission == "cvpst":
-            eta = cv.cvpst_efficiency(rc, self.cvpst) * self.cvpst.step_up_efficiency
-        else:
-            eta = gb.gear_efficiency(gear, self.gearbox)
-        return eta * v.final_drive_efficiency
+        return _gear_call(transmission_efficiency_k, self, gear, rc)
 
     def variator_ratio_for_total(self, total_ratio, gear):
         """Variator ratio giving ``total_ratio`` (engine→wheel) in step-up gear ``gear``."""
-        c = self.cvpst
-        rt = total_ratio / (self.vehicle.final_drive_ratio * self.gear_ratio(gear))
-        return cv.variator_ratio_for(rt, c.rg, c.rcg)
+        return _gear_call(variator_ratio_for_total_k, self, gear, total_ratio)
+
+
+# Layout of the powertrain's own vector (the fifth of :func:`pack`).
+P_STEP, P_RIGID, P_CLUTCH_SPEED, P_N_GEARS = range(4)
+# Positions of the component vectors in the tuple of :func:`pack`.
+PV, PE, PC, PG, PP = range(5)
+
+
+@lru_cache(maxsize=64)
+def pack(pt: Powertrain) -> tuple[np.ndarray, ...]:
+    """``(vehicle, engine, cvpst, gearbox, powertrain)`` flat float64 vectors for the kernels."""
+    own = np.array(
+        [float(pt.transmission == "step"), float(pt.launch == "rigid"), pt.clutch_speed, pt.n_gears]
+    )
+    return (veh.pack(pt.vehicle), eng.pack(pt.engine), cv.pack(pt.cvpst), gb.pack(pt.gearbox), own)
+
+
+def _gear_call(kernel, pt: Powertrain, gear, x=None):
+    """Element-wise ``kernel(P, gear, x)`` for Python callers (ints/floats or arrays)."""
+    p = pack(pt)
+    if x is None:
+        if isinstance(gear, int | np.integer):
+            return float(kernel(p, int(gear)))
+        g = np.asarray(gear).astype(np.int64)
+        return np.array([kernel(p, int(k)) for k in g.reshape(-1)]).reshape(g.shape)
+    if isinstance(gear, int | np.integer) and isinstance(x, float | int | np.floating | np.integer):
+        return float(kernel(p, int(gear), float(x)))
+    gg, xx = np.broadcast_arrays(np.asarray(gear).astype(np.int64), np.asarray(x, dtype=float))
+    flat = [kernel(p, int(k), float(v)) for k, v in zip(gg.reshape(-1), xx.reshape(-1), strict=True)]
+    return np.array(flat, dtype=float).reshape(gg.shape)
+
+
+# ---------------------------------------------------------------------------------------------
+# Kernels (one car, plain floats)
+# ---------------------------------------------------------------------------------------------
+
+
+@njit
+def gear_ratio_k(P, gear: int) -> float:
+    """Ratio of the discrete gear (step-up ratio rst for the CVPST; gear ratio otherwise)."""
+    if P[PP][P_STEP] == 0.0:
+        return P[PC][C_DATA + gear]
+    return P[PG][1 + gear]
+
+
+@njit
+def transmission_ratio_k(P, gear: int, rc: float) -> float:
+    """Transmission ratio engine→final-drive input (rt · rst for the CVPST, eq. 4-4, 4-27)."""
+    if P[PP][P_STEP] == 0.0:
+        c = P[PC]
+        return cvpst_ratio_k(rc, c[C_RG], c[C_RCG]) * gear_ratio_k(P, gear)
+    return P[PG][1 + gear]
+
+
+@njit
+def transmission_efficiency_k(P, gear: int, rc: float) -> float:
+    """Efficiency of transmission and final drive."""
+    if P[PP][P_STEP] == 0.0:
+        eta = cvpst_efficiency_k(P[PC], rc) * P[PC][C_ETA_STEP]
+    else:
+        g = P[PG]
+        eta = g[1 + int(g[0]) + gear]
+    return eta * P[PV][V_ETA_F]
+
+
+@njit
+def variator_ratio_for_total_k(P, gear: int, total_ratio: float) -> float:
+    """Variator ratio giving ``total_ratio`` (engine→wheel) in step-up gear ``gear``."""
+    c = P[PC]
+    rt = total_ratio / (P[PV][V_RF] * gear_ratio_k(P, gear))
+    return variator_ratio_for_k(rt, c[C_RG], c[C_RCG])
+
+
+@njit
+def input_speed_k(P, speed: float, rc: float, gear: int) -> float:
+    """Kinematic speed of the transmission input shaft, ``rtf V / r`` (eq. 3-5), rad/s."""
+    rtf = transmission_ratio_k(P, gear, rc) * P[PV][V_RF]
+    return rtf * max(speed, 0.0) / P[PV][V_RADIUS]
+
+
+# Layout of a row of outputs (the fields of :class:`Outputs`, in order).
+(
+    O_ACCELERATION, O_ENGINE_SPEED, O_ENGINE_TORQUE, O_INPUT_SPEED, O_INPUT_TORQUE, O_THROTTLE,
+    O_VARIATOR_RATIO, O_VARIATOR_RATIO_RATE, O_TOTAL_RATIO, O_TOTAL_RATIO_RATE, O_EFFICIENCY,
+    O_BELT_TORQUE, O_BELT_POWER_SHARE, O_FUEL_RATE, O_SLIPPING, O_ROAD_LOAD, O_ENGINE_POWER,
+    O_TRANSMISSION_LOSS, O_CLUTCH_LOSS, O_BRAKE_POWER,
+) = range(20)  # fmt: skip
+N_OUT = 20
+CLUTCH_FROM_SPEEDS, CLUTCH_SLIPPING, CLUTCH_LOCKED = -1, 0, 1
+"""Launch clutch modes of :func:`evaluate_k`: decide from the speeds, or held slipping or locked."""
+
+
+@njit
+def evaluate_k(
+    P,
+    speed: float,
+    rc: float,
+    gear: int,
+    rc_rate: float,
+    throttle: float,
+    hold_speed: float,
+    grade: float,
+    wind: float,
+    mass: float,
+    disengaged: bool,
+    clutch_mode: int,
+    brake_force: float,
+    out: np.ndarray,
+) -> float:
+    """The powertrain of one car at one instant; writes :class:`Outputs` into ``out``, returns a.
+
+    Arguments as :func:`evaluate`, one car each: NaN ``hold_speed`` = rate mode; NaN ``grade``,
+    ``wind``, ``mass`` = the vehicle's; ``clutch_mode`` one of ``CLUTCH_*``; ``brake_force`` 0 = none.
+    """
+    pv, pe, pc, pp = P[PV], P[PE], P[PC], P[PP]
+    r = pv[V_RADIUS]
+    rf = pv[V_RF]
+    throttle = min(max(throttle, 0.0), 1.0)
+    is_cvpst = pp[P_STEP] == 0.0
+
+    holding = False
+    if is_cvpst and math.isfinite(hold_speed) and speed > 0.0:
+        want = hold_speed * r / max(speed, 1e-9)
+        rc_hold = variator_ratio_for_total_k(P, gear, want)
+        rc_min, rc_max = pc[C_RC_MIN], pc[C_RC_MAX]
+        # A held ratio beyond a stop is not held: that car stays in rate mode at the stop.
+        if rc_hold >= rc_min - 1e-12 and rc_hold <= rc_max + 1e-12:
+            holding = True
+            rc = min(max(rc_hold, rc_min), rc_max)
+
+    rtf = transmission_ratio_k(P, gear, rc) * rf
+    eta = transmission_efficiency_k(P, gear, rc)
+    if is_cvpst:
+        rtf_per_rc = cvpst_ratio_derivative_k(rc, pc[C_RG], pc[C_RCG]) * gear_ratio_k(P, gear) * rf
+    else:
+        rtf_per_rc = 0.0
+        rc_rate = 0.0
+
+    input_speed = rtf * speed / r
+    if pp[P_RIGID] == 1.0:
+        slipping = False
+        engine_speed = input_speed
+        engine_torque = engine_torque_k(pe, engine_speed, throttle)
+    else:
+        w_launch = pp[P_CLUTCH_SPEED]
+        if clutch_mode == CLUTCH_FROM_SPEEDS:
+            slipping = input_speed < w_launch
+        else:
+            slipping = clutch_mode == CLUTCH_SLIPPING
+        engine_speed = w_launch if slipping else input_speed
+        engine_torque = engine_torque_k(pe, engine_speed, throttle)
+        if slipping:
+            engine_torque = max(engine_torque, 0.0)
+    if disengaged:
+        slipping = True
+        engine_speed = max(engine_speed, pe[E_IDLE])
+        engine_torque = 0.0
+    input_torque = engine_torque
+    i_t = pv[V_IT]
+    input_inertia = i_t if slipping else pe[E_INERTIA] + i_t
+
+    load = road_load_k(pv, speed, grade, wind, mass)
+    moving = speed > 0.0
+    brake = max(brake_force, 0.0)
+    resist = load + brake if moving else load
+    rtf_rate = rtf_per_rc * rc_rate
+    accel = longitudinal_acceleration_k(
+        pv, input_torque, rtf, eta, rtf_rate, input_inertia, speed, resist, mass
+    )
+    if brake > 0.0 and not moving and accel > 0.0:
+        # At standstill the brakes are static friction: they cancel a forward net force up to
+        # ``brake`` and leave a backward one alone (the integrators stop a car rolling back).
+        eta_dir = directional_efficiency_k(input_torque, eta)
+        m_eff = effective_mass_k(pv, rtf, eta_dir, input_inertia, mass)
+        accel = max(accel - brake / m_eff, 0.0)
+    if holding:
+        # Engine speed held: rtf a + ṙtf V = 0, so the input inertia drops out (module docstring).
+        drive = input_torque * rtf * directional_efficiency_k(input_torque, eta) / r
+        if pv[V_INERTIA_MODEL] == 0.0:
+            m_eff = effective_mass_k(pv, rtf, eta, input_inertia, mass)
+        else:
+            m_eff = total_mass_k(pv, mass) + pv[V_IW] / (r * r)
+        accel = (drive - resist) / m_eff  # holding needs speed > 0: the brake acts in full
+        rtf_rate = -rtf * accel / max(speed, 1e-9)
+        rc_rate = rtf_rate / rtf_per_rc
+
+    if disengaged:
+        fuel = fuel_rate_k(pe, engine_speed, 0.0, 0.0)
+    else:
+        fuel = fuel_rate_k(pe, engine_speed, engine_torque, throttle)
+    # Energy ledger: the torque that passes the transmission is the input torque less what the
+    # input-side inertia takes, d(ω_in)/dt = (rtf a + ṙtf V) / r.
+    if pv[V_INERTIA_MODEL] == 0.0:
+        net_input_power = input_torque * input_speed
+    else:
+        input_accel = (rtf * accel + rtf_rate * speed) / r
+        net_input_power = (input_torque - input_inertia * input_accel) * input_speed
+    out[O_ACCELERATION] = accel
+    out[O_ENGINE_SPEED] = engine_speed
+    out[O_ENGINE_TORQUE] = engine_torque
+    out[O_INPUT_SPEED] = input_speed
+    out[O_INPUT_TORQUE] = input_torque
+    out[O_THROTTLE] = throttle
+    out[O_VARIATOR_RATIO] = rc if is_cvpst else np.nan
+    out[O_VARIATOR_RATIO_RATE] = rc_rate
+    out[O_TOTAL_RATIO] = rtf
+    out[O_TOTAL_RATIO_RATE] = rtf_rate
+    out[O_EFFICIENCY] = eta
+    share = belt_power_share_k(rc, pc[C_RG], pc[C_RCG]) if is_cvpst else 0.0
+    out[O_BELT_TORQUE] = input_torque * share
+    out[O_BELT_POWER_SHARE] = share
+    out[O_FUEL_RATE] = fuel
+    out[O_SLIPPING] = 1.0 if slipping else 0.0
+    out[O_ROAD_LOAD] = load
+    out[O_ENGINE_POWER] = engine_torque * engine_speed
+    out[O_TRANSMISSION_LOSS] = (1.0 - directional_efficiency_k(input_torque, eta)) * net_input_power
+    out[O_CLUTCH_LOSS] = input_torque * (engine_speed - input_speed) if slipping else 0.0
+    out[O_BRAKE_POWER] = brake * speed if moving else 0.0
+    return accel
+
+
+@njit
+def _evaluate_batch_k(
+    P, speed, rc, gear, rc_rate, throttle, hold, grade, wind, mass, disengaged, clutch, brake, out
+) -> None:
+    for i in range(speed.size):
+        evaluate_k(
+            P, speed[i], rc[i], gear[i], rc_rate[i], throttle[i], hold[i], grade[i], wind[i], mass[i],
+            disengaged[i], clutch[i], brake[i], out[i],
+        )  # fmt: skip
 
 
 @dataclass(slots=True)
@@ -141,6 +394,17 @@ class Outputs(NamedTuple):
     brake_power: np.ndarray
     """Power the friction brakes dissipate, W (≥ 0; 0 at standstill, where they only hold)."""
 
+    @classmethod
+    def from_rows(cls, rows: np.ndarray, scalar: bool = False) -> Outputs:
+        """Outputs from kernel rows ``(n, N_OUT)`` (layout ``O_*``); floats for one scalar car."""
+        if scalar:
+            v = [float(x) for x in rows[0]]
+            v[O_SLIPPING] = bool(v[O_SLIPPING])
+            return cls(*v)
+        cols = [rows[:, k] for k in range(N_OUT)]
+        cols[O_SLIPPING] = cols[O_SLIPPING] != 0.0
+        return cls(*cols)
+
 
 def evaluate(
     pt: Powertrain,
@@ -155,7 +419,7 @@ def evaluate(
     clutch_locked=None,
     brake_force=None,
 ) -> Outputs:
-    """Evaluate the powertrain at one instant.
+    """Evaluate the powertrain at one instant (the front-end of :func:`evaluate_k`).
 
     Args:
         pt: The powertrain.
@@ -176,128 +440,33 @@ def evaluate(
             holds the car against up to that much net forward force and never pushes it backwards.
 
     Returns:
-        :class:`Outputs` with the acceleration and every physical quantity of interest.
+        :class:`Outputs` with the acceleration and every physical quantity of interest: floats
+        when every argument is a scalar, else arrays of the broadcast shape.
     """
     road = road or Road()
-    v = pt.vehicle
-    r = v.wheel_radius
-    rf = v.final_drive_ratio
-    speed = ops.value(speed)
-    throttle = ops.clip(ops.value(throttle), 0.0, 1.0)
-    rc = ops.value(rc)
-    rc_rate = ops.value(rc_rate)
-    is_cvpst = pt.transmission == "cvpst"
-    c = pt.cvpst
-
-    holding = None
-    if is_cvpst and hold_speed is not None:
-        hold_speed = ops.value(hold_speed)
-        holding = ops.logical_and(ops.isfinite(hold_speed), speed > 0.0)
-        if holding if isinstance(holding, bool | np.bool_) else holding.any():
-            want = ops.where(holding, hold_speed, 0.0) * r / ops.maximum(speed, 1e-9)
-            rc_hold = pt.variator_ratio_for_total(want, gear)
-            # A held ratio beyond a stop is not held: that car stays in rate mode at the stop.
-            within = ops.logical_and(rc_hold >= c.rc_min - 1e-12, rc_hold <= c.rc_max + 1e-12)
-            holding = ops.logical_and(holding, within)
-            rc = ops.where(holding, ops.clip(rc_hold, c.rc_min, c.rc_max), rc)
-        else:
-            holding = None
-
-    rtf = pt.transmission_ratio(rc, gear) * rf
-    eta = pt.transmission_efficiency(rc, gear)
-    if is_cvpst:
-        rtf_per_rc = cv.cvpst_ratio_derivative(rc, c.rg, c.rcg) * pt.gear_ratio(gear) * rf
+    nan = np.nan
+    args = [
+        speed, rc, gear, rc_rate, throttle, nan if hold_speed is None else hold_speed,
+        nan if road.grade_percent is None else road.grade_percent, nan if road.wind is None else road.wind,
+        nan if road.mass is None else road.mass, False if disengaged is None else disengaged,
+        CLUTCH_FROM_SPEEDS if clutch_locked is None else clutch_locked,
+        0.0 if brake_force is None else brake_force,
+    ]  # fmt: skip
+    scalar = all(np.ndim(a) == 0 and not isinstance(a, np.ndarray) for a in args)
+    arrays = np.broadcast_arrays(*(np.asarray(a) for a in args))
+    shape = arrays[0].shape
+    f = [np.array(a, dtype=float).reshape(-1) for a in arrays]
+    gear_i = np.array(arrays[2], dtype=np.int64).reshape(-1)
+    dis = np.array(arrays[9], dtype=bool).reshape(-1)
+    if clutch_locked is None:
+        clutch = np.full(gear_i.size, CLUTCH_FROM_SPEEDS, dtype=np.int64)
     else:
-        rtf_per_rc = 0.0
-        rc_rate = 0.0
-
-    input_speed = rtf * speed / r
-    if pt.launch == "rigid":
-        slipping = input_speed < -1.0  # never: a bool (or bool array) of the right kind
-        engine_speed = input_speed
-        engine_torque = eng.engine_torque(engine_speed, throttle, pt.engine)
-    else:
-        w_launch = pt.clutch_speed
-        if clutch_locked is None:
-            slipping = input_speed < w_launch
-        else:
-            locked = clutch_locked
-            if not isinstance(locked, bool) and (np.ndim(locked) == 0 or ops.is_scalar(speed)):
-                locked = bool(np.all(locked))
-            slipping = ops.logical_not(locked)
-        engine_speed = ops.where(slipping, w_launch, input_speed)
-        engine_torque = eng.engine_torque(engine_speed, throttle, pt.engine)
-        engine_torque = ops.where(slipping, ops.maximum(engine_torque, 0.0), engine_torque)
-    if disengaged is not None:
-        if ops.is_scalar(speed) and not isinstance(disengaged, bool):
-            disengaged = bool(np.all(disengaged))
-        slipping = ops.logical_or(slipping, disengaged)
-        engine_speed = ops.where(disengaged, ops.maximum(engine_speed, pt.engine.idle_speed), engine_speed)
-        engine_torque = ops.where(disengaged, 0.0, engine_torque)
-    input_torque = engine_torque
-    i_t = v.transmission_inertia
-    input_inertia = ops.where(slipping, i_t, pt.engine.inertia + i_t)
-
-    load = veh.road_load(speed, v, road.grade_percent, road.wind, road.mass)
-    resist = load
-    if brake_force is not None:
-        brake = ops.maximum(ops.value(brake_force), 0.0)
-        moving = speed > 0.0
-        resist = load + ops.where(moving, brake, 0.0)
-    rtf_rate = rtf_per_rc * rc_rate
-    accel = veh.longitudinal_acceleration(
-        input_torque, rtf, eta, rtf_rate, input_inertia, speed, v,
-        road.grade_percent, road.wind, road.mass, load=resist,
-    )  # fmt: skip
-    if brake_force is not None:
-        # At standstill the brakes are static friction: they cancel a forward net force up to
-        # ``brake`` and leave a backward one alone (the integrators stop a car rolling back).
-        eta_dir = veh.directional_efficiency(input_torque, eta)
-        m_eff = veh.effective_mass(rtf, eta_dir, input_inertia, v, road.mass)
-        held = ops.where(accel > 0.0, ops.maximum(accel - brake / m_eff, 0.0), accel)
-        accel = ops.where(moving, accel, held)
-    if holding is not None:
-        # Engine speed held: rtf a + ṙtf V = 0, so the input inertia drops out (module docstring).
-        drive = input_torque * rtf * veh.directional_efficiency(input_torque, eta) / r
-        m = v.total_mass if road.mass is None else road.mass
-        if v.inertia_model == "mass_factor":
-            m_eff = veh.effective_mass(rtf, eta, input_inertia, v, road.mass)
-        else:
-            m_eff = m + v.wheel_side_inertia / (r * r)
-        a_hold = (drive - resist) / m_eff  # holding needs speed > 0: the brake acts in full
-        accel = ops.where(holding, a_hold, accel)
-        rtf_rate_hold = -rtf * a_hold / ops.maximum(speed, 1e-9)
-        rtf_rate = ops.where(holding, rtf_rate_hold, rtf_rate)
-        rc_rate = ops.where(holding, rtf_rate_hold / rtf_per_rc, rc_rate)
-
-    fuel = eng.fuel_rate(engine_speed, engine_torque, throttle, pt.engine)
-    if disengaged is not None:
-        fuel = ops.where(disengaged, eng.fuel_rate(engine_speed, 0.0 * speed, 0.0, pt.engine), fuel)
-    # Energy ledger: the torque that passes the transmission is the input torque less what the
-    # input-side inertia takes, d(ω_in)/dt = (rtf a + ṙtf V) / r.
-    if v.inertia_model == "mass_factor":
-        net_input_power = input_torque * input_speed
-    else:
-        input_accel = (rtf * accel + rtf_rate * speed) / r
-        net_input_power = (input_torque - input_inertia * input_accel) * input_speed
-    trans_loss = (1.0 - veh.directional_efficiency(input_torque, eta)) * net_input_power
-    clutch_loss = ops.where(slipping, input_torque * (engine_speed - input_speed), 0.0)
-    if is_cvpst:
-        share = cv.belt_power_share(rc, c.rg, c.rcg)
-        belt = input_torque * share
-    else:
-        share = 0.0 * rtf
-        belt = 0.0 * rtf
-    brake_power = 0.0 * speed if brake_force is None else ops.where(moving, brake, 0.0) * speed
-    out = Outputs(
-        accel, engine_speed, engine_torque, input_speed, input_torque, throttle,
-        rc if is_cvpst else np.nan * rtf, rc_rate, rtf, rtf_rate, eta, belt, share, fuel, slipping,
-        load, engine_torque * engine_speed, trans_loss, clutch_loss, brake_power,
-    )  # fmt: skip
-    if ops.is_scalar(accel):
-        return out
-    shape = np.shape(accel)
-    for x in out:
-        if np.shape(x) != shape:
-            return Outputs(*(np.broadcast_to(x, shape) for x in out))
-    return out
+        clutch = np.array(arrays[10], dtype=bool).reshape(-1).astype(np.int64)
+    rows = np.empty((gear_i.size, N_OUT))
+    _evaluate_batch_k(
+        pack(pt), f[0], f[1], gear_i, f[3], f[4], f[5], f[6], f[7], f[8], dis, clutch, f[11], rows
+    )
+    if scalar:
+        return Outputs.from_rows(rows, scalar=True)
+    out = Outputs.from_rows(rows)
+    return Outputs(*(x.reshape(shape) for x in out))

@@ -24,17 +24,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from cvpst_gym import integrate as itg
-from cvpst_gym.physics import engine as eng
-from cvpst_gym.physics import ops
-from cvpst_gym.powertrain import Powertrain
+from cvpst_gym.physics.vectorize import call
+from cvpst_gym.powertrain import Powertrain, pack
 from cvpst_gym.units import RAD_S_PER_RPM
 
 
 def throttle_for_torque(pt: Powertrain, engine_speed, torque):
     """Throttle in [0, 1] that makes the engine deliver ``torque`` (N·m) at ``engine_speed``."""
-    tf = eng.friction_torque(engine_speed, pt.engine)
-    wot = eng.wot_torque(engine_speed, pt.engine)
-    return ops.clip((torque + tf) / ops.maximum(wot + tf, 1e-9), 0.0, 1.0)
+    return call(itg.throttle_for_torque_k, pack(pt)[1], engine_speed, torque)
 
 
 @dataclass(frozen=True)
@@ -47,21 +44,24 @@ class TorqueLine:
 
     def __call__(self, engine_speed):
         """Torque (N·m) at engine speed (rad/s)."""
-        n = ops.value(engine_speed) / RAD_S_PER_RPM
-        return ops.minimum(self.c + (self.top - self.c) * n / self.top_rpm, self.top)
+        return call(itg.line_torque_k, None, self.c, self.top, self.top_rpm, engine_speed)
+
+    @property
+    def controls(self) -> tuple[float, float, float]:
+        """The line as :class:`~cvpst_gym.integrate.Controls` take it (``torque_line``)."""
+        return (self.c, self.top, self.top_rpm)
 
     def throttle(self, pt: Powertrain, y, gear) -> float:
         """Throttle that puts the engine of the (one-car) state ``y`` on this line."""
-        w = _engine_speed(pt, y, gear)
-        return throttle_for_torque(pt, w, self(w))
+        yy = np.ascontiguousarray(np.asarray(y, dtype=float).reshape(itg.N_STATE, -1)[:, 0])
+        g = int(np.asarray(gear).reshape(-1)[0])
+        return float(itg.line_throttle_k(pack(pt), yy, g, self.c, self.top, self.top_rpm))
 
 
 def _engine_speed(pt: Powertrain, y, gear):
     """Kinematic engine speed (rad/s) of the state, clutch-held speed respected."""
-    w = float(itg.input_speed(pt, y[:, 0], int(np.asarray(gear).reshape(-1)[0])))  # one car, floats
-    if pt.launch == "clutch":
-        w = max(w, pt.clutch_speed)
-    return w
+    yy = np.ascontiguousarray(np.asarray(y, dtype=float).reshape(itg.N_STATE, -1)[:, 0])
+    return float(itg.engine_speed_k(pack(pt), yy, int(np.asarray(gear).reshape(-1)[0])))
 
 
 @dataclass
@@ -74,16 +74,16 @@ class _StepBox:
             raise ValueError(f"{self.name} needs transmission='step', got {pt.transmission!r}")
         return "gear", 0, np.nan
 
-    def _throttle(self, pt, t, y, gear):
-        return 1.0
+    def _controls(self) -> itg.Controls:
+        return itg.Controls(0.0, 1.0)
 
     def _upshift_speed(self, pt: Powertrain) -> float:
         return pt.engine.max_speed
 
-    def law(self, pt: Powertrain, mode: str):
+    def law(self, pt: Powertrain, mode: str) -> itg.Controls:
         if mode == "shifting":
-            return lambda t, y, gear: itg.Controls(0.0, 0.0, None, np.array([True]))
-        return lambda t, y, gear: itg.Controls(0.0, self._throttle(pt, t, y, gear))
+            return itg.Controls(0.0, 0.0, None, True)
+        return self._controls()
 
     def events(self, pt, mode, t, y, gear):
         if mode == "shifting":
@@ -119,8 +119,8 @@ class StepBestFuel(_StepBox):
     def _upshift_speed(self, pt: Powertrain) -> float:
         return self.upshift_rpm * RAD_S_PER_RPM
 
-    def _throttle(self, pt, t, y, gear):
-        return self.line.throttle(pt, y, gear)
+    def _controls(self) -> itg.Controls:
+        return itg.Controls(0.0, 0.0, torque_line=self.line.controls)
 
 
 @dataclass
@@ -133,16 +133,14 @@ class _CVPSTStages:
             raise ValueError(f"{self.name} needs transmission='cvpst', got {pt.transmission!r}")
         return "stage I", 0, pt.cvpst.rc_max
 
-    def _throttle(self, pt, t, y, gear):
-        return 1.0
+    line: TorqueLine | None = None
 
-    def law(self, pt: Powertrain, mode: str):
+    def law(self, pt: Powertrain, mode: str) -> itg.Controls:
         if mode == "shifting":
-            return lambda t, y, gear: itg.Controls(0.0, 0.0, None, np.array([True]))
-        if mode == "stage I":
-            return lambda t, y, gear: itg.Controls(0.0, self._throttle(pt, t, y, gear))
-        hold = np.array([pt.engine.max_speed])
-        return lambda t, y, gear: itg.Controls(0.0, self._throttle(pt, t, y, gear), hold)
+            return itg.Controls(0.0, 0.0, None, True)
+        line = None if self.line is None else self.line.controls
+        hold = None if mode == "stage I" else pt.engine.max_speed
+        return itg.Controls(0.0, 1.0, hold, torque_line=line)
 
     def events(self, pt, mode, t, y, gear):
         if mode == "shifting":
@@ -183,10 +181,7 @@ class CVPSTBestFuel(_CVPSTStages):
     """CVPST best-fuel-economy acceleration on the thesis's 82 → 148 N·m torque line."""
 
     name: str = "bfea"
-    line: TorqueLine = TorqueLine()
-
-    def _throttle(self, pt, t, y, gear):
-        return self.line.throttle(pt, y, gear)
+    line: TorqueLine | None = TorqueLine()
 
 
 def schedule_for(transmission: str, schedule: str, shift_time: float = 0.0):

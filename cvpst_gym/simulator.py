@@ -1,7 +1,7 @@
 """Time-domain acceleration simulator: a schedule drives the powertrain, events are located exactly.
 
-:func:`simulate` integrates :func:`cvpst_gym.integrate.rk4` with a fixed step (default 0.05 s)
-under a continuous-time control law supplied by a :class:`Schedule` (the thesis's schedules live
+:func:`simulate` integrates :func:`cvpst_gym.integrate.rk4` with a fixed step (default 0.1 s)
+under the controls supplied by a :class:`Schedule` (the thesis's schedules live
 in :mod:`cvpst_gym.schedules`). A schedule also names *event functions* of the state; when one of
 them changes sign inside a step the step is cut back to the root (secant/Illinois iteration on
 the RK4 step length, to 1e-9 s), the schedule's transition is applied (gear shift, stage change)
@@ -38,8 +38,8 @@ class Schedule(Protocol):
         """Initial (mode, gear, variator ratio)."""
         ...
 
-    def law(self, pt: Powertrain, mode: str) -> itg.ControlLaw:
-        """The continuous control law in ``mode``."""
+    def law(self, pt: Powertrain, mode: str) -> itg.Controls:
+        """The controls in ``mode`` (:class:`~cvpst_gym.integrate.Controls`)."""
         ...
 
     def events(self, pt: Powertrain, mode: str, t: float, y: np.ndarray, gear: int) -> np.ndarray:
@@ -160,9 +160,8 @@ class Trajectory:
                 w.writerow([f"{c[1][i]:.6g}" for c in cols])
 
 
-def _record(pt: Powertrain, schedule_law, t, y, gear, road, locked) -> dict:
-    dy, out = itg.derivatives(pt, y, gear, schedule_law(t, y, gear), road, locked)
-    out = itg.Outputs(*(np.atleast_1d(x) for x in out))
+def _record(pt: Powertrain, law: itg.Controls, t, y, gear, road, locked) -> dict:
+    dy, out = itg.derivatives(pt, y, gear, law, road, locked)
     accel = dy[itg.SPEED]
     return {
         "time": t,
@@ -196,7 +195,7 @@ def _locate(pt, y, gear, t, h, law, road, locked, g_fun, k, tol=1e-9):
     """Root of event function ``k`` in (0, h]: Illinois-modified regula falsi on the step length."""
     a, b = 0.0, h
     ga = g_fun(t, y, gear)[k]
-    yb = itg.rk4(pt, y, gear, t, b, law, road, locked)
+    yb = itg.rk4(pt, y, gear, b, law, road, locked)
     gb = g_fun(t + b, yb, gear)[k]
     side = 0
     yc = yb
@@ -204,7 +203,7 @@ def _locate(pt, y, gear, t, h, law, road, locked, g_fun, k, tol=1e-9):
         c = b - gb * (b - a) / (gb - ga) if gb != ga else 0.5 * (a + b)
         if not (a < c < b):
             c = 0.5 * (a + b)
-        yc = itg.rk4(pt, y, gear, t, c, law, road, locked)
+        yc = itg.rk4(pt, y, gear, c, law, road, locked)
         gc = g_fun(t + c, yc, gear)[k]
         if gc >= 0:
             b, gb, yb = c, gc, yc
@@ -277,7 +276,7 @@ def simulate(
         if n_guard > 100000:
             raise RuntimeError("simulator did not progress")
         h = min(dt, t_max - t)
-        y1 = itg.rk4(pt, y, gear, t, h, law, road, locked)
+        y1 = itg.rk4(pt, y, gear, h, law, road, locked)
         g_old = g_fun(t, y, gear)
         g_new = g_fun(t + h, y1, gear)
         fired = np.nonzero((g_old < 0) & (g_new >= 0))[0]

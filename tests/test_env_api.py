@@ -16,7 +16,7 @@ from stable_baselines3.common.env_checker import check_env as sb3_check_env
 import cvpst_gym  # noqa: F401  (registers the ids)
 from cvpst_gym.envs import ENV_IDS
 from cvpst_gym.envs.baselines import EngineSpeedTracker
-from cvpst_gym.envs.core import INFO_KEYS
+from cvpst_gym.envs.observation import INFO_KEYS
 
 IDS = sorted(ENV_IDS)
 
@@ -239,7 +239,7 @@ def test_eco_accel_misses_budget_with_penalty():
 def test_rolling_start_picks_a_sensible_ratio(kmh):
     """A rolling start at any speed gets a valid ratio: rc_max in first gear below ~6 km/h (where no
     ratio reaches mid-range engine speed), never the top gear at rc_min with a slipping clutch."""
-    from cvpst_gym.envs import core
+    from cvpst_gym.envs import state as core
 
     pt = gym.make("cvpst_gym/Accel-v0").unwrapped.params.powertrain
     rc, gear = core.initial_ratio(pt, np.array([kmh / 3.6]))

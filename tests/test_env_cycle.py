@@ -19,8 +19,9 @@ import cvpst_gym  # noqa: F401  (registers the ids)
 from agents.cycle_baselines import CycleTracker, run_cycles
 from cvpst_gym.cycles import load_cycle
 from cvpst_gym.envs import CYCLE_ENV_IDS
-from cvpst_gym.envs.core import CYCLE_INFO_KEYS, INFO_KEYS, observation_table
 from cvpst_gym.envs.metrics import cycle_metrics
+from cvpst_gym.envs.observation import CYCLE_INFO_KEYS, INFO_KEYS
+from cvpst_gym.envs.params import observation_table
 from cvpst_gym.envs.vector_env import CVPSTVectorEnv
 
 ID = "cvpst_gym/Cycle-v0"

@@ -70,8 +70,7 @@ class _HoldRedline:
         return "hold", 0, self.rc0
 
     def law(self, pt, mode):
-        hold = np.array([pt.engine.max_speed])
-        return lambda t, y, gear: itg.Controls(0.0, 1.0, hold)
+        return itg.Controls(0.0, 1.0, pt.engine.max_speed)
 
     def events(self, pt, mode, t, y, gear):
         return np.array([-1.0])

@@ -1,4 +1,4 @@
-"""The scalar Gymnasium environment: a batch of one of :mod:`cvpst_gym.envs.core`."""
+"""The scalar Gymnasium environment: a batch of one of :mod:`cvpst_gym.envs.state`."""
 
 from __future__ import annotations
 
@@ -8,7 +8,9 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from cvpst_gym.envs import core
+from cvpst_gym.envs import observation as obs_mod
+from cvpst_gym.envs import params as params_mod
+from cvpst_gym.envs import state as state_mod
 
 
 class CVPSTAccelEnv(gym.Env[np.ndarray, np.ndarray]):
@@ -125,18 +127,18 @@ class CVPSTAccelEnv(gym.Env[np.ndarray, np.ndarray]):
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
 
     def __init__(self, render_mode: str | None = None, **kwargs: Any) -> None:
-        """Build the environment from the keyword arguments of :func:`cvpst_gym.envs.core.make_params`."""
+        """Build the environment from the keyword arguments of :func:`cvpst_gym.envs.params.make_params`."""
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(
                 f"render_mode must be one of {self.metadata['render_modes']}, got {render_mode!r}"
             )
-        self.params = core.make_params(**kwargs)
+        self.params = params_mod.make_params(**kwargs)
         self.render_mode = render_mode
-        lo, hi = core.observation_bounds(self.params)
+        lo, hi = params_mod.observation_bounds(self.params)
         self.observation_space = spaces.Box(lo, hi, dtype=np.float32)
         self.action_space = spaces.Box(-1.0, 1.0, (2,), dtype=np.float32)
-        self._state: core.EnvState | None = None
-        self._info: dict[str, np.ndarray] | None = None
+        self._state: state_mod.EnvState | None = None
+        self._info: dict[str, Any] | None = None
         self._dashboard: Any = None
 
     def reset(
@@ -144,17 +146,17 @@ class CVPSTAccelEnv(gym.Env[np.ndarray, np.ndarray]):
     ) -> tuple[np.ndarray, dict[str, Any]]:
         """Start an episode (options: see the class docstring)."""
         super().reset(seed=seed)
-        self._state, obs, info = core.reset_batch(self.params, [self.np_random], options)
-        self._info = info
-        return obs[0], _scalar_info(info)
+        self._state, obs, rows = state_mod.reset_batch(self.params, [self.np_random], options)
+        self._info = info = obs_mod.info_scalars(self.params.kernel.info_keys, rows)
+        return obs[0], info
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         """Advance 0.1 s (``dt``) under ``action``."""
         if self._state is None:
             raise RuntimeError("call reset() before step()")
-        self._state, obs, reward, term, trunc, info = core.step_batch(self.params, self._state, action)
-        self._info = info
-        return obs[0], float(reward[0]), bool(term[0]), bool(trunc[0]), _scalar_info(info)
+        _, obs, reward, term, trunc, rows = state_mod.step_batch(self.params, self._state, action)
+        self._info = info = obs_mod.info_scalars(self.params.kernel.info_keys, rows)
+        return obs[0], float(reward[0]), bool(term[0]), bool(trunc[0]), info
 
     def render(self) -> np.ndarray | None:
         """The dashboard as an RGB array (``render_mode="rgb_array"``)."""
@@ -167,7 +169,7 @@ class CVPSTAccelEnv(gym.Env[np.ndarray, np.ndarray]):
 
         if self._dashboard is None:
             self._dashboard = Dashboard(self.params)
-        return self._dashboard.draw(_scalar_info(self._info))
+        return self._dashboard.draw(self._info)
 
     def close(self) -> None:
         """Release the dashboard figure."""
@@ -190,17 +192,3 @@ class CVPSTAccelEnv(gym.Env[np.ndarray, np.ndarray]):
         for k, v in self.__dict__.items():
             new.__dict__[k] = None if k == "_dashboard" else copy.deepcopy(v, memo)
         return new
-
-
-def _scalar_info(info: dict[str, np.ndarray]) -> dict[str, Any]:
-    """Info of car 0 as Python scalars (bools stay bools, the gear an int)."""
-    out: dict[str, Any] = {}
-    for k, v in info.items():
-        x = v[0]
-        if isinstance(x, np.bool_):
-            out[k] = bool(x)
-        elif isinstance(x, np.integer):
-            out[k] = int(x)
-        else:
-            out[k] = float(x)
-    return out

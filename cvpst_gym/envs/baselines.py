@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 
 from cvpst_gym.envs import observation as obs_mod
-from cvpst_gym.envs.core import EnvParams
+from cvpst_gym.envs.params import EnvParams
 from cvpst_gym.units import RAD_S_PER_RPM
 
 

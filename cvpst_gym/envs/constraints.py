@@ -17,11 +17,10 @@ dynamics never do; the physics already cuts fuel above the redline, see
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import NamedTuple
 
 import numpy as np
 
-from cvpst_gym.powertrain import Outputs, Powertrain
+from cvpst_gym.physics.jit import njit
 
 STOP_TOLERANCE = 1e-9
 """How close rc must be to a stop to count as sitting on it (same order as the integrator's)."""
@@ -50,26 +49,27 @@ class ConstraintParams:
             raise ValueError(f"belt_slip_time must be a finite number >= 0 s, got {self.belt_slip_time}")
 
 
-class Degrees(NamedTuple):
-    """Constraint degrees per car (0 fine … 1 violated) and the belt-slip flag."""
-
-    overspeed: np.ndarray
-    belt: np.ndarray
-    stop: np.ndarray
-    belt_slip: np.ndarray
-
-
-def degrees(
-    pt: Powertrain, params: ConstraintParams, out: Outputs, gear: np.ndarray, ratio_action: np.ndarray
-) -> Degrees:
-    """Constraint degrees of each car from the powertrain outputs and the ratio-rate action ``a₀``."""
-    w_max = pt.engine.max_speed
-    overspeed = np.clip((out.engine_speed - w_max) / (params.overspeed_margin * w_max), 0.0, 1.0)
-    c = pt.cvpst
-    load = np.abs(out.belt_torque) / c.belt_torque_capacity
-    belt = np.clip((load - params.belt_onset) / (1.0 - params.belt_onset), 0.0, 1.0)
-    rc = out.variator_ratio
-    at_min = (rc <= c.rc_min + STOP_TOLERANCE) & (ratio_action < 0.0) & (gear >= pt.n_gears - 1)
-    at_max = (rc >= c.rc_max - STOP_TOLERANCE) & (ratio_action > 0.0) & (gear <= 0)
-    stop = np.where(at_min | at_max, np.abs(ratio_action), 0.0)
-    return Degrees(overspeed, belt, stop, load > 1.0)
+@njit
+def degrees_k(
+    max_speed: float,
+    overspeed_margin: float,
+    belt_capacity: float,
+    belt_onset: float,
+    rc_min: float,
+    rc_max: float,
+    top_gear: int,
+    engine_speed: float,
+    belt_torque: float,
+    rc: float,
+    gear: int,
+    ratio_action: float,
+    out: np.ndarray,
+) -> None:
+    """The degrees of one car (module docstring) into ``out``: overspeed, belt, stop, belt slip (0/1)."""
+    out[0] = min(max((engine_speed - max_speed) / (overspeed_margin * max_speed), 0.0), 1.0)
+    load = abs(belt_torque) / belt_capacity
+    out[1] = min(max((load - belt_onset) / (1.0 - belt_onset), 0.0), 1.0)
+    at_min = rc <= rc_min + STOP_TOLERANCE and ratio_action < 0.0 and gear >= top_gear
+    at_max = rc >= rc_max - STOP_TOLERANCE and ratio_action > 0.0 and gear <= 0
+    out[2] = abs(ratio_action) if (at_min or at_max) else 0.0
+    out[3] = 1.0 if load > 1.0 else 0.0

@@ -13,7 +13,7 @@ class CVPSTCycleEnv(CVPSTAccelEnv):
     ## Description
 
     The car, powertrain and integration are those of :class:`~cvpst_gym.envs.accel_env.CVPSTAccelEnv`
-    (one functional core, :mod:`cvpst_gym.envs.core`); only the task differs
+    (one compiled step, :mod:`cvpst_gym.envs.kernel`); only the task differs
     (:class:`~cvpst_gym.envs.tasks.FollowCycle`): follow a speed trace — EPA UDDS, HWFET, US06 or
     WLTC class 3b (:mod:`cvpst_gym.cycles`; provenance in ``cvpst_gym/data/cycles/PROVENANCE.md``)
     or a user's CSV — with the variator ratio rate and one pedal that is throttle when positive and
@@ -45,7 +45,7 @@ class CVPSTCycleEnv(CVPSTAccelEnv):
 
     ``Box(-1, 1, (18,), float32)``; each quantity is mapped affinely from its range to [-1, 1] and
     clipped (never NaN/inf). Rows 0–11 are the Accel envs' (same order and scaling), rows 12–17 the
-    cycle's (:func:`cvpst_gym.envs.core.observation_table` gives the table of any configuration):
+    cycle's (:func:`cvpst_gym.envs.params.observation_table` gives the table of any configuration):
 
     | Num | Observation                          | Unit  | Min   | Max  |
     |-----|--------------------------------------|-------|-------|------|
@@ -124,7 +124,7 @@ class CVPSTCycleEnv(CVPSTAccelEnv):
     """
 
     def __init__(self, render_mode: str | None = None, **kwargs: Any) -> None:
-        """Build the env from :func:`cvpst_gym.envs.core.make_params` keywords (``task="cycle"``)."""
+        """Build the env from :func:`cvpst_gym.envs.params.make_params` keywords (``task="cycle"``)."""
         task = kwargs.setdefault("task", "cycle")
         if task != "cycle":
             raise ValueError(f"CVPSTCycleEnv takes task='cycle' only, got task={task!r}")

@@ -23,8 +23,11 @@ key                        definition
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
+from cvpst_gym.physics.jit import njit
 from cvpst_gym.units import KMH_PER_MS
 
 GASOLINE_DENSITY = 0.745
@@ -43,6 +46,30 @@ METRIC_KEYS = (
     "shift_count",
 )
 """Keys returned by :func:`cycle_metrics`."""
+
+
+@njit
+def cycle_metrics_k(
+    fuel: float,
+    dist: float,
+    t: float,
+    sq_error: float,
+    outside_s: float,
+    engine_work: float,
+    shifts: float,
+    lower_heating_value: float,
+    out: np.ndarray,
+) -> None:
+    """The metrics of :data:`METRIC_KEYS` of one car into ``out`` (module docstring)."""
+    far = dist >= MIN_DISTANCE
+    l100 = fuel / GASOLINE_DENSITY / dist * 1e5 if far else 0.0
+    out[0] = l100
+    out[1] = MPG_US_PER_L100KM / l100 if (far and l100 > 0.0) else 0.0
+    out[2] = math.sqrt(sq_error / t) * KMH_PER_MS if t > 0.0 else 0.0
+    out[3] = outside_s / t if t > 0.0 else 0.0
+    energy = fuel * lower_heating_value
+    out[4] = engine_work / energy if energy > 0.0 else 0.0
+    out[5] = shifts
 
 
 def cycle_metrics(
@@ -67,26 +94,12 @@ def cycle_metrics(
         shifts: Number of step-up shifts.
         lower_heating_value: Fuel lower heating value, J/kg.
     """
-    fuel = np.asarray(fuel_kg, dtype=float)
-    dist = np.asarray(distance_m, dtype=float)
-    t = np.asarray(time_s, dtype=float)
-    far = dist >= MIN_DISTANCE
-    litres = fuel / GASOLINE_DENSITY
-    l100 = np.where(far, litres / np.where(far, dist, 1.0) * 1e5, 0.0)
-    mpg = np.where(far & (l100 > 0), MPG_US_PER_L100KM / np.where(l100 > 0, l100, 1.0), 0.0)
-    run = t > 0
-    t_safe = np.where(run, t, 1.0)
-    rms = np.where(run, np.sqrt(np.asarray(sq_error, dtype=float) / t_safe), 0.0) * KMH_PER_MS
-    outside = np.where(run, np.asarray(outside_band_s, dtype=float) / t_safe, 0.0)
-    energy = fuel * lower_heating_value
-    eff = np.where(
-        energy > 0, np.asarray(engine_work_j, dtype=float) / np.where(energy > 0, energy, 1.0), 0.0
-    )
-    return {
-        "fuel_l_per_100km": l100,
-        "fuel_mpg": mpg,
-        "tracking_rms_kmh": rms,
-        "outside_band_frac": outside,
-        "engine_efficiency": eff,
-        "shift_count": np.asarray(shifts, dtype=float),
-    }
+    cols = np.broadcast_arrays(
+        *(np.asarray(x, dtype=float) for x in (fuel_kg, distance_m, time_s, sq_error, outside_band_s,
+                                               engine_work_j, shifts))
+    )  # fmt: skip
+    flat = [c.reshape(-1) for c in cols]
+    out = np.empty((flat[0].size, len(METRIC_KEYS)))
+    for i in range(flat[0].size):
+        cycle_metrics_k(*(float(c[i]) for c in flat), float(lower_heating_value), out[i])
+    return {k: out[:, j].reshape(cols[0].shape) for j, k in enumerate(METRIC_KEYS)}

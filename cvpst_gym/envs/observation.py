@@ -1,7 +1,8 @@
 """The observation vector: which physical quantities, their ranges and the scaling to [-1, 1].
 
 Each entry ``x`` with physical range ``[lo, hi]`` is mapped affinely, ``o = 2 (x − lo)/(hi − lo) − 1``,
-then clipped to [-1, 1] and cast to float32; NaN (never expected) becomes 0. The ranges cover
+then clipped to [-1, 1] and cast to float32 (by the compiled step, :mod:`cvpst_gym.envs.kernel`); a
+non-finite value is never masked: the step raises ``ValueError`` naming it. The ranges cover
 everything the car can do, so clipping only bites at the extremes (deceleration beyond 10 m/s²,
 belt torque beyond 1.5 × capacity). With the default car and the Accel task:
 
@@ -37,7 +38,9 @@ from typing import NamedTuple
 
 import numpy as np
 
-from cvpst_gym.envs.tasks import MAX_SPEED
+from cvpst_gym.envs import metrics as metrics_mod
+from cvpst_gym.envs.options import MAX_GRADE, MAX_SPEED
+from cvpst_gym.envs.reward import TERMS
 from cvpst_gym.powertrain import Powertrain
 from cvpst_gym.units import RAD_S_PER_RPM
 
@@ -45,8 +48,6 @@ MAX_ACCEL = 10.0
 """Acceleration range, ±m/s² (a car on dry asphalt manages about ±10 m/s²)."""
 MAX_ENGINE_SPEED = 4000.0 * RAD_S_PER_RPM
 """Engine speed range top, rad/s (4000 rpm: the redline plus the overspeed zone)."""
-MAX_GRADE = 20.0
-"""Grade range, ±percent (the steepest public roads)."""
 
 
 class Entry(NamedTuple):
@@ -108,8 +109,54 @@ def scaling(entries: tuple[Entry, ...]) -> Scaling:
     return Scaling(0.5 * (lo + hi), 2.0 / (hi - lo))
 
 
-def scale(s: Scaling, raw: np.ndarray) -> np.ndarray:
-    """Scale raw physical observations ``(n, n_entries)`` to float32 in [-1, 1], NaN-safe."""
-    o = (raw - s.centre) * s.inv_half
-    o = np.nan_to_num(o, nan=0.0, posinf=1.0, neginf=-1.0)
-    return np.clip(o, -1.0, 1.0).astype(np.float32)
+def unscale(s: Scaling, obs: np.ndarray) -> np.ndarray:
+    """Physical values ``(n, n_entries)`` from scaled observations (exact inside the ranges)."""
+    return np.asarray(obs, dtype=float) / s.inv_half + s.centre
+
+
+INFO_KEYS = (
+    "speed_kmh", "acceleration", "distance_m", "time_s", "engine_speed_rpm", "engine_torque_nm",
+    "engine_power_kw", "throttle", "variator_ratio", "cvpst_ratio", "step_up_gear", "total_ratio",
+    "efficiency", "belt_torque_nm", "belt_power_share", "fuel_rate_gs", "fuel_g", "clutch_slipping",
+    "constraint_overspeed", "constraint_belt", "constraint_stop", "belt_slip", "target_speed_kmh",
+    "target_reached", "engine_work_j", "road_work_j", "transmission_loss_j", "clutch_loss_j",
+    "kinetic_energy_j", "kinetic_energy0_j",
+    *(f"reward_{k}" for k in TERMS),
+)  # fmt: skip
+"""Keys of ``info`` (each a float per car; flags 0/1 are bools, gears and cycle indices ints)."""
+
+CYCLE_INFO_KEYS = (
+    "tracking_error_kmh", "pedal", "brake_force_n", "brake_power_kw", "brake_work_j", "cycle_index",
+    "cycle_time_s", *metrics_mod.METRIC_KEYS,
+)  # fmt: skip
+"""Keys the drive-cycle task adds to ``info``: the step's tracking error (V − Vt), pedal (−1 … 1),
+brake force and power, the brake's work, the cycle and its time, and the episode metrics so far
+(:func:`cvpst_gym.envs.metrics.cycle_metrics`; at the last step of an episode they are the
+episode's)."""
+
+BOOL_KEYS = ("clutch_slipping", "belt_slip", "target_reached")
+"""Info keys that are flags."""
+INT_KEYS = ("step_up_gear", "cycle_index")
+"""Info keys that are counts or indices."""
+
+
+def info_views(keys: tuple[str, ...], rows: np.ndarray) -> dict[str, np.ndarray]:
+    """``info`` of a batch: one ``(n,)`` array per key, views of ``rows`` (flags and indices converted)."""
+    info = {k: rows[j] for j, k in enumerate(keys)}
+    for k in BOOL_KEYS:
+        info[k] = info[k] != 0.0
+    for k in INT_KEYS:
+        if k in info:
+            info[k] = info[k].astype(np.int64)
+    return info
+
+
+def info_scalars(keys: tuple[str, ...], rows: np.ndarray) -> dict[str, float | int | bool]:
+    """``info`` of car 0 as Python scalars (flags bools, indices ints)."""
+    info: dict[str, float | int | bool] = dict(zip(keys, rows[:, 0].tolist(), strict=True))
+    for k in BOOL_KEYS:
+        info[k] = info[k] != 0.0
+    for k in INT_KEYS:
+        if k in info:
+            info[k] = int(info[k])
+    return info

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import gymnasium as gym
 
-from cvpst_gym.envs.core import DEFAULT_DT
+from cvpst_gym.envs.params import DEFAULT_DT
 from cvpst_gym.envs.tasks import TASKS
 
 ENTRY_POINT = "cvpst_gym.envs.accel_env:CVPSTAccelEnv"

@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from cvpst_gym.envs.core import EnvParams
+from cvpst_gym.envs.params import EnvParams
 from cvpst_gym.envs.tasks import MAX_SPEED
 from cvpst_gym.units import KMH_PER_MS, RAD_S_PER_RPM
 

@@ -34,7 +34,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from cvpst_gym.envs.constraints import Degrees
+from cvpst_gym.physics.jit import njit
 
 TERMS = ("progress", "time", "fuel", "overspeed", "belt", "stop", "slip", "miss", "tracking")
 """Reward terms, in the order they are summed and reported (``info["reward_<term>"]``)."""
@@ -79,42 +79,50 @@ PRESETS: dict[str, RewardWeights] = {
 """Default weights per task."""
 
 
-def reward_terms(
-    w: RewardWeights,
-    dt: float,
-    speed_before: np.ndarray,
-    speed_after: np.ndarray,
-    target: np.ndarray,
-    start_speed: np.ndarray,
-    fuel_g: np.ndarray,
-    deg: Degrees,
-    slip_end: np.ndarray,
-    missed: np.ndarray,
-    tracking_error: np.ndarray | None = None,
-) -> dict[str, np.ndarray]:
-    """Each weighted reward term per car (module docstring), keyed by :data:`TERMS`.
-
-    ``tracking_error`` is ``(V₁ − Vt) / b`` for drive cycles (None: no tracking term).
-    """
-    span = np.maximum(target - start_speed, 1e-6)
-    gap = np.maximum(target - speed_after, 0.0)
-    progress = (np.minimum(speed_after, target) - np.minimum(speed_before, target)) / span
-    zero = np.zeros_like(speed_after)
-    return {
-        "progress": w.progress * progress,
-        "time": zero - w.time * dt,
-        "fuel": -w.fuel * fuel_g,
-        "overspeed": -w.overspeed * dt * deg.overspeed,
-        "belt": -w.belt * dt * deg.belt,
-        "stop": -w.stop * dt * deg.stop,
-        "slip": np.where(slip_end, -w.slip, 0.0),
-        "miss": np.where(missed, -w.miss * (1.0 + gap / span), 0.0),
-        "tracking": zero
-        if tracking_error is None
-        else -w.tracking * dt * np.minimum(tracking_error * tracking_error, TRACKING_CAP),
-    }
-
-
 TRACKING_CAP = 25.0
 """Cap of the normalised squared tracking error (5 bands = 10 km/h off): a car far off the trace
 (after a stall or a very slow launch) is not punished without bound."""
+
+
+def weights_vector(w: RewardWeights) -> np.ndarray:
+    """The weights in the order of :data:`TERMS`, as the kernel reads them."""
+    return np.array([getattr(w, k) for k in TERMS], dtype=float)
+
+
+@njit
+def reward_terms_k(
+    w: np.ndarray,
+    dt: float,
+    speed_before: float,
+    speed_after: float,
+    target: float,
+    start_speed: float,
+    fuel_g: float,
+    overspeed: float,
+    belt: float,
+    stop: float,
+    slip_end: bool,
+    missed: bool,
+    tracking: bool,
+    tracking_error: float,
+    out: np.ndarray,
+) -> float:
+    """Each weighted term of one car (module docstring) into ``out`` (order :data:`TERMS`); returns the sum.
+
+    ``tracking_error`` is ``(V₁ − Vt) / b``, used where ``tracking`` (drive cycles).
+    """
+    span = max(target - start_speed, 1e-6)
+    gap = max(target - speed_after, 0.0)
+    out[0] = w[0] * ((min(speed_after, target) - min(speed_before, target)) / span)
+    out[1] = 0.0 - w[1] * dt
+    out[2] = -w[2] * fuel_g
+    out[3] = -w[3] * dt * overspeed
+    out[4] = -w[4] * dt * belt
+    out[5] = -w[5] * dt * stop
+    out[6] = -w[6] if slip_end else 0.0
+    out[7] = -w[7] * (1.0 + gap / span) if missed else 0.0
+    out[8] = -w[8] * dt * min(tracking_error * tracking_error, TRACKING_CAP) if tracking else 0.0
+    total = 0.0
+    for k in range(9):
+        total += out[k]
+    return total

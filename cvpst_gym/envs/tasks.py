@@ -12,34 +12,84 @@ to the task's defaults. Both tasks of this module are "reach a target speed" (:c
 A third task, ``"cycle"`` (:class:`FollowCycle`), follows a drive cycle's speed trace with throttle
 and friction brake; the core asks it for the target (now and previewed), the pedal mapping and the
 extra observation entries.
+
+Tasks are strategies: the env core never asks which task it holds. It asks the task for the
+start of each car (:meth:`ReachSpeed.draw`), the options it takes, its extra observation and
+``info`` entries, and the data the compiled step reads (:attr:`ReachSpeed.kind` selects the pedal
+mapping and the target inside :mod:`cvpst_gym.envs.kernel`; :meth:`FollowCycle.tables` the traces).
 """
 
 from __future__ import annotations
 
+import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any, Protocol
+from typing import Any, ClassVar, Protocol
 
 import numpy as np
 
 from cvpst_gym.cycles import DriveCycle
+from cvpst_gym.envs.kernel import TASK_CYCLE, TASK_REACH, speed_at_k
+from cvpst_gym.envs.observation import CYCLE_INFO_KEYS, Entry, cycle_entries
+from cvpst_gym.envs.options import (
+    CYCLE_OPTION_KEYS,
+    MAX_SPEED,
+    OPTION_KEYS,
+    OPTION_RANGES,
+    ROAD_KEYS,
+    check_option,
+)  # fmt: skip
+from cvpst_gym.units import KMH_PER_MS
 
 
 class Task(Protocol):
-    """What the core asks of a task."""
+    """What the env core asks of a task."""
 
     name: str
     time_limit: float
     budgeted: bool
-    initial_speed: float
-    target_speed: float
+    kind: ClassVar[int]
+    option_keys: ClassVar[tuple[str, ...]]
 
-    def target(self, time: np.ndarray, target_speed: np.ndarray) -> np.ndarray:
-        """Target speed (m/s) of each car at ``time`` (s)."""
+    def draw(
+        self, rng: np.random.Generator, values: dict[str, Any], options: Mapping[str, Any]
+    ) -> dict[str, Any]:
+        """One car's start: speed, target, cycle, offset and horizon (SI), from ``values``/``options``."""
         ...
 
-    def reached(self, speed: np.ndarray, target_speed: np.ndarray) -> np.ndarray:
-        """Which cars have completed the task."""
+    def validate_options(self, options: Mapping[str, Any] | None) -> dict[str, Any]:
+        """The checked ``reset`` options (``ValueError`` naming the key, the value and the rule)."""
         ...
+
+    def check_randomize(self, ranges: dict[str, tuple[float, float]]) -> None:
+        """``ValueError`` if the randomisation ranges do not suit the task."""
+        ...
+
+    def observation_entries(self) -> tuple[Entry, ...]:
+        """Entries the task appends to the base observation."""
+        ...
+
+    def info_keys(self) -> tuple[str, ...]:
+        """Keys the task adds to ``info``."""
+        ...
+
+    def tables(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+        """``(times, speeds, lengths, shift)`` of the stacked traces the kernel reads."""
+        ...
+
+
+_NO_TABLES = (np.zeros(2), np.zeros(2), np.zeros(1), 0.0)
+
+
+def _validate(options: Mapping[str, Any] | None, keys: tuple[str, ...]) -> dict[str, Any]:
+    if options is None:
+        return {}
+    if not isinstance(options, Mapping):
+        raise ValueError(f"options must be a dict, got {type(options).__name__}")
+    for key in options:
+        if key not in keys:
+            raise ValueError(f"reset option must be one of {keys}, got {key!r}")
+    return {k: check_option(k, v) for k, v in options.items() if k in OPTION_RANGES}
 
 
 @dataclass(frozen=True, slots=True)
@@ -69,26 +119,51 @@ class ReachSpeed:
         if not (self.time_limit > 0.0 and np.isfinite(self.time_limit)):
             raise ValueError(f"time_limit must be a positive finite number of s, got {self.time_limit}")
 
-    def target(self, time: np.ndarray, target_speed: np.ndarray) -> np.ndarray:
-        """The target does not move."""
-        return target_speed
+    kind: ClassVar[int] = TASK_REACH
+    option_keys: ClassVar[tuple[str, ...]] = OPTION_KEYS
+    band: ClassVar[float] = math.inf
+    max_brake_decel: ClassVar[float] = 0.0
+    preview: ClassVar[tuple[float, ...]] = ()
 
-    def reached(self, speed: np.ndarray, target_speed: np.ndarray) -> np.ndarray:
-        """Cars at or above their target speed."""
-        return speed >= target_speed
+    def draw(
+        self, rng: np.random.Generator, values: dict[str, Any], options: Mapping[str, Any]
+    ) -> dict[str, Any]:
+        """Start at the initial speed with the target of ``values`` (option units: km/h)."""
+        v0, vt = values["initial_speed_kmh"], values["target_speed_kmh"]
+        if not v0 < vt:
+            raise ValueError(
+                f"initial_speed_kmh must be below target_speed_kmh, got initial_speed_kmh={v0}, "
+                f"target_speed_kmh={vt}"
+            )
+        return {"speed": v0 / KMH_PER_MS, "target": vt / KMH_PER_MS, "cycle": 0, "offset": 0.0,
+                "horizon": self.time_limit}  # fmt: skip
 
-    def target_at(self, state: Any, ahead: float = 0.0) -> np.ndarray:
-        """Target speed (m/s) of each car of an env state (:class:`~cvpst_gym.envs.core.EnvState`)."""
-        return self.target(state.drive.time + ahead, state.target_speed)
+    def validate_options(self, options: Mapping[str, Any] | None) -> dict[str, Any]:
+        """Check ``reset`` options: known keys, finite numbers in range."""
+        return _validate(options, OPTION_KEYS)
 
-    def pedal(self, a: np.ndarray, mass: np.ndarray) -> tuple[np.ndarray, None]:
-        """Throttle ``(a + 1)/2`` from the pedal action ``a`` ∈ [-1, 1]; no brake."""
-        return 0.5 * (a + 1.0), None
+    def check_randomize(self, ranges: dict[str, tuple[float, float]]) -> None:
+        """Randomised initial speeds must stay below the randomised targets."""
+        v0 = ranges.get("initial_speed_kmh", (self.initial_speed * KMH_PER_MS,) * 2)[1]
+        vt = ranges.get("target_speed_kmh", (self.target_speed * KMH_PER_MS,) * 2)[0]
+        if not v0 < vt:
+            raise ValueError(
+                "randomized initial speeds must stay below target speeds, got initial up to "
+                f"{v0} km/h and target from {vt} km/h"
+            )
 
+    def observation_entries(self) -> tuple[Entry, ...]:
+        """No extra entries."""
+        return ()
 
-MAX_SPEED = 200.0 / 3.6
-"""Largest target or initial speed the environments accept, m/s (200 km/h; the car tops out
-near 170 km/h)."""
+    def info_keys(self) -> tuple[str, ...]:
+        """No extra keys."""
+        return ()
+
+    def tables(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+        """No traces (placeholders of the right types)."""
+        return _NO_TABLES
+
 
 TASKS: dict[str, ReachSpeed] = {
     "accel": ReachSpeed(name="accel", time_limit=30.0, budgeted=False),
@@ -126,6 +201,8 @@ class FollowCycle:
     preview: tuple[float, ...] = (1.0, 2.0, 5.0, 10.0)
     """Look-ahead times of the target preview in the observation, s."""
     name: str = "cycle"
+    kind: ClassVar[int] = TASK_CYCLE
+    option_keys: ClassVar[tuple[str, ...]] = CYCLE_OPTION_KEYS
     budgeted: bool = False
     initial_speed: float = 0.0
     target_speed: float = 0.0
@@ -182,32 +259,83 @@ class FollowCycle:
             return float(self.window)
         return float(max(self.cycles[i].duration for i in self.choices))
 
-    def duration(self, index: np.ndarray) -> np.ndarray:
-        """Duration of cycles ``index``, s."""
-        return self._length[index]
+    def duration(self, index: int) -> float:
+        """Duration of cycle ``index``, s."""
+        return float(self._length[index])
 
-    def target_at(self, state: Any, ahead: float = 0.0) -> np.ndarray:
-        """Trace speed (m/s) of each car of an env state, ``ahead`` seconds after its current time."""
-        return self.speed_at(state.cycle, state.cycle_offset + state.drive.time + ahead)
+    def tables(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+        """The stacked, row-shifted traces (see the class docstring) as the kernel reads them."""
+        return self._time, self._speed, self._length, self._shift
 
-    def reached(self, speed: np.ndarray, target_speed: np.ndarray) -> np.ndarray:
-        """Nothing to reach: a cycle ends at the end of its trace (truncation)."""
-        return np.zeros(np.shape(speed), dtype=bool)
-
-    def pedal(self, a: np.ndarray, mass: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Throttle ``max(a, 0)`` and brake force ``max(−a, 0) · max_brake_decel · mass`` (N)."""
-        return np.maximum(a, 0.0), np.maximum(-a, 0.0) * (self.max_brake_decel * mass)
+    def speed_at(self, index, t) -> np.ndarray:
+        """Trace speed (m/s) of cycle ``index[i]`` at cycle time ``t[i]`` (s), held beyond its ends."""
+        k, tt = np.broadcast_arrays(np.asarray(index, dtype=np.int64), np.asarray(t, dtype=float))
+        out = np.array(
+            [speed_at_k(self._time, self._speed, self._length, self._shift, int(a), float(b))
+             for a, b in zip(k.reshape(-1), tt.reshape(-1), strict=True)]
+        )  # fmt: skip
+        return out.reshape(k.shape)
 
     def brake_fraction(self, brake: np.ndarray, mass: np.ndarray) -> np.ndarray:
         """Brake force as a fraction of the full-pedal force (0 when the brake is disabled)."""
         full = self.max_brake_decel * mass
         return np.where(full > 0, brake / np.where(full > 0, full, 1.0), 0.0)
 
-    def speed_at(self, index: np.ndarray, t: np.ndarray) -> np.ndarray:
-        """Trace speed (m/s) of cycle ``index[i]`` at cycle time ``t[i]`` (s), held beyond its ends."""
-        index = np.asarray(index)
-        tt = np.clip(np.asarray(t, dtype=float), 0.0, self._length[index]) + index * self._shift
-        j = np.clip(np.searchsorted(self._time, tt, side="right"), 1, self._time.size - 1)
-        t0, t1 = self._time[j - 1], self._time[j]
-        w = np.clip((tt - t0) / (t1 - t0), 0.0, 1.0)
-        return self._speed[j - 1] + w * (self._speed[j] - self._speed[j - 1])
+    def validate_options(self, options: Mapping[str, Any] | None) -> dict[str, Any]:
+        """Check ``reset`` options: road keys as for every task, ``cycle`` (a name) and ``offset_s``."""
+        out = _validate(options, CYCLE_OPTION_KEYS)
+        if "cycle" in (options or {}):
+            value = options["cycle"]  # type: ignore[index]
+            if value not in self.names:
+                raise ValueError(f"cycle must be one of {self.names}, got cycle={value!r}")
+            out["cycle"] = self.names.index(value)
+        if "offset_s" in (options or {}):
+            value = options["offset_s"]  # type: ignore[index]
+            if isinstance(value, bool) or not isinstance(value, int | float | np.floating | np.integer):
+                raise ValueError(f"offset_s must be a number, got offset_s={value!r}")
+            if not (math.isfinite(value) and value >= 0):
+                raise ValueError(f"offset_s must be a finite number >= 0 s, got offset_s={value}")
+            out["offset_s"] = float(value)
+        return out
+
+    def check_randomize(self, ranges: dict[str, tuple[float, float]]) -> None:
+        """Only the road keys may be randomised on a drive cycle."""
+        for key in ranges:
+            if key not in ROAD_KEYS:
+                raise ValueError(f"randomize key must be one of {ROAD_KEYS} for a drive cycle, got {key!r}")
+
+    def draw(
+        self, rng: np.random.Generator, values: dict[str, Any], options: Mapping[str, Any]
+    ) -> dict[str, Any]:
+        """The cycle (option, else drawn from the choices), its offset and the horizon; on the trace."""
+        if "cycle" in options:
+            k = int(options["cycle"])
+        elif len(self.choices) > 1:
+            k = self.choices[int(rng.integers(len(self.choices)))]
+        else:
+            k = self.choices[0]
+        duration = self.duration(k)
+        room = duration - (self.window or 0.0)
+        if "offset_s" in options:
+            offset = float(options["offset_s"])
+            if not offset <= room:
+                raise ValueError(
+                    f"offset_s must leave room for the episode: at most {room:g} s on {self.names[k]!r}"
+                    + (f" with window_s={self.window:g}" if self.window else "")
+                    + f", got offset_s={offset}"
+                )
+        elif self.random_offset:
+            offset = float(rng.uniform(0.0, room))
+        else:
+            offset = 0.0
+        horizon = self.window if self.window is not None else duration - offset
+        speed = float(speed_at_k(self._time, self._speed, self._length, self._shift, k, offset))
+        return {"speed": speed, "target": speed, "cycle": k, "offset": offset, "horizon": horizon}
+
+    def observation_entries(self) -> tuple[Entry, ...]:
+        """The target preview, the tracking error and the brake pedal."""
+        return cycle_entries(self.preview)
+
+    def info_keys(self) -> tuple[str, ...]:
+        """Tracking, pedal, brake, cycle and episode-metric keys (:data:`CYCLE_INFO_KEYS`)."""
+        return CYCLE_INFO_KEYS

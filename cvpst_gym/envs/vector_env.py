@@ -1,6 +1,6 @@
-"""The native vector environment: N cars in one NumPy batch of :mod:`cvpst_gym.envs.core`.
+"""The native vector environment: N cars stepped by one compiled call (:mod:`cvpst_gym.envs.state`).
 
-Same core, same physics as :class:`~cvpst_gym.envs.accel_env.CVPSTAccelEnv`; only the batch size
+Same step, same physics as :class:`~cvpst_gym.envs.accel_env.CVPSTAccelEnv`; only the batch size
 differs. Each sub-environment has its own random generator, seeded ``seed + i`` by
 ``reset(seed=seed)`` exactly as :class:`gymnasium.vector.SyncVectorEnv` seeds its copies, so a
 seeded vector env reproduces N seeded scalar envs. Autoreset follows
@@ -19,14 +19,16 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from cvpst_gym.envs import core
+from cvpst_gym.envs import observation as obs_mod
+from cvpst_gym.envs import params as params_mod
+from cvpst_gym.envs import state as state_mod
 
 
 class CVPSTVectorEnv(VectorEnv):
     """N CVPST cars stepped together; see :class:`~cvpst_gym.envs.accel_env.CVPSTAccelEnv`.
 
     ``render()`` returns a tuple with the dashboards of the first ``min(num_envs, 4)`` cars.
-    ``info`` holds one ``(num_envs,)`` array per key of :data:`cvpst_gym.envs.core.INFO_KEYS`,
+    ``info`` holds one ``(num_envs,)`` array per key of :data:`cvpst_gym.envs.observation.INFO_KEYS`,
     each with its ``"_key"`` mask (all True) as Gymnasium's vector envs do.
     """
 
@@ -39,7 +41,7 @@ class CVPSTVectorEnv(VectorEnv):
         render_mode: str | None = None,
         **kwargs: Any,
     ) -> None:
-        """Build ``num_envs`` cars from the keyword arguments of :func:`cvpst_gym.envs.core.make_params`.
+        """Build ``num_envs`` cars from the keyword arguments of :func:`cvpst_gym.envs.params.make_params`.
 
         Args:
             num_envs: Number of cars.
@@ -54,18 +56,18 @@ class CVPSTVectorEnv(VectorEnv):
             raise ValueError(
                 f"render_mode must be one of {self.metadata['render_modes']}, got {render_mode!r}"
             )
-        self.params = core.make_params(**kwargs)
+        self.params = params_mod.make_params(**kwargs)
         self.num_envs = num_envs
         self.max_episode_steps = max_episode_steps
         self.render_mode = render_mode
-        lo, hi = core.observation_bounds(self.params)
+        lo, hi = params_mod.observation_bounds(self.params)
         self.single_observation_space = spaces.Box(lo, hi, dtype=np.float32)
         self.single_action_space = spaces.Box(-1.0, 1.0, (2,), dtype=np.float32)
         self.observation_space = batch_space(self.single_observation_space, num_envs)
         self.action_space = batch_space(self.single_action_space, num_envs)
         self._rngs: list[np.random.Generator] | None = None
-        self._state: core.EnvState | None = None
-        self._info: dict[str, np.ndarray] | None = None
+        self._state: state_mod.EnvState | None = None
+        self._info: np.ndarray | None = None
         self._steps = np.zeros(num_envs, dtype=np.int64)
         self._autoreset = np.zeros(num_envs, dtype=bool)
         self._mask = np.ones(num_envs, dtype=bool)
@@ -98,7 +100,7 @@ class CVPSTVectorEnv(VectorEnv):
         options = dict(options) if options else {}
         mask = options.pop("reset_mask", None)
         if mask is None or self._state is None:
-            self._state, obs, info = core.reset_batch(self.params, self._rngs, options)
+            self._state, obs, info = state_mod.reset_batch(self.params, self._rngs, options)
             self._info = info
             self._last_obs = obs
             self._steps[:] = 0
@@ -108,15 +110,15 @@ class CVPSTVectorEnv(VectorEnv):
         if mask.shape != (self.num_envs,) or mask.dtype != np.bool_:
             raise ValueError(f"options['reset_mask'] must be a bool array of shape ({self.num_envs},)")
         idx = np.flatnonzero(mask)
-        sub, sub_obs, sub_info = core.reset_batch(self.params, [self._rngs[i] for i in idx], options)
-        self._state = self._state.put(idx, sub)
+        sub, sub_obs, sub_info = state_mod.reset_batch(self.params, [self._rngs[i] for i in idx], options)
+        self._state.put(idx, sub)
         self._steps[idx] = 0
         self._autoreset[idx] = False
         obs = self._last_obs.copy()
         obs[idx] = sub_obs
-        info = {k: np.array(v) for k, v in self._info.items()} if self._info else dict(sub_info)
-        for k, v in sub_info.items():
-            info[k][idx] = v
+        assert self._info is not None
+        info = self._info.copy()
+        info[:, idx] = sub_info
         self._info = info
         self._last_obs = obs
         return obs, self._vector_info(info)
@@ -127,33 +129,30 @@ class CVPSTVectorEnv(VectorEnv):
         """Step every car; cars that ended on the previous step are reset instead (NEXT_STEP)."""
         if self._state is None or self._rngs is None:
             raise RuntimeError("call reset() before step()")
-        state, obs, reward, term, trunc, info = core.step_batch(self.params, self._state, actions)
+        state, obs, reward, term, trunc, info = state_mod.step_batch(self.params, self._state, actions)
         self._steps += 1
         if self.max_episode_steps is not None:
             trunc = trunc | ((self._steps >= self.max_episode_steps) & ~term)
-        if np.any(self._autoreset):
+        if self._autoreset.any():
             idx = np.flatnonzero(self._autoreset)
-            sub, sub_obs, sub_info = core.reset_batch(self.params, [self._rngs[i] for i in idx])
-            state = state.put(idx, sub)
+            sub, sub_obs, sub_info = state_mod.reset_batch(self.params, [self._rngs[i] for i in idx])
+            state.put(idx, sub)
             obs[idx] = sub_obs
             reward[idx] = 0.0
             term[idx] = False
             trunc[idx] = False
             self._steps[idx] = 0
-            info = {k: np.array(v) for k, v in info.items()}
-            for k, v in sub_info.items():
-                info[k][idx] = v
-        self._state = state
+            info[:, idx] = sub_info
         self._info = info
         self._last_obs = obs
         self._autoreset = term | trunc
         return obs, reward, term, trunc, self._vector_info(info)
 
-    def _vector_info(self, info: dict[str, np.ndarray]) -> dict[str, Any]:
-        out: dict[str, Any] = dict(info)
-        for k in info:
-            out[f"_{k}"] = self._mask
-        return out
+    def _vector_info(self, rows: np.ndarray) -> dict[str, Any]:
+        info: dict[str, Any] = obs_mod.info_views(self.params.kernel.info_keys, rows)
+        for k in self.params.kernel.info_keys:
+            info[f"_{k}"] = self._mask
+        return info
 
     def render(self) -> tuple[np.ndarray, ...] | None:
         """Dashboards of the first ``min(num_envs, 4)`` cars."""
@@ -161,7 +160,6 @@ class CVPSTVectorEnv(VectorEnv):
             return None
         if self._info is None:
             raise RuntimeError("call reset() before render()")
-        from cvpst_gym.envs.accel_env import _scalar_info
         from cvpst_gym.envs.render import Dashboard
 
         k = min(self.num_envs, 4)
@@ -169,8 +167,8 @@ class CVPSTVectorEnv(VectorEnv):
             self._dashboards.append(Dashboard(self.params))
         frames = []
         for i in range(k):
-            one = {key: v[i : i + 1] for key, v in self._info.items()}
-            frames.append(self._dashboards[i].draw(_scalar_info(one)))
+            one = obs_mod.info_scalars(self.params.kernel.info_keys, self._info[:, i : i + 1])
+            frames.append(self._dashboards[i].draw(one))
         return tuple(frames)
 
     def close_extras(self, **kwargs: Any) -> None:

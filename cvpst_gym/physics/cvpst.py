@@ -8,14 +8,20 @@ gear, which drives the control gear on the ring; the carrier is the output. Symb
 * ``rcg = ro / rro``  counter-shaft-to-control gear ratio,
 * ``rc  = rpo / rps`` variator (belt CVT) ratio, secondary over primary pitch radius.
 
-All functions are batch-first: ``rc`` may be a scalar or an array and the result has its shape.
+The ratio and split formulas are plain arithmetic: called from Python they take floats or arrays,
+and the same source is compiled for the per-car kernels (``cvpst_ratio_k = njit(cvpst_ratio)``, …).
+:func:`cvpst_efficiency_k` reads the flat parameter vector of :func:`pack` (layout ``C_*``).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
-from cvpst_gym.physics import ops
+import numpy as np
+
+from cvpst_gym.physics.jit import njit
+from cvpst_gym.physics.vectorize import call
 
 
 @dataclass(frozen=True, slots=True)
@@ -108,6 +114,41 @@ def crossover_variator_ratio(c0, rc_max, rc_min):
     return c0 * (rc_max - rc_min) + rc_min
 
 
+# Layout of the flat CVPST parameter vector (:func:`pack`); the step-up ratios follow C_DATA.
+C_RG, C_RCG, C_RC_MAX, C_RC_MIN, C_ETA_STEP, C_BELT_CAPACITY, C_RATE_MAX, C_OUTSIDE = range(8)
+C_LO0, C_LO1, C_LO2, C_HI0, C_HI1, C_HI2, C_N_GEARS = range(8, 15)
+C_DATA = 15
+
+
+@lru_cache(maxsize=64)
+def pack(params: CVPSTParams) -> np.ndarray:
+    """The CVPST's parameters as the flat float64 vector the kernels read (layout ``C_*``)."""
+    head = [
+        params.rg, params.rcg, params.rc_max, params.rc_min, params.step_up_efficiency,
+        params.belt_torque_capacity, params.rc_rate_max, 1.0 if params.efficiency_outside == "clamp" else 0.0,
+        *params.efficiency_low, *params.efficiency_high, len(params.step_up_ratios),
+    ]  # fmt: skip
+    return np.array([*head, *params.step_up_ratios], dtype=float)
+
+
+cvpst_ratio_k = njit(cvpst_ratio)
+cvpst_ratio_derivative_k = njit(cvpst_ratio_derivative)
+variator_ratio_for_k = njit(variator_ratio_for)
+belt_power_share_k = njit(belt_power_share)
+
+
+@njit
+def cvpst_efficiency_k(p: np.ndarray, rc: float) -> float:
+    """CVPST efficiency (fraction) vs variator ratio, the two quadratics of eq. 5-17 (see below)."""
+    if p[C_OUTSIDE] == 1.0:
+        rc = min(max(rc, 0.5), 2.0)
+    if rc <= 1.0:
+        eta = (p[C_LO0] * rc + p[C_LO1]) * rc + p[C_LO2]
+    else:
+        eta = (p[C_HI0] * rc + p[C_HI1]) * rc + p[C_HI2]
+    return min(max(eta * 0.01, 0.05), 1.0)
+
+
 def cvpst_efficiency(rc, params: CVPSTParams = CVPSTParams()):
     """CVPST efficiency (fraction) vs variator ratio, the two quadratics of eq. 5-17.
 
@@ -116,12 +157,4 @@ def cvpst_efficiency(rc, params: CVPSTParams = CVPSTParams()):
     clamped to the fitted range first (``"clamp"``). The result is kept within [0.05, 1] so that a
     wild extrapolation can never make a negative or super-unity efficiency.
     """
-    rc = ops.value(rc)
-    if params.efficiency_outside == "clamp":
-        rc = ops.clip(rc, 0.5, 2.0)
-    lo = params.efficiency_low
-    hi = params.efficiency_high
-    eta_lo = (lo[0] * rc + lo[1]) * rc + lo[2]
-    eta_hi = (hi[0] * rc + hi[1]) * rc + hi[2]
-    eta = ops.where(rc <= 1.0, eta_lo, eta_hi) * 0.01
-    return ops.clip(eta, 0.05, 1.0)
+    return call(cvpst_efficiency_k, pack(params), rc)

@@ -34,11 +34,13 @@ from __future__ import annotations
 import csv
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
 
-from cvpst_gym.physics import ops
+from cvpst_gym.physics.jit import njit
+from cvpst_gym.physics.vectorize import call
 from cvpst_gym.units import RAD_S_PER_RPM
 
 _RPM = RAD_S_PER_RPM
@@ -93,21 +95,7 @@ class FuelMapTable:
 
     def __call__(self, speed, torque):
         """Fuel rate (kg/s) at engine speed (rad/s) and brake torque (N·m), clamped to the grid."""
-        s = np.asarray(self.speeds)
-        t = np.asarray(self.torques)
-        f = np.asarray(self.fuel_rate)
-        x = np.clip(np.asarray(speed, dtype=float), s[0], s[-1])
-        y = np.clip(np.asarray(torque, dtype=float), t[0], t[-1])
-        i = np.clip(np.searchsorted(s, x) - 1, 0, s.size - 2)
-        j = np.clip(np.searchsorted(t, y) - 1, 0, t.size - 2)
-        wx = (x - s[i]) / (s[i + 1] - s[i])
-        wy = (y - t[j]) / (t[j + 1] - t[j])
-        return (
-            f[i, j] * (1 - wx) * (1 - wy)
-            + f[i + 1, j] * wx * (1 - wy)
-            + f[i, j + 1] * (1 - wx) * wy
-            + f[i + 1, j + 1] * wx * wy
-        )
+        return call(_table_fuel_k, _pack_table(self), speed, torque)
 
 
 @dataclass(frozen=True, slots=True)
@@ -158,28 +146,195 @@ class EngineParams:
         return self.max_speed * (1.0 + self.rev_limit_margin)
 
 
+# Layout of the flat engine parameter vector (:func:`pack`); the optional tables follow E_DATA.
+E_A, E_B, E_C, E_IDLE, E_MAX, E_K0, E_K1, E_K2 = range(8)
+E_DISPLACEMENT, E_WILLANS, E_WILLANS_SPEED, E_WILLANS_DROP, E_LHV, E_ONSET, E_ENRICH = range(8, 15)
+E_IDLE_FUEL, E_INERTIA, E_CUT, E_N_TORQUE, E_N_MAP_SPEED, E_N_MAP_TORQUE = range(15, 21)
+E_DATA = 21
+
+
+def _pack_table(table: FuelMapTable) -> np.ndarray:
+    """A fuel map as ``[n_speeds, n_torques, speeds…, torques…, rates row by row…]``."""
+    f = np.asarray(table.fuel_rate, dtype=float).reshape(-1)
+    return np.concatenate(([len(table.speeds), len(table.torques)], table.speeds, table.torques, f))
+
+
+@lru_cache(maxsize=64)
+def pack(params: EngineParams) -> np.ndarray:
+    """The engine's parameters as the flat float64 vector the kernels read (layout ``E_*``)."""
+    head = np.zeros(E_DATA)
+    head[E_A], head[E_B], head[E_C] = params.torque_coefficients_rpm
+    head[E_IDLE] = params.idle_speed
+    head[E_MAX] = params.max_speed
+    head[E_K0], head[E_K1], head[E_K2] = params.fmep_coefficients_kpa
+    head[E_DISPLACEMENT] = params.displacement
+    head[E_WILLANS] = params.willans_efficiency
+    head[E_WILLANS_SPEED] = params.willans_best_speed
+    head[E_WILLANS_DROP] = params.willans_speed_drop
+    head[E_LHV] = params.lower_heating_value
+    head[E_ONSET] = params.enrichment_onset
+    head[E_ENRICH] = params.enrichment_max
+    head[E_IDLE_FUEL] = params.idle_fuel_rate
+    head[E_INERTIA] = params.inertia
+    head[E_CUT] = params.fuel_cut_speed
+    parts = [head]
+    if params.torque_table is not None:
+        ws, ts = params.torque_table
+        head[E_N_TORQUE] = len(ws)
+        parts += [np.asarray(ws, dtype=float), np.asarray(ts, dtype=float)]
+    if params.fuel_map is not None:
+        m = params.fuel_map
+        head[E_N_MAP_SPEED], head[E_N_MAP_TORQUE] = len(m.speeds), len(m.torques)
+        parts.append(_pack_table(m)[2:])
+    p = np.concatenate(parts)
+    return p
+
+
+# ---------------------------------------------------------------------------------------------
+# Kernels (one operating point, plain floats)
+# ---------------------------------------------------------------------------------------------
+
+
+@njit
+def _interp_k(p: np.ndarray, xs: int, ys: int, n: int, x: float) -> float:
+    """``np.interp(x, p[xs:xs+n], p[ys:ys+n])``: linear, held at the end values."""
+    if x <= p[xs]:
+        return p[ys]
+    if x >= p[xs + n - 1]:
+        return p[ys + n - 1]
+    j = 0
+    while p[xs + j + 1] < x:
+        j += 1
+    x0, x1 = p[xs + j], p[xs + j + 1]
+    y0, y1 = p[ys + j], p[ys + j + 1]
+    return y0 + (x - x0) * ((y1 - y0) / (x1 - x0))
+
+
+@njit
+def _bracket_k(p: np.ndarray, start: int, n: int, x: float) -> int:
+    """Index i in [0, n-2] with ``p[start+i] < x <= p[start+i+1]`` (x already clamped to the grid)."""
+    i = 0
+    while i < n - 2 and p[start + i + 1] < x:
+        i += 1
+    return i
+
+
+@njit
+def _bilinear_k(p: np.ndarray, start: int, ns: int, nt: int, speed: float, torque: float) -> float:
+    """Bilinear lookup in a fuel map stored at ``p[start:]`` (speeds, torques, rates), clamped."""
+    s0 = start
+    t0 = start + ns
+    f0 = start + ns + nt
+    x = min(max(speed, p[s0]), p[s0 + ns - 1])
+    y = min(max(torque, p[t0]), p[t0 + nt - 1])
+    i = _bracket_k(p, s0, ns, x)
+    j = _bracket_k(p, t0, nt, y)
+    wx = (x - p[s0 + i]) / (p[s0 + i + 1] - p[s0 + i])
+    wy = (y - p[t0 + j]) / (p[t0 + j + 1] - p[t0 + j])
+    f = f0 + i * nt + j
+    return (
+        p[f] * (1 - wx) * (1 - wy)
+        + p[f + nt] * wx * (1 - wy)
+        + p[f + 1] * (1 - wx) * wy
+        + p[f + nt + 1] * wx * wy
+    )
+
+
+@njit
+def _table_fuel_k(table: np.ndarray, speed: float, torque: float) -> float:
+    return _bilinear_k(table, 2, int(table[0]), int(table[1]), speed, torque)
+
+
+@njit
+def wot_torque_k(p: np.ndarray, speed: float) -> float:
+    """Wide-open-throttle torque (N·m) at engine speed (rad/s); eq. 3-4 / 6-1 (or the table)."""
+    n_table = int(p[E_N_TORQUE])
+    if n_table > 0:
+        return _interp_k(p, E_DATA, E_DATA + n_table, n_table, speed)
+    n = speed / _RPM
+    return (p[E_A] * n + p[E_B]) * n + p[E_C]
+
+
+@njit
+def friction_torque_k(p: np.ndarray, speed: float) -> float:
+    """Friction (motoring) torque Tf ≥ 0, N·m, from the Barnes-Moss fmep (Heywood eq. 13.15)."""
+    n = max(speed, 0.0) * (1.0 / (_RPM * 1000.0))
+    fmep = ((p[E_K2] * n + p[E_K1]) * n + p[E_K0]) * 1000.0
+    return fmep * (p[E_DISPLACEMENT] / (4.0 * math.pi))
+
+
+@njit
+def engine_torque_k(p: np.ndarray, speed: float, throttle: float) -> float:
+    """Brake torque ``Te = −Tf + u (T_wot + Tf)`` (N·m); above the rev limiter's cut only ``−Tf``."""
+    u = min(max(throttle, 0.0), 1.0)
+    tf = friction_torque_k(p, speed)
+    if speed > p[E_CUT]:
+        return -tf
+    return -tf + u * (wot_torque_k(p, speed) + tf)
+
+
+@njit
+def willans_efficiency_k(p: np.ndarray, speed: float) -> float:
+    """Willans (indicated) efficiency e(ω), quadratic in speed about its best point."""
+    best = p[E_WILLANS_SPEED]
+    dev = (speed - best) * (1.0 / best)
+    return p[E_WILLANS] * (1.0 - p[E_WILLANS_DROP] * dev * dev)
+
+
+@njit
+def fuel_rate_k(p: np.ndarray, speed: float, torque: float, throttle: float) -> float:
+    """Fuel mass flow (kg/s) at engine speed (rad/s), brake torque (N·m) and throttle.
+
+    ``throttle`` NaN asks for a steady operating point (throttle taken as open); a closed throttle
+    above idle is overrun: fuel cut. Above the rev limiter's cut speed: fuel cut.
+    """
+    w = max(speed, 0.0)
+    ns = int(p[E_N_MAP_SPEED])
+    if ns > 0:
+        mf = _bilinear_k(p, E_DATA + 2 * int(p[E_N_TORQUE]), ns, int(p[E_N_MAP_TORQUE]), w, torque)
+    else:
+        tf = friction_torque_k(p, w)
+        indicated = max(torque + tf, 0.0) * w
+        mf = indicated / (willans_efficiency_k(p, w) * p[E_LHV])
+        load = torque / max(wot_torque_k(p, w), 1e-6)
+        onset = p[E_ONSET]
+        enrich = min(max((load - onset) * (1.0 / (1.0 - onset)), 0.0), 1.0) * p[E_ENRICH]
+        mf = mf * (1.0 + enrich)
+    # Idle governor floor: the full idle fuel rate at idle speed, fading out linearly by 1.2 × idle
+    # so that the map stays continuous (a step here would distort the best-efficiency line).
+    idle = p[E_IDLE]
+    at_idle = w <= idle * 1.02
+    fade = min(max((1.2 * idle - w) * (1.0 / (0.2 * idle)), 0.0), 1.0)
+    mf = max(mf, p[E_IDLE_FUEL] * fade)
+    cut = w > p[E_CUT]
+    if not math.isnan(throttle):
+        cut = cut or (throttle <= 0.0 and not at_idle)
+    return 0.0 if cut else mf
+
+
+@njit
+def _fuel_grid_k(p: np.ndarray, speed: np.ndarray, torque: np.ndarray, out: np.ndarray) -> None:
+    for i in range(speed.size):
+        out[i] = fuel_rate_k(p, speed[i], torque[i], np.nan)
+
+
+# ---------------------------------------------------------------------------------------------
+# Front-ends for Python callers (floats or arrays; the kernels above do the work)
+# ---------------------------------------------------------------------------------------------
+
+
 def wot_torque(speed, params: EngineParams = EngineParams()):
     """Wide-open-throttle torque (N·m) at engine speed ``speed`` (rad/s); eq. 3-4 / 6-1.
 
     Below idle the quadratic is extrapolated, as the thesis's program does for its rigid launch;
     the table, if given, is held at its end values.
     """
-    speed = ops.value(speed)
-    if params.torque_table is not None:
-        ws, ts = params.torque_table
-        out = np.interp(speed, ws, ts)
-        return float(out) if ops.is_scalar(speed) else out
-    a, b, c = params.torque_coefficients_rpm
-    n = speed / _RPM
-    return (a * n + b) * n + c
+    return call(wot_torque_k, pack(params), speed)
 
 
 def friction_torque(speed, params: EngineParams = EngineParams()):
     """Friction (motoring) torque Tf ≥ 0, N·m, from the Barnes-Moss fmep (Heywood eq. 13.15)."""
-    k0, k1, k2 = params.fmep_coefficients_kpa
-    n = ops.maximum(ops.value(speed), 0.0) * (1.0 / (_RPM * 1000.0))
-    fmep = ((k2 * n + k1) * n + k0) * 1000.0
-    return fmep * (params.displacement / (4.0 * math.pi))
+    return call(friction_torque_k, pack(params), speed)
 
 
 def engine_torque(speed, throttle, params: EngineParams = EngineParams()):
@@ -188,17 +343,12 @@ def engine_torque(speed, throttle, params: EngineParams = EngineParams()):
     ``Te = −Tf + u (T_wot + Tf)``: the motoring torque at closed throttle, WOT at full throttle.
     Above the rev limiter's cut (``EngineParams.fuel_cut_speed``) the engine only motors.
     """
-    speed = ops.value(speed)
-    u = ops.clip(ops.value(throttle), 0.0, 1.0)
-    tf = friction_torque(speed, params)
-    te = -tf + u * (wot_torque(speed, params) + tf)
-    return ops.where(speed > params.fuel_cut_speed, -tf, te)
+    return call(engine_torque_k, pack(params), speed, throttle)
 
 
 def willans_efficiency(speed, params: EngineParams = EngineParams()):
     """Willans (indicated) efficiency e(ω), quadratic in speed about its best point."""
-    dev = (ops.value(speed) - params.willans_best_speed) * (1.0 / params.willans_best_speed)
-    return params.willans_efficiency * (1.0 - params.willans_speed_drop * dev * dev)
+    return call(willans_efficiency_k, pack(params), speed)
 
 
 def fuel_rate(speed, torque, throttle=None, params: EngineParams = EngineParams()):
@@ -211,29 +361,13 @@ def fuel_rate(speed, torque, throttle=None, params: EngineParams = EngineParams(
             (then the throttle is taken as open). A closed throttle above idle is overrun: fuel cut.
         params: Engine parameters.
     """
-    w = ops.maximum(ops.value(speed), 0.0)
-    torque = ops.value(torque)
-    if params.fuel_map is not None:
-        mf = params.fuel_map(w, torque)
-        if ops.is_scalar(w) and ops.is_scalar(torque):
-            mf = float(mf)
-    else:
-        tf = friction_torque(w, params)
-        indicated = ops.maximum(torque + tf, 0.0) * w
-        mf = indicated / (willans_efficiency(w, params) * params.lower_heating_value)
-        load = torque / ops.maximum(wot_torque(w, params), 1e-6)
-        onset = params.enrichment_onset
-        enrich = ops.clip((load - onset) * (1.0 / (1.0 - onset)), 0.0, 1.0) * params.enrichment_max
-        mf = mf * (1.0 + enrich)
-    # Idle governor floor: the full idle fuel rate at idle speed, fading out linearly by 1.2 × idle
-    # so that the map stays continuous (a step here would distort the best-efficiency line).
-    at_idle = w <= params.idle_speed * 1.02
-    fade = ops.clip((1.2 * params.idle_speed - w) * (1.0 / (0.2 * params.idle_speed)), 0.0, 1.0)
-    mf = ops.maximum(mf, params.idle_fuel_rate * fade)
-    cut = w > params.fuel_cut_speed
-    if throttle is not None:
-        cut = ops.logical_or(cut, ops.logical_and(ops.value(throttle) <= 0.0, ops.logical_not(at_idle)))
-    return ops.where(cut, 0.0, mf)
+    p = pack(params)
+    if throttle is None and (np.size(speed) > 64 or np.size(torque) > 64):  # maps and grids
+        w, t = np.broadcast_arrays(np.asarray(speed, dtype=float), np.asarray(torque, dtype=float))
+        out = np.empty(w.size)
+        _fuel_grid_k(p, np.ascontiguousarray(w).reshape(-1), np.ascontiguousarray(t).reshape(-1), out)
+        return out.reshape(w.shape)
+    return call(fuel_rate_k, p, speed, torque, np.nan if throttle is None else throttle)
 
 
 def bsfc(speed, torque, params: EngineParams = EngineParams()):

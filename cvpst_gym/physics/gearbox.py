@@ -6,8 +6,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cvpst_gym.physics import ops
-
 
 @dataclass(frozen=True, slots=True)
 class StepGearboxParams:
@@ -20,14 +18,23 @@ class StepGearboxParams:
     five-speed row, docs/calibration.md)."""
 
 
+def pack(params: StepGearboxParams) -> np.ndarray:
+    """``[n, ratios…, efficiencies…]``: the gearbox as the flat vector the kernels read."""
+    return np.array([len(params.ratios), *params.ratios, *params.efficiencies], dtype=float)
+
+
 def gear_ratio(gear_index, params: StepGearboxParams = StepGearboxParams()):
     """Ratio of gear ``gear_index`` (0 = first), arrays allowed."""
-    return ops.take(params.ratios, gear_index)
+    if isinstance(gear_index, int | np.integer):
+        return params.ratios[int(gear_index)]
+    return np.asarray(params.ratios)[gear_index]
 
 
 def gear_efficiency(gear_index, params: StepGearboxParams = StepGearboxParams()):
     """Efficiency of gear ``gear_index`` (0 = first), arrays allowed."""
-    return ops.take(params.efficiencies, gear_index)
+    if isinstance(gear_index, int | np.integer):
+        return params.efficiencies[int(gear_index)]
+    return np.asarray(params.efficiencies)[gear_index]
 
 
 def engine_speed_factor(ratio, final_drive_ratio, wheel_radius):

@@ -26,13 +26,23 @@ engine through the transmission; how the rotating inertias enter is chosen by
 With the defaults, the inertias satisfy Gillespie's identity ``(Ie + It)/r² = 0.0025 M`` and
 ``(Id rf² + Iw)/r² = 0.04 M`` for the thesis's 800 kg car, so both models have the same mass at
 a fixed ratio (up to the factor η on the input side).
+
+Implementation: the functions ending in ``_k`` are the compiled per-car kernels (plain floats and
+the flat parameter vector of :func:`pack`, layout ``V_*``); the simulator and the environments call
+only those. The functions without the suffix take :class:`VehicleParams` and floats or arrays, for
+Python callers (design checks, plots, tests), and evaluate the same kernels element by element.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
+from functools import lru_cache
 
-from cvpst_gym.physics import ops
+import numpy as np
+
+from cvpst_gym.physics.jit import njit
+from cvpst_gym.physics.vectorize import call
 from cvpst_gym.units import G
 
 
@@ -96,68 +106,193 @@ class VehicleParams:
         return air_density(self.air_pressure, self.air_temperature)
 
 
+# Layout of the flat vehicle parameter vector (:func:`pack`).
+V_MASS, V_PAYLOAD, V_AERO, V_WIND, V_ROLLING_MODEL, V_FR, V_FO, V_FS = range(8)
+V_GRADE, V_HITCH, V_RADIUS, V_RF, V_ETA_F, V_INERTIA_MODEL, V_IT, V_IW = range(8, 16)
+V_SIZE = 16
+ROLLING_MODELS = ("constant", "linear", "pressure")
+INERTIA_MODELS = ("mass_factor", "inertias")
+
+
+@lru_cache(maxsize=64)
+def pack(params: VehicleParams) -> np.ndarray:
+    """The vehicle's parameters as the flat float64 vector the kernels read (layout ``V_*``)."""
+    p = np.zeros(V_SIZE)
+    p[V_MASS] = params.mass
+    p[V_PAYLOAD] = params.payload
+    p[V_AERO] = 0.5 * params.density * params.drag_coefficient * params.frontal_area
+    p[V_WIND] = params.wind_speed
+    p[V_ROLLING_MODEL] = ROLLING_MODELS.index(params.rolling_model)
+    p[V_FR] = params.rolling_coefficient
+    p[V_FO] = params.rolling_fo
+    p[V_FS] = params.rolling_fs
+    p[V_GRADE] = params.grade_percent
+    p[V_HITCH] = params.hitch_force
+    p[V_RADIUS] = params.wheel_radius
+    p[V_RF] = params.final_drive_ratio
+    p[V_ETA_F] = params.final_drive_efficiency
+    p[V_INERTIA_MODEL] = INERTIA_MODELS.index(params.inertia_model)
+    p[V_IT] = params.transmission_inertia
+    p[V_IW] = params.wheel_side_inertia
+    return p
+
+
 def air_density(pressure, temperature_c):
     """``ρ = 1.225 (P / 101.325 kPa)(288.16 / (273.16 + T))`` (eq. 3-11), kg/m³."""
     return 1.225 * (pressure / 101325.0) * (288.16 / (273.16 + temperature_c))
 
 
-def aerodynamic_drag(speed, params: VehicleParams, wind=None):
-    """Aerodynamic drag ``DA = ½ ρ CD A (V + Vw)²`` (eq. 3-9, 3-12), N.
+# ---------------------------------------------------------------------------------------------
+# Kernels (one car, plain floats)
+# ---------------------------------------------------------------------------------------------
 
-    Signed, ``(V + Vw)|V + Vw|``, so that a tailwind faster than the car pushes it.
+
+@njit
+def aerodynamic_drag_k(p: np.ndarray, speed: float, wind: float) -> float:
+    """``DA = ½ ρ CD A (V + Vw)|V + Vw|`` (eq. 3-9, 3-12), N; ``wind`` NaN = the vehicle's."""
+    vw = p[V_WIND] if math.isnan(wind) else wind
+    rel = speed + vw
+    return p[V_AERO] * rel * abs(rel)
+
+
+@njit
+def rolling_coefficient_k(p: np.ndarray, speed: float) -> float:
+    """Rolling resistance coefficient fr (table 3-1, eq. 3-15, eq. 3-16) at speed (m/s)."""
+    v_kmh = abs(speed) * 3.6
+    model = p[V_ROLLING_MODEL]
+    if model == 0.0:
+        return p[V_FR]
+    if model == 1.0:
+        return 0.01 * (1.0 + v_kmh / 160.0)
+    return p[V_FO] + 3.24 * p[V_FS] * (v_kmh / 160.0) ** 2.5
+
+
+@njit
+def total_mass_k(p: np.ndarray, mass: float) -> float:
+    """The car's mass with payload, kg; ``mass`` NaN = the vehicle's."""
+    return p[V_MASS] + p[V_PAYLOAD] if math.isnan(mass) else mass
+
+
+@njit
+def road_load_k(p: np.ndarray, speed: float, grade_percent: float, wind: float, mass: float) -> float:
+    """Total resistance ``Rx + DA + Rhx + W sin θ`` (eq. 3-17), N; NaN arguments = the vehicle's."""
+    m = total_mass_k(p, mass)
+    grade = p[V_GRADE] if math.isnan(grade_percent) else grade_percent
+    weight = m * G
+    if grade == 0.0:
+        cos_t, sin_t = 1.0, 0.0
+    else:
+        theta = math.atan(grade / 100.0)
+        cos_t, sin_t = math.cos(theta), math.sin(theta)
+    rolling = rolling_coefficient_k(p, speed) * weight * cos_t
+    return rolling + aerodynamic_drag_k(p, speed, wind) + p[V_HITCH] + weight * sin_t
+
+
+@njit
+def mass_factor_k(total_ratio: float) -> float:
+    """Gillespie's mass factor ``k = 1 + 0.04 + 0.0025 rtf²`` (eq. 3-20)."""
+    return 1.04 + 0.0025 * total_ratio * total_ratio
+
+
+@njit
+def directional_efficiency_k(input_torque: float, efficiency: float) -> float:
+    """η when the engine drives the wheels, 1/η when the wheels drive the engine (overrun)."""
+    return efficiency if input_torque >= 0.0 else 1.0 / efficiency
+
+
+@njit
+def effective_mass_k(
+    p: np.ndarray, total_ratio: float, efficiency: float, input_inertia: float, mass: float
+) -> float:
+    """Mass the tractive force accelerates, kg, for the chosen inertia model (module docstring)."""
+    m = total_mass_k(p, mass)
+    if p[V_INERTIA_MODEL] == 0.0:
+        return mass_factor_k(total_ratio) * p[V_MASS] + (m - p[V_MASS])
+    r = p[V_RADIUS]
+    return m + (efficiency * input_inertia * total_ratio * total_ratio + p[V_IW]) / (r * r)
+
+
+@njit
+def longitudinal_acceleration_k(
+    p: np.ndarray,
+    input_torque: float,
+    total_ratio: float,
+    efficiency: float,
+    total_ratio_rate: float,
+    input_inertia: float,
+    speed: float,
+    load: float,
+    mass: float,
+) -> float:
+    """Vehicle acceleration (m/s²) from the torque at the transmission input (eq. 3-3, 3-17, 3-21).
+
+    Args:
+        p: Vehicle parameter vector (:func:`pack`).
+        input_torque: Torque entering the transmission (engine brake torque, or clutch torque
+            while slipping), N·m.
+        total_ratio: Total ratio engine→wheel rtf (transmission × final drive).
+        efficiency: Total driveline efficiency η (applied as η when driving, 1/η when the wheels
+            drive the engine).
+        total_ratio_rate: d rtf/dt, 1/s (ignored by the mass-factor model).
+        input_inertia: Rotating inertia at the transmission input that moves with the wheels, kg·m².
+        speed: Vehicle speed V, m/s.
+        load: Road load (and brake force) opposing the motion, N.
+        mass: Total mass, kg (NaN = the vehicle's mass plus payload).
     """
-    vw = params.wind_speed if wind is None else wind
-    rel = ops.value(speed) + vw
-    return (0.5 * params.density * params.drag_coefficient * params.frontal_area) * rel * ops.absolute(rel)
+    r = p[V_RADIUS]
+    eta = directional_efficiency_k(input_torque, efficiency)
+    drive = input_torque * total_ratio * eta / r
+    m_eff = effective_mass_k(p, total_ratio, eta, input_inertia, mass)
+    if p[V_INERTIA_MODEL] == 0.0:
+        return (drive - load) / m_eff
+    ratio_term = eta * input_inertia * speed * total_ratio_rate * total_ratio / (r * r)
+    return (drive - ratio_term - load) / m_eff
+
+
+# ---------------------------------------------------------------------------------------------
+# Front-ends for Python callers (floats or arrays; the kernels above do the work)
+# ---------------------------------------------------------------------------------------------
+
+
+def _nan(x):
+    return np.nan if x is None else x
+
+
+def aerodynamic_drag(speed, params: VehicleParams, wind=None):
+    """Aerodynamic drag ``DA = ½ ρ CD A (V + Vw)²`` (eq. 3-9, 3-12), N, signed (a tailwind pushes)."""
+    return call(aerodynamic_drag_k, pack(params), speed, _nan(wind))
 
 
 def rolling_coefficient(speed, params: VehicleParams):
     """Rolling resistance coefficient fr (table 3-1, eq. 3-15, eq. 3-16) at speed (m/s)."""
-    v_kmh = ops.absolute(ops.value(speed)) * 3.6
-    if params.rolling_model == "constant":
-        return v_kmh * 0.0 + params.rolling_coefficient
-    if params.rolling_model == "linear":
-        return 0.01 * (1.0 + v_kmh / 160.0)
-    return params.rolling_fo + 3.24 * params.rolling_fs * (v_kmh / 160.0) ** 2.5
+    return call(rolling_coefficient_k, pack(params), speed)
 
 
 def grade_angle(grade_percent):
     """Road angle θ = atan(grade/100), rad."""
-    return ops.arctan(ops.value(grade_percent) / 100.0)
+    return (
+        np.arctan(grade_percent / 100.0)
+        if isinstance(grade_percent, np.ndarray)
+        else math.atan(grade_percent / 100.0)
+    )
 
 
 def road_load(speed, params: VehicleParams, grade_percent=None, wind=None, mass=None):
     """Total resistance ``Rx + DA + Rhx + W sin θ`` (eq. 3-17), N, at speed (m/s).
 
-    At standstill the integrator keeps a car that cannot overcome the load from rolling back;
     ``grade_percent``, ``wind`` and ``mass`` override the parameters per car (arrays allowed).
     """
-    speed = ops.value(speed)
-    m = params.total_mass if mass is None else mass
-    theta = grade_angle(params.grade_percent if grade_percent is None else grade_percent)
-    weight = m * G
-    if ops.is_scalar(theta) and theta == 0.0:
-        cos_t, sin_t = 1.0, 0.0
-    else:
-        cos_t, sin_t = ops.cos(theta), ops.sin(theta)
-    rolling = rolling_coefficient(speed, params) * weight * cos_t
-    return rolling + aerodynamic_drag(speed, params, wind) + params.hitch_force + weight * sin_t
+    return call(road_load_k, pack(params), speed, _nan(grade_percent), _nan(wind), _nan(mass))
 
 
 def mass_factor(total_ratio):
     """Gillespie's mass factor ``k = 1 + 0.04 + 0.0025 rtf²`` (eq. 3-20)."""
-    rtf = ops.value(total_ratio)
-    return 1.04 + 0.0025 * rtf * rtf
+    return call(mass_factor_k, None, total_ratio)
 
 
 def effective_mass(total_ratio, efficiency, input_inertia, params: VehicleParams, mass=None):
     """Mass the tractive force accelerates, kg, for the chosen inertia model (module docstring)."""
-    m = params.total_mass if mass is None else mass
-    rtf = ops.value(total_ratio)
-    if params.inertia_model == "mass_factor":
-        return mass_factor(rtf) * params.mass + (m - params.mass)
-    r2 = params.wheel_radius**2
-    return m + (efficiency * input_inertia * rtf * rtf + params.wheel_side_inertia) / r2
+    return call(effective_mass_k, pack(params), total_ratio, efficiency, input_inertia, _nan(mass))
 
 
 def longitudinal_acceleration(
@@ -173,35 +308,15 @@ def longitudinal_acceleration(
     mass=None,
     load=None,
 ):
-    """Vehicle acceleration (m/s²) from the torque at the transmission input (eq. 3-3, 3-17, 3-21).
-
-    Args:
-        input_torque: Torque entering the transmission (engine brake torque, or clutch torque
-            while slipping), N·m.
-        total_ratio: Total ratio engine→wheel rtf (transmission × final drive).
-        efficiency: Total driveline efficiency η (applied as η when driving, 1/η when the wheels
-            drive the engine).
-        total_ratio_rate: d rtf/dt, 1/s (ignored by the mass-factor model).
-        input_inertia: Rotating inertia at the transmission input that moves with the wheels, kg·m².
-        speed: Vehicle speed V, m/s.
-        params: Vehicle parameters.
-        grade_percent: Per-car road grade, percent (None = the vehicle's).
-        wind: Per-car wind against the car, m/s (None = the vehicle's).
-        mass: Per-car total mass, kg (None = the vehicle's mass plus payload).
-        load: The road load (N) if the caller has already computed it.
-    """
-    r = params.wheel_radius
-    eta = directional_efficiency(input_torque, efficiency)
-    drive = input_torque * total_ratio * eta / r
+    """Vehicle acceleration (m/s²) from the input torque (:func:`longitudinal_acceleration_k`)."""
     if load is None:
         load = road_load(speed, params, grade_percent, wind, mass)
-    m_eff = effective_mass(total_ratio, eta, input_inertia, params, mass)
-    if params.inertia_model == "mass_factor":
-        return (drive - load) / m_eff
-    ratio_term = eta * input_inertia * speed * total_ratio_rate * total_ratio / (r * r)
-    return (drive - ratio_term - load) / m_eff
+    return call(
+        longitudinal_acceleration_k, pack(params), input_torque, total_ratio, efficiency,
+        total_ratio_rate, input_inertia, speed, load, _nan(mass),
+    )  # fmt: skip
 
 
 def directional_efficiency(input_torque, efficiency):
     """η when the engine drives the wheels, 1/η when the wheels drive the engine (overrun)."""
-    return ops.where(ops.value(input_torque) >= 0.0, efficiency, 1.0 / efficiency)
+    return call(directional_efficiency_k, None, input_torque, efficiency)

@@ -1,0 +1,415 @@
+"""The environment step of one car, compiled: advance, measure, constraints, reward, observation, info.
+
+:func:`step_k` steps N cars in one call (:func:`step_parallel_k` on Numba's threads for large N).
+Each car runs :func:`step_car_k`, which calls only the physics kernels
+(:func:`cvpst_gym.integrate.advance_car_k`, :func:`cvpst_gym.integrate.derivatives_k`) and the
+env's own kernels (:func:`~cvpst_gym.envs.constraints.degrees_k`,
+:func:`~cvpst_gym.envs.reward.reward_terms_k`, :func:`~cvpst_gym.envs.metrics.cycle_metrics_k`).
+A car's result depends on nothing but its own state and action, so car *i* of a batch is
+bit-identical to the same car stepped alone.
+
+Everything is written in place into preallocated arrays:
+
+* the state ``S`` ``(N_S, n)`` float64 (rows ``S_*``: the integrated state of
+  :mod:`cvpst_gym.integrate`, then the episode's clocks, conditions and accumulators) and ``G``
+  ``(N_G, n)`` int64 (rows ``G_*``: gear, clutch locked, cycle index);
+* the observation ``(n, n_obs)`` float32, the reward ``(n,)``, the end flags ``(2, n)`` bool and the
+  info ``(n_info, n)`` float64 (rows in the order of :func:`cvpst_gym.envs.observation.info_keys`).
+
+The task is data: :data:`E_TASK` selects the pedal mapping, the target and the extra observation
+and info rows (0 reach a speed, 1 follow a cycle); the trace tables of a cycle task are passed as
+arrays. The env parameter vector ``E`` (layout ``E_*``) is built by
+:func:`cvpst_gym.envs.params.EnvParams.kernel_vector`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from cvpst_gym import integrate as itg
+from cvpst_gym.envs.constraints import degrees_k
+from cvpst_gym.envs.metrics import cycle_metrics_k
+from cvpst_gym.envs.reward import reward_terms_k
+from cvpst_gym.physics.cvpst import C_BELT_CAPACITY, C_RC_MAX, C_RC_MIN
+from cvpst_gym.physics.engine import E_INERTIA, E_LHV, E_MAX
+from cvpst_gym.physics.jit import njit, njit_parallel
+from cvpst_gym.physics.vehicle import V_IT, V_IW, V_RADIUS, V_RF
+from cvpst_gym.powertrain import (
+    CLUTCH_LOCKED,
+    CLUTCH_SLIPPING,
+    N_OUT,
+    O_BELT_POWER_SHARE,
+    O_BELT_TORQUE,
+    O_BRAKE_POWER,
+    O_EFFICIENCY,
+    O_ENGINE_POWER,
+    O_ENGINE_SPEED,
+    O_ENGINE_TORQUE,
+    O_FUEL_RATE,
+    O_INPUT_SPEED,
+    O_SLIPPING,
+    O_TOTAL_RATIO,
+    O_VARIATOR_RATIO,
+    P_N_GEARS,
+    PC,
+    PE,
+    PP,
+    PV,
+    gear_ratio_k,
+)  # fmt: skip
+from cvpst_gym.units import KMH_PER_MS, RAD_S_PER_RPM
+
+# State rows: the integrated state (0 … N_STATE-1), then the episode's own quantities.
+S_TIME, S_SINCE_SHIFT = itg.N_STATE, itg.N_STATE + 1
+S_TARGET, S_START, S_GRADE, S_WIND, S_MASS, S_THROTTLE, S_BRAKE = range(itg.N_STATE + 2, itg.N_STATE + 9)
+S_BELT_OVER, S_KE0, S_HORIZON, S_OFFSET, S_SQ_ERROR, S_OUTSIDE, S_SHIFTS, S_ENGINE_WORK_POS = range(
+    itg.N_STATE + 9, itg.N_STATE + 17
+)
+N_S = itg.N_STATE + 17
+G_GEAR, G_LOCKED, G_CYCLE = range(3)
+N_G = 3
+
+# The env parameter vector.
+E_DT, E_SUBSTEPS, E_DWELL, E_RATE_MAX, E_OVERSPEED_MARGIN, E_BELT_ONSET, E_SLIP_TIME = range(7)
+E_W = 7
+"""First of the nine reward weights (order of :data:`cvpst_gym.envs.reward.TERMS`)."""
+E_TASK, E_BUDGETED, E_BAND, E_BRAKE_DECEL, E_SHIFT, E_N_PREVIEW, E_N_OBS = range(16, 23)
+E_DATA = 23
+"""Preview times, then the observation's centres, then its inverse half-ranges."""
+TASK_REACH, TASK_CYCLE = 0, 1
+
+# Info rows (the order of cvpst_gym.envs.observation.INFO_KEYS, then CYCLE_INFO_KEYS).
+N_INFO_BASE = 39
+N_INFO_CYCLE = 13
+
+# Work rows of one car: the physics' work buffer, then the env's scratch.
+W_DY, W_DEG, W_TERMS, W_METRICS, W_CLOCK = (
+    itg.W_ROWS,
+    itg.W_ROWS + 1,
+    itg.W_ROWS + 2,
+    itg.W_ROWS + 3,
+    itg.W_ROWS + 4,
+)
+W_ROWS = itg.W_ROWS + 5
+
+
+@njit
+def speed_at_k(
+    times: np.ndarray, speeds: np.ndarray, lengths: np.ndarray, shift: float, k: int, t: float
+) -> float:
+    """Trace speed (m/s) of cycle ``k`` at cycle time ``t`` (s), held beyond its ends.
+
+    The cycles are stacked into one padded, row-shifted table (:class:`cvpst_gym.envs.tasks.FollowCycle`):
+    row ``k``'s times are offset by ``k · shift`` so that one binary search serves every row.
+    """
+    tt = min(max(t, 0.0), lengths[k]) + k * shift
+    lo, hi = 0, times.size  # first index with times[j] > tt (searchsorted, side="right")
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if times[mid] <= tt:
+            lo = mid + 1
+        else:
+            hi = mid
+    j = min(max(lo, 1), times.size - 1)
+    t0, t1 = times[j - 1], times[j]
+    w = min(max((tt - t0) / (t1 - t0), 0.0), 1.0)
+    return speeds[j - 1] + w * (speeds[j] - speeds[j - 1])
+
+
+@njit
+def target_k(E, S, G, i, times, speeds, lengths, ahead: float) -> float:
+    """Car ``i``'s target speed ``ahead`` seconds after its current time, m/s."""
+    if E[E_TASK] == TASK_CYCLE:
+        return speed_at_k(
+            times, speeds, lengths, E[E_SHIFT], G[G_CYCLE, i], S[S_OFFSET, i] + S[S_TIME, i] + ahead
+        )
+    return S[S_TARGET, i]
+
+
+@njit
+def kinetic_energy_k(P, mass: float, speed: float, input_speed: float, engine_speed: float) -> float:
+    """``½ M V² + ½ I_w (V/r)² + ½ It ω_in² + ½ Ie ωe²``, J (physics/vehicle.py docstring)."""
+    pv = P[PV]
+    v = max(speed, 0.0)
+    w_wheel = v / pv[V_RADIUS]
+    return 0.5 * (
+        mass * v**2 + pv[V_IW] * w_wheel**2 + pv[V_IT] * input_speed**2 + P[PE][E_INERTIA] * engine_speed**2
+    )
+
+
+@njit
+def measure_k(P, S, G, i, rc_rate: float, throttle: float, brake: float, work) -> float:
+    """Powertrain outputs of car ``i`` at its state under the held controls (into ``work[5]``); returns a."""
+    c = P[PC]
+    rc = S[itg.VARIATOR_RATIO, i]
+    at_stop = (rc <= c[C_RC_MIN] + 1e-12 and rc_rate < 0.0) or (rc >= c[C_RC_MAX] - 1e-12 and rc_rate > 0.0)
+    u = work[8, : itg.N_U]
+    u[itg.U_RATE] = 0.0 if at_stop else rc_rate
+    u[itg.U_THROTTLE] = throttle
+    u[itg.U_HOLD] = np.nan
+    u[itg.U_DISENGAGED] = 0.0
+    u[itg.U_BRAKE] = brake
+    u[itg.U_LINE_C] = np.nan
+    y = work[6, : itg.N_STATE]
+    for j in range(itg.N_STATE):
+        y[j] = S[j, i]
+    mode = CLUTCH_LOCKED if G[G_LOCKED, i] != 0 else CLUTCH_SLIPPING
+    dy = work[W_DY, : itg.N_STATE]
+    itg.derivatives_k(
+        P, y, G[G_GEAR, i], u, S[S_GRADE, i], S[S_WIND, i], S[S_MASS, i], mode, dy, work[5, :N_OUT]
+    )
+    return dy[itg.SPEED]
+
+
+@njit
+def observe_k(P, E, S, G, i, times, speeds, lengths, accel: float, out, target: float, obs_row) -> bool:
+    """Car ``i``'s observation into ``obs_row`` (float32, scaled, clipped); False if one is not finite."""
+    n_preview = int(E[E_N_PREVIEW])
+    n_obs = int(E[E_N_OBS])
+    centre = E_DATA + n_preview
+    inv_half = centre + n_obs
+    speed = S[itg.SPEED, i]
+    raw = np.empty(n_obs)
+    raw[0] = speed
+    raw[1] = accel
+    raw[2] = out[O_ENGINE_SPEED]
+    raw[3] = S[itg.VARIATOR_RATIO, i]
+    raw[4] = float(G[G_GEAR, i])
+    raw[5] = out[O_TOTAL_RATIO]
+    raw[6] = S[S_THROTTLE, i]
+    raw[7] = target
+    raw[8] = target - speed
+    raw[9] = S[S_HORIZON, i] - S[S_TIME, i]
+    raw[10] = out[O_BELT_TORQUE] / P[PC][C_BELT_CAPACITY]
+    raw[11] = S[S_GRADE, i]
+    if E[E_TASK] == TASK_CYCLE:
+        for k in range(n_preview):
+            raw[12 + k] = target_k(E, S, G, i, times, speeds, lengths, E[E_DATA + k])
+        raw[12 + n_preview] = speed - target
+        raw[13 + n_preview] = brake_fraction_k(E, S[S_BRAKE, i], S[S_MASS, i])
+    finite = True
+    for k in range(n_obs):
+        if not math.isfinite(raw[k]):
+            finite = False
+        o = (raw[k] - E[centre + k]) * E[inv_half + k]
+        obs_row[k] = min(max(o, -1.0), 1.0)
+    return finite
+
+
+@njit
+def brake_fraction_k(E, brake: float, mass: float) -> float:
+    """Brake force as a fraction of the full-pedal force (0 when the brake is disabled)."""
+    full = E[E_BRAKE_DECEL] * mass
+    return brake / full if full > 0.0 else 0.0
+
+
+@njit
+def info_k(
+    P, E, S, G, i, times, speeds, lengths, accel, out, deg, terms, reached: bool, target: float, info
+) -> None:
+    """Car ``i``'s info into column ``i`` of ``info`` (rows in the order of the info keys)."""
+    y = S
+    gear = G[G_GEAR, i]
+    rf = P[PV][V_RF]
+    speed = y[itg.SPEED, i]
+    info[0, i] = speed * KMH_PER_MS
+    info[1, i] = accel
+    info[2, i] = y[itg.DISTANCE, i]
+    info[3, i] = S[S_TIME, i]
+    info[4, i] = out[O_ENGINE_SPEED] / RAD_S_PER_RPM
+    info[5, i] = out[O_ENGINE_TORQUE]
+    info[6, i] = out[O_ENGINE_POWER] / 1000.0
+    info[7, i] = S[S_THROTTLE, i]
+    info[8, i] = y[itg.VARIATOR_RATIO, i]
+    info[9, i] = out[O_TOTAL_RATIO] / (rf * gear_ratio_k(P, gear))
+    info[10, i] = float(gear)
+    info[11, i] = out[O_TOTAL_RATIO]
+    info[12, i] = out[O_EFFICIENCY]
+    info[13, i] = out[O_BELT_TORQUE]
+    info[14, i] = out[O_BELT_POWER_SHARE]
+    info[15, i] = out[O_FUEL_RATE] * 1000.0
+    info[16, i] = y[itg.FUEL, i] * 1000.0
+    info[17, i] = out[O_SLIPPING]
+    info[18, i] = deg[0]
+    info[19, i] = deg[1]
+    info[20, i] = deg[2]
+    info[21, i] = deg[3]
+    info[22, i] = target * KMH_PER_MS
+    info[23, i] = 1.0 if reached else 0.0
+    info[24, i] = y[itg.ENGINE_WORK, i]
+    info[25, i] = y[itg.ROAD_WORK, i]
+    info[26, i] = y[itg.TRANSMISSION_LOSS, i]
+    info[27, i] = y[itg.CLUTCH_LOSS, i]
+    info[28, i] = kinetic_energy_k(P, S[S_MASS, i], speed, out[O_INPUT_SPEED], out[O_ENGINE_SPEED])
+    info[29, i] = S[S_KE0, i]
+    for k in range(9):
+        info[30 + k, i] = terms[k]
+    if E[E_TASK] == TASK_CYCLE:
+        b = N_INFO_BASE
+        brake = S[S_BRAKE, i]
+        info[b, i] = (speed - target) * KMH_PER_MS
+        info[b + 1, i] = -brake_fraction_k(E, brake, S[S_MASS, i]) if brake > 0.0 else S[S_THROTTLE, i]
+        info[b + 2, i] = brake
+        info[b + 3, i] = out[O_BRAKE_POWER] / 1000.0
+        info[b + 4, i] = y[itg.BRAKE_WORK, i]
+        info[b + 5, i] = float(G[G_CYCLE, i])
+        info[b + 6, i] = S[S_OFFSET, i] + S[S_TIME, i]
+        m = np.empty(6)
+        cycle_metrics_k(
+            y[itg.FUEL, i], y[itg.DISTANCE, i], S[S_TIME, i], S[S_SQ_ERROR, i], S[S_OUTSIDE, i],
+            S[S_ENGINE_WORK_POS, i], S[S_SHIFTS, i], P[PE][E_LHV], m,
+        )  # fmt: skip
+        for k in range(6):
+            info[b + 7 + k, i] = m[k]
+
+
+@njit
+def degrees_of_k(P, E, out, gear: int, ratio_action: float, deg) -> None:
+    """The constraint degrees of a car from its outputs (:func:`~cvpst_gym.envs.constraints.degrees_k`)."""
+    c = P[PC]
+    degrees_k(
+        P[PE][E_MAX], E[E_OVERSPEED_MARGIN], c[C_BELT_CAPACITY], E[E_BELT_ONSET], c[C_RC_MIN], c[C_RC_MAX],
+        int(P[PP][P_N_GEARS]) - 1, out[O_ENGINE_SPEED], out[O_BELT_TORQUE], out[O_VARIATOR_RATIO], gear,
+        ratio_action, deg,
+    )  # fmt: skip
+
+
+@njit
+def step_car_k(P, E, S, G, i, actions, times, speeds, lengths, obs, reward, ends, info, work) -> int:
+    """One env step of car ``i`` under ``actions[i]``; returns -1, or the code of a non-finite value.
+
+    Codes: a state row (0 … N_STATE-1), ``N_STATE`` the observation, ``N_STATE + 1`` the reward.
+    """
+    a0 = min(max(actions[i, 0], -1.0), 1.0)
+    a1 = min(max(actions[i, 1], -1.0), 1.0)
+    rc_rate = a0 * E[E_RATE_MAX]
+    mass = S[S_MASS, i]
+    if E[E_TASK] == TASK_CYCLE:
+        throttle = max(a1, 0.0)
+        brake = max(-a1, 0.0) * (E[E_BRAKE_DECEL] * mass)
+    else:
+        throttle = 0.5 * (a1 + 1.0)
+        brake = 0.0
+    speed0 = S[itg.SPEED, i]
+    fuel0 = S[itg.FUEL, i]
+    work0 = S[itg.ENGINE_WORK, i]
+    gear0 = G[G_GEAR, i]
+    y_car = np.empty(itg.N_STATE)  # the car's state, integrated in place
+    for j in range(itg.N_STATE):
+        y_car[j] = S[j, i]
+    clock = work[W_CLOCK, :3]
+    clock[0] = S[S_TIME, i]
+    clock[1] = S[S_SINCE_SHIFT, i]
+    clock[2] = float(G[G_LOCKED, i])
+    gear = itg.advance_car_k(
+        P, y_car, gear0, clock, rc_rate, throttle, brake, S[S_GRADE, i], S[S_WIND, i], mass,
+        E[E_DT], int(E[E_SUBSTEPS]), E[E_DWELL], work,
+    )  # fmt: skip
+    for j in range(itg.N_STATE):
+        S[j, i] = y_car[j]
+    S[S_TIME, i] = clock[0]
+    S[S_SINCE_SHIFT, i] = clock[1]
+    G[G_LOCKED, i] = 1 if clock[2] != 0.0 else 0
+    G[G_GEAR, i] = gear
+    S[S_THROTTLE, i] = throttle
+    S[S_BRAKE, i] = brake
+    bad = -1
+    for j in range(itg.N_STATE):
+        if bad < 0 and not math.isfinite(y_car[j]):
+            bad = j
+    accel = measure_k(P, S, G, i, rc_rate, throttle, brake, work)
+    out = work[5, :N_OUT]
+    deg = work[W_DEG, :4]
+    degrees_of_k(P, E, out, gear, a0, deg)
+    belt_slip = deg[3] != 0.0
+    dt = E[E_DT]
+    S[S_BELT_OVER, i] = S[S_BELT_OVER, i] + dt if belt_slip else 0.0
+    speed1 = S[itg.SPEED, i]
+    target = target_k(E, S, G, i, times, speeds, lengths, 0.0)
+    cycle = E[E_TASK] == TASK_CYCLE
+    reached = (not cycle) and speed1 >= target
+    slip_end = S[S_BELT_OVER, i] >= E[E_SLIP_TIME] - 1e-9 and belt_slip and not reached
+    terminated = reached or slip_end
+    truncated = S[S_TIME, i] >= S[S_HORIZON, i] - 1e-9 and not terminated
+    missed = truncated and E[E_BUDGETED] != 0.0
+    fuel_g = (S[itg.FUEL, i] - fuel0) * 1000.0
+    error = speed1 - target
+    S[S_SQ_ERROR, i] = S[S_SQ_ERROR, i] + error * error * dt
+    band = E[E_BAND]
+    S[S_OUTSIDE, i] = S[S_OUTSIDE, i] + (dt if abs(error) > band else 0.0)
+    S[S_SHIFTS, i] = S[S_SHIFTS, i] + (1.0 if gear != gear0 else 0.0)
+    S[S_ENGINE_WORK_POS, i] = S[S_ENGINE_WORK_POS, i] + max(S[itg.ENGINE_WORK, i] - work0, 0.0)
+    terms = work[W_TERMS, :9]
+    r = reward_terms_k(
+        E[E_W : E_W + 9], dt, speed0, speed1, target, S[S_START, i], fuel_g, deg[0], deg[1], deg[2],
+        slip_end, missed, cycle, error / band, terms,
+    )  # fmt: skip
+    reward[i] = r
+    ends[0, i] = terminated
+    ends[1, i] = truncated
+    info_k(P, E, S, G, i, times, speeds, lengths, accel, out, deg, terms, reached, target, info)
+    finite_obs = observe_k(P, E, S, G, i, times, speeds, lengths, accel, out, target, obs[i])
+    if bad < 0 and not finite_obs:
+        bad = itg.N_STATE
+    if bad < 0 and not math.isfinite(r):
+        bad = itg.N_STATE + 1
+    return bad
+
+
+@njit
+def start_car_k(P, E, S, G, i, times, speeds, lengths, obs, info, work) -> int:
+    """Observation and info of car ``i`` just reset (controls zero, no reward); sets its kinetic energy."""
+    accel = measure_k(P, S, G, i, 0.0, 0.0, 0.0, work)
+    out = work[5, :N_OUT]
+    S[S_KE0, i] = kinetic_energy_k(P, S[S_MASS, i], S[itg.SPEED, i], out[O_INPUT_SPEED], out[O_ENGINE_SPEED])
+    deg = work[W_DEG, :4]
+    degrees_of_k(P, E, out, G[G_GEAR, i], 0.0, deg)
+    terms = work[W_TERMS, :9]
+    terms[:] = 0.0
+    target = target_k(E, S, G, i, times, speeds, lengths, 0.0)
+    info_k(P, E, S, G, i, times, speeds, lengths, accel, out, deg, terms, False, target, info)
+    return -1 if observe_k(P, E, S, G, i, times, speeds, lengths, accel, out, target, obs[i]) else itg.N_STATE
+
+
+def work_buffer() -> np.ndarray:
+    """Scratch space of one car's env step (one per thread)."""
+    return np.zeros((W_ROWS, itg.W_COLS))
+
+
+@njit
+def _step_range_k(P, E, S, G, actions, times, speeds, lengths, obs, reward, ends, info, bad, start, stop):
+    work = np.zeros((W_ROWS, itg.W_COLS))
+    for i in range(start, stop):
+        bad[i] = step_car_k(P, E, S, G, i, actions, times, speeds, lengths, obs, reward, ends, info, work)
+
+
+@njit
+def step_k(P, E, S, G, actions, times, speeds, lengths, obs, reward, ends, info, bad) -> None:
+    """Step every car (module docstring); ``bad[i]`` ≥ 0 names a non-finite value of car ``i``."""
+    _step_range_k(P, E, S, G, actions, times, speeds, lengths, obs, reward, ends, info, bad, 0, G.shape[1])
+
+
+CHUNK = 64
+"""Cars per task of :func:`step_parallel_k`."""
+
+
+@njit_parallel
+def step_parallel_k(P, E, S, G, actions, times, speeds, lengths, obs, reward, ends, info, bad) -> None:
+    """:func:`step_k` with the cars split over Numba's threads (results do not depend on the split)."""
+    n = G.shape[1]
+    for k in numba.prange((n + CHUNK - 1) // CHUNK):
+        _step_range_k(
+            P, E, S, G, actions, times, speeds, lengths, obs, reward, ends, info, bad, k * CHUNK,
+            min((k + 1) * CHUNK, n),
+        )  # fmt: skip
+
+
+@njit
+def start_k(P, E, S, G, idx, times, speeds, lengths, obs, info, bad) -> None:
+    """Observation and info of the cars ``idx`` after a reset (their rows of ``obs`` and ``info``)."""
+    work = np.zeros((W_ROWS, itg.W_COLS))
+    for i in idx:
+        bad[i] = start_car_k(P, E, S, G, i, times, speeds, lengths, obs, info, work)

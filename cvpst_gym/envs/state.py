@@ -1,0 +1,218 @@
+"""State of a batch of cars and the two things that happen to it: reset and step.
+
+:class:`~cvpst_gym.envs.accel_env.CVPSTAccelEnv` (a batch of one) and
+:class:`~cvpst_gym.envs.vector_env.CVPSTVectorEnv` (a batch of N) both call :func:`reset_batch`
+and :func:`step_batch`. A step is one compiled call (:func:`cvpst_gym.envs.kernel.step_k`) that
+advances, measures, checks the constraints, pays the reward and writes the observation and the
+info of every car in place, into arrays allocated here; nothing here re-implements a force, a
+ratio or an efficiency.
+
+Actions ``a ∈ [-1, 1]²`` (clipped; non-finite → ``ValueError``) are held for one step of ``dt``:
+``d rc/dt = a₀ · rc_rate_max``; the task maps ``a₁`` to the pedals: throttle ``(a₁ + 1)/2`` for the
+Accel tasks, throttle ``max(a₁, 0)`` and brake ``max(−a₁, 0)`` for the drive cycle. A state,
+observation or reward that stops being finite raises ``ValueError`` naming the quantity and the
+car; nothing is masked.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from cvpst_gym import integrate as itg
+from cvpst_gym.envs import kernel as kn
+from cvpst_gym.envs.options import OPTION_RANGES
+from cvpst_gym.envs.params import EnvParams
+from cvpst_gym.powertrain import Powertrain
+from cvpst_gym.units import KMH_PER_MS
+
+PARALLEL_MIN_CARS = 2048
+"""Batches at least this large are stepped on Numba's thread pool (``NUMBA_NUM_THREADS`` or
+``numba.set_num_threads`` set its size; results do not depend on it)."""
+
+
+@dataclass(slots=True)
+class EnvState:
+    """State of a batch of ``n`` cars: ``S`` ``(N_S, n)`` float64 and ``G`` ``(N_G, n)`` int64.
+
+    Rows are those of :mod:`cvpst_gym.envs.kernel` (``S_*``, ``G_*``); the properties below are
+    views of them, so writing to one writes the state.
+    """
+
+    S: np.ndarray
+    G: np.ndarray
+
+    @classmethod
+    def zeros(cls, n: int) -> EnvState:
+        """A batch of ``n`` cars with every row zero."""
+        return cls(np.zeros((kn.N_S, n)), np.zeros((kn.N_G, n), dtype=np.int64))
+
+    @property
+    def n(self) -> int:
+        """Number of cars."""
+        return int(self.G.shape[1])
+
+    @property
+    def drive(self) -> itg.DriveState:
+        """The integrated state, gear, time, time since the last shift and clutch state (views)."""
+        s, g = self.S, self.G
+        return itg.DriveState(
+            s[: itg.N_STATE], g[kn.G_GEAR], s[kn.S_TIME], s[kn.S_SINCE_SHIFT], g[kn.G_LOCKED]
+        )
+
+    target_speed = property(lambda self: self.S[kn.S_TARGET], doc="Target speed, m/s.")
+    start_speed = property(lambda self: self.S[kn.S_START], doc="Speed at reset, m/s.")
+    grade = property(lambda self: self.S[kn.S_GRADE], doc="Road grade, %.")
+    wind = property(lambda self: self.S[kn.S_WIND], doc="Headwind, m/s.")
+    mass = property(lambda self: self.S[kn.S_MASS], doc="Vehicle mass with payload, kg.")
+    throttle = property(lambda self: self.S[kn.S_THROTTLE], doc="Throttle of the last step.")
+    brake = property(lambda self: self.S[kn.S_BRAKE], doc="Friction brake force of the last step, N.")
+    belt_over = property(lambda self: self.S[kn.S_BELT_OVER], doc="Time of belt slip without a break, s.")
+    kinetic_energy0 = property(lambda self: self.S[kn.S_KE0], doc="Kinetic energy at reset, J.")
+    horizon = property(lambda self: self.S[kn.S_HORIZON], doc="Episode length, s.")
+    cycle = property(lambda self: self.G[kn.G_CYCLE], doc="Drive cycle index (0 for the other tasks).")
+    cycle_offset = property(lambda self: self.S[kn.S_OFFSET], doc="Cycle time at reset, s.")
+    sq_error = property(lambda self: self.S[kn.S_SQ_ERROR], doc="Σ (V − Vt)² Δt, m²/s.")
+    outside_band = property(lambda self: self.S[kn.S_OUTSIDE], doc="Time beyond the tracking band, s.")
+    shifts = property(lambda self: self.S[kn.S_SHIFTS], doc="Step-up shifts in the episode.")
+    engine_work_pos = property(lambda self: self.S[kn.S_ENGINE_WORK_POS], doc="Positive engine work, J.")
+
+    def copy(self) -> EnvState:
+        """A deep copy."""
+        return EnvState(self.S.copy(), self.G.copy())
+
+    def put(self, idx: np.ndarray, sub: EnvState) -> None:
+        """Replace the cars at indices ``idx`` by the cars of ``sub`` (in order), in place."""
+        self.S[:, idx] = sub.S
+        self.G[:, idx] = sub.G
+
+
+def initial_ratio(pt: Powertrain, speed: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Variator ratio and step-up gear at reset.
+
+    From standstill: rc_max in first gear. When rolling: the ratio that puts the engine midway
+    between idle and redline (first gear if it can).
+    """
+    c = pt.cvpst
+    e = pt.engine
+    w_mid = 0.5 * (e.idle_speed + e.max_speed)
+    rf = pt.vehicle.final_drive_ratio
+    first = np.zeros(speed.shape, dtype=np.int64)
+    rtf_max = pt.transmission_ratio(c.rc_max, first) * rf  # the largest total ratio there is
+    rtf_min_first = pt.transmission_ratio(c.rc_min, first) * rf
+    # Below ~6 km/h even rc_max cannot bring the engine to w_mid: take the largest ratio (the
+    # inverse of eq. 4-4 has no solution there and would give a negative rc).
+    want = np.minimum(w_mid * pt.vehicle.wheel_radius / np.maximum(speed, 1e-9), rtf_max)
+    gear = np.where(want >= rtf_min_first, 0, pt.n_gears - 1).astype(np.int64)
+    rc = np.clip(pt.variator_ratio_for_total(want, gear), c.rc_min, c.rc_max)
+    return np.where(speed > 0, rc, c.rc_max), np.where(speed > 0, gear, 0)
+
+
+def _values(params: EnvParams, rng: np.random.Generator, options: Mapping[str, float]) -> dict[str, Any]:
+    """One car's start conditions (option units): defaults, then randomisation, then options."""
+    task = params.task
+    values = {
+        "initial_speed_kmh": task.initial_speed * KMH_PER_MS,
+        "target_speed_kmh": task.target_speed * KMH_PER_MS,
+        "grade_percent": params.grade_percent,
+        "payload_kg": params.payload,
+        "wind_kmh": params.wind * KMH_PER_MS,
+    }
+    for key, lo, hi in params.randomize:
+        values[key] = float(rng.uniform(lo, hi))
+    values.update(options)
+    return values
+
+
+def _raise_non_finite(bad: np.ndarray) -> None:
+    cars = np.flatnonzero(bad >= 0)
+    if cars.size:
+        i = int(cars[0])
+        code = int(bad[i])
+        names = (*itg.STATE_NAMES, "observation", "reward")
+        raise ValueError(
+            f"every quantity must stay finite, got a non-finite {names[code]} for car {i} "
+            f"({cars.size} car(s) affected)"
+        )
+
+
+def reset_batch(
+    params: EnvParams, rngs: Sequence[np.random.Generator], options: Mapping[str, Any] | None = None
+) -> tuple[EnvState, np.ndarray, np.ndarray]:
+    """Start one car per generator in ``rngs`` (each car draws only from its own generator).
+
+    Returns:
+        The state, the observations ``(n, n_obs)`` float32 and the info rows ``(n_info, n)``.
+    """
+    task = params.task
+    opts = task.validate_options(options)
+    pt = params.powertrain
+    road_opts = {k: v for k, v in opts.items() if k in OPTION_RANGES}
+    n = len(rngs)
+    state = EnvState.zeros(n)
+    S, G = state.S, state.G
+    for i, rng in enumerate(rngs):
+        values = _values(params, rng, road_opts)
+        start = task.draw(rng, values, opts)  # the task draws after the road, from the same generator
+        S[itg.SPEED, i] = start["speed"]
+        S[kn.S_TARGET, i] = start["target"]
+        S[kn.S_HORIZON, i] = start["horizon"]
+        S[kn.S_OFFSET, i] = start["offset"]
+        G[kn.G_CYCLE, i] = start["cycle"]
+        S[kn.S_GRADE, i] = values["grade_percent"]
+        S[kn.S_WIND, i] = values["wind_kmh"] / KMH_PER_MS
+        S[kn.S_MASS, i] = pt.vehicle.total_mass + values["payload_kg"]
+    speed = S[itg.SPEED].copy()
+    rc, gear = initial_ratio(pt, speed)
+    S[kn.S_START] = speed
+    S[itg.VARIATOR_RATIO] = rc
+    G[kn.G_GEAR] = gear
+    S[kn.S_SINCE_SHIFT] = np.inf
+    drive = itg.DriveState.initial(pt, n, speed=speed, rc=rc, gear=gear)
+    G[kn.G_LOCKED] = drive.clutch_locked
+    k = params.kernel
+    obs = np.empty((n, k.n_obs), dtype=np.float32)
+    info = np.empty((len(k.info_keys), n))
+    bad = np.empty(n, dtype=np.int64)
+    kn.start_k(k.powertrain, k.env, S, G, np.arange(n), k.times, k.speeds, k.lengths, obs, info, bad)
+    _raise_non_finite(bad)
+    return state, obs, info
+
+
+def check_actions(actions: Any, n: int) -> np.ndarray:
+    """Actions as a float64 ``(n, 2)`` array (clipped by the step); ``ValueError`` if not finite."""
+    a = np.asarray(actions, dtype=np.float64)
+    if a.size != 2 * n:
+        raise ValueError(f"actions must have shape ({n}, 2), got shape {a.shape}")
+    a = a.reshape(n, 2)
+    if not np.isfinite(a).all():
+        raise ValueError(f"actions must be finite, got {a[~np.isfinite(a).all(axis=1)][:3].tolist()}")
+    return a
+
+
+def step_batch(
+    params: EnvParams, state: EnvState, actions: Any
+) -> tuple[EnvState, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Advance every car by one step under its action (held for ``dt``), in place.
+
+    Returns:
+        ``(state, observation, reward, terminated, truncated, info)``: the same state object, then
+        new arrays: observations ``(n, n_obs)`` float32, rewards, end flags, and the info rows
+        ``(n_info, n)`` (physical quantities in the units their keys say, reward terms, constraint
+        degrees; :func:`cvpst_gym.envs.observation.info_views` names them).
+    """
+    n = state.n
+    a = check_actions(actions, n)
+    k = params.kernel
+    obs = np.empty((n, k.n_obs), dtype=np.float32)
+    reward = np.empty(n)
+    ends = np.empty((2, n), dtype=bool)
+    info = np.empty((len(k.info_keys), n))
+    bad = np.empty(n, dtype=np.int64)
+    step = kn.step_parallel_k if n >= PARALLEL_MIN_CARS else kn.step_k
+    step(k.powertrain, k.env, state.S, state.G, a, k.times, k.speeds, k.lengths, obs, reward, ends, info, bad)
+    _raise_non_finite(bad)
+    return state, obs, reward, ends[0], ends[1], info
