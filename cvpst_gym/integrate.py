@@ -34,7 +34,7 @@ import numpy as np
 
 from cvpst_gym.physics.cvpst import C_RC_MAX, C_RC_MIN
 from cvpst_gym.physics.engine import friction_torque_k, wot_torque_k
-from cvpst_gym.physics.jit import njit, njit_parallel
+from cvpst_gym.physics.jit import njit, njit_inline, njit_parallel
 from cvpst_gym.powertrain import (
     CLUTCH_LOCKED,
     CLUTCH_SLIPPING,
@@ -134,7 +134,7 @@ def _road_rows(road: Road | None, n: int) -> tuple[np.ndarray, np.ndarray, np.nd
 # ---------------------------------------------------------------------------------------------
 
 
-@njit
+@njit_inline
 def throttle_for_torque_k(pe: np.ndarray, engine_speed: float, torque: float) -> float:
     """Throttle in [0, 1] that makes the engine deliver ``torque`` (N·m) at ``engine_speed`` (rad/s)."""
     tf = friction_torque_k(pe, engine_speed)
@@ -142,14 +142,14 @@ def throttle_for_torque_k(pe: np.ndarray, engine_speed: float, torque: float) ->
     return min(max((torque + tf) / max(wot + tf, 1e-9), 0.0), 1.0)
 
 
-@njit
+@njit_inline
 def line_torque_k(c: float, top: float, top_rpm: float, engine_speed: float) -> float:
     """The straight torque line ``min(c + (top − c) N / top_rpm, top)``, N·m, N in rpm (thesis 6.2.2)."""
     n = engine_speed / RAD_S_PER_RPM
     return min(c + (top - c) * n / top_rpm, top)
 
 
-@njit
+@njit_inline
 def engine_speed_k(P, y: np.ndarray, gear: int) -> float:
     """Kinematic engine speed of state ``y``: the input shaft's, or the clutch's held speed if higher."""
     w = input_speed_k(P, y[SPEED], y[VARIATOR_RATIO], gear)
@@ -158,7 +158,7 @@ def engine_speed_k(P, y: np.ndarray, gear: int) -> float:
     return w
 
 
-@njit
+@njit_inline
 def line_throttle_k(P, y: np.ndarray, gear: int, c: float, top: float, top_rpm: float) -> float:
     """Throttle that puts the engine of state ``y`` on a straight torque line (:func:`line_torque_k`)."""
     w = engine_speed_k(P, y, gear)
@@ -191,19 +191,24 @@ def derivatives_k(P, y, gear, u, grade, wind, mass, clutch_mode, dy, out) -> Non
 
 @njit
 def rk4_k(P, y, gear, h, u, grade, wind, mass, clutch_mode, y_out, work) -> None:
-    """One classical RK4 step of length ``h`` from ``y`` into ``y_out`` (``work``: 5 × N_STATE + N_OUT)."""
-    k1, k2, k3, k4, yt = work[0], work[1], work[2], work[3], work[4]
+    """One classical RK4 step of length ``h`` from ``y`` into ``y_out`` (``work``: a :func:`work_buffer`).
+
+    The four stages are one loop around one :func:`derivatives_k`, so the powertrain is compiled
+    into this function once.
+    """
+    yt = work[4, :N_STATE]
     out = work[5, :N_OUT]
-    derivatives_k(P, y, gear, u, grade, wind, mass, clutch_mode, k1, out)
-    for j in range(N_STATE):
-        yt[j] = y[j] + 0.5 * h * k1[j]
-    derivatives_k(P, yt, gear, u, grade, wind, mass, clutch_mode, k2, out)
-    for j in range(N_STATE):
-        yt[j] = y[j] + 0.5 * h * k2[j]
-    derivatives_k(P, yt, gear, u, grade, wind, mass, clutch_mode, k3, out)
-    for j in range(N_STATE):
-        yt[j] = y[j] + h * k3[j]
-    derivatives_k(P, yt, gear, u, grade, wind, mass, clutch_mode, k4, out)
+    for stage in range(4):
+        if stage == 0:
+            for j in range(N_STATE):
+                yt[j] = y[j]
+        else:
+            k_prev = work[stage - 1]
+            hs = h if stage == 3 else 0.5 * h
+            for j in range(N_STATE):
+                yt[j] = y[j] + hs * k_prev[j]
+        derivatives_k(P, yt, gear, u, grade, wind, mass, clutch_mode, work[stage, :N_STATE], out)
+    k1, k2, k3, k4 = work[0], work[1], work[2], work[3]
     for j in range(N_STATE):
         y_out[j] = y[j] + (h / 6.0) * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
     y_out[SPEED] = max(y_out[SPEED], 0.0)
@@ -220,18 +225,21 @@ def work_buffer() -> np.ndarray:
 
 
 @njit
-def locate_lockup_k(P, y, gear, h, u, grade, wind, mass, y_lock, y_try, work, tol=1e-8, max_iter=12) -> float:
+def locate_lockup_k(
+    P, y, gear, h, u, grade, wind, mass, mode, y_lock, y_try, work, tol=1e-8, max_iter=12
+) -> float:
     """The time in (0, h] at which the input shaft reaches the clutch speed (Illinois), and the state there.
 
     The car is slipping at the start and locked-up by ``h``; the root is returned from the locked
     side, the state (integrated with the slipping dynamics) in ``y_lock``. The iteration stops on
-    this car's own bracket, so the answer does not depend on any other car.
+    this car's own bracket, so the answer does not depend on any other car. ``mode`` is the
+    slipping clutch mode (a variable, so that Numba compiles :func:`rk4_k` once, not per literal).
     """
     w_l = P[PP][P_CLUTCH_SPEED]
     a = 0.0
     b = h
     ga = input_speed_k(P, y[SPEED], y[VARIATOR_RATIO], gear) - w_l
-    rk4_k(P, y, gear, b, u, grade, wind, mass, CLUTCH_SLIPPING, y_lock, work)
+    rk4_k(P, y, gear, b, u, grade, wind, mass, mode, y_lock, work)
     gb = input_speed_k(P, y_lock[SPEED], y_lock[VARIATOR_RATIO], gear) - w_l
     side = 0
     for _ in range(max_iter):
@@ -239,7 +247,7 @@ def locate_lockup_k(P, y, gear, h, u, grade, wind, mass, y_lock, y_try, work, to
         c = b - gb * (b - a) / den if den != 0.0 else 0.5 * (a + b)
         if not (math.isfinite(c) and a < c < b):
             c = 0.5 * (a + b)
-        rk4_k(P, y, gear, c, u, grade, wind, mass, CLUTCH_SLIPPING, y_try, work)
+        rk4_k(P, y, gear, c, u, grade, wind, mass, mode, y_try, work)
         gc = input_speed_k(P, y_try[SPEED], y_try[VARIATOR_RATIO], gear) - w_l
         if gc >= 0.0:
             if side == 1:
@@ -257,7 +265,7 @@ def locate_lockup_k(P, y, gear, h, u, grade, wind, mass, y_lock, y_try, work, to
     return b
 
 
-@njit
+@njit_inline
 def shift_k(P, y, gear: int, new_gear: int) -> None:
     """Shift the step-up gearbox keeping the total ratio (eq. 5-13): the variator ratio is reset."""
     rc_min, rc_max = P[PC][C_RC_MIN], P[PC][C_RC_MAX]
@@ -320,7 +328,7 @@ def advance_car_k(
                 rk4_k(P, y, gear, run, u, grade, wind, mass, mode, y_new, work)
                 if clutch and not locked:
                     if input_speed_k(P, y_new[SPEED], y_new[VARIATOR_RATIO], gear) >= w_l:
-                        run = locate_lockup_k(P, y, gear, run, u, grade, wind, mass, y_new, y_try, work)
+                        run = locate_lockup_k(P, y, gear, run, u, grade, wind, mass, mode, y_new, y_try, work)
                         stop_hit = False
                         clock[2] = 1.0
                 y[:] = y_new
@@ -346,7 +354,7 @@ def advance_car_k(
     return gear
 
 
-@njit
+@njit_inline
 def _first_non_finite_k(y: np.ndarray) -> int:
     """Index of the first non-finite entry of ``y``, or -1."""
     for j in range(y.size):

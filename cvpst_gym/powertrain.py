@@ -56,7 +56,7 @@ from cvpst_gym.physics.cvpst import (
     variator_ratio_for_k,
 )  # fmt: skip
 from cvpst_gym.physics.engine import E_IDLE, E_INERTIA, engine_torque_k, fuel_rate_k
-from cvpst_gym.physics.jit import njit
+from cvpst_gym.physics.jit import njit, njit_inline
 from cvpst_gym.physics.vehicle import (
     V_ETA_F,
     V_INERTIA_MODEL,
@@ -165,7 +165,7 @@ def _gear_call(kernel, pt: Powertrain, gear, x=None):
 # ---------------------------------------------------------------------------------------------
 
 
-@njit
+@njit_inline
 def gear_ratio_k(P, gear: int) -> float:
     """Ratio of the discrete gear (step-up ratio rst for the CVPST; gear ratio otherwise)."""
     if P[PP][P_STEP] == 0.0:
@@ -173,7 +173,7 @@ def gear_ratio_k(P, gear: int) -> float:
     return P[PG][1 + gear]
 
 
-@njit
+@njit_inline
 def transmission_ratio_k(P, gear: int, rc: float) -> float:
     """Transmission ratio engine→final-drive input (rt · rst for the CVPST, eq. 4-4, 4-27)."""
     if P[PP][P_STEP] == 0.0:
@@ -182,7 +182,7 @@ def transmission_ratio_k(P, gear: int, rc: float) -> float:
     return P[PG][1 + gear]
 
 
-@njit
+@njit_inline
 def transmission_efficiency_k(P, gear: int, rc: float) -> float:
     """Efficiency of transmission and final drive."""
     if P[PP][P_STEP] == 0.0:
@@ -193,7 +193,7 @@ def transmission_efficiency_k(P, gear: int, rc: float) -> float:
     return eta * P[PV][V_ETA_F]
 
 
-@njit
+@njit_inline
 def variator_ratio_for_total_k(P, gear: int, total_ratio: float) -> float:
     """Variator ratio giving ``total_ratio`` (engine→wheel) in step-up gear ``gear``."""
     c = P[PC]
@@ -201,7 +201,7 @@ def variator_ratio_for_total_k(P, gear: int, total_ratio: float) -> float:
     return variator_ratio_for_k(rt, c[C_RG], c[C_RCG])
 
 
-@njit
+@njit_inline
 def input_speed_k(P, speed: float, rc: float, gear: int) -> float:
     """Kinematic speed of the transmission input shaft, ``rtf V / r`` (eq. 3-5), rad/s."""
     rtf = transmission_ratio_k(P, gear, rc) * P[PV][V_RF]

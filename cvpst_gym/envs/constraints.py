@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cvpst_gym.physics.jit import njit
+from cvpst_gym.physics.jit import njit_inline
 
 STOP_TOLERANCE = 1e-9
 """How close rc must be to a stop to count as sitting on it (same order as the integrator's)."""
@@ -49,7 +49,7 @@ class ConstraintParams:
             raise ValueError(f"belt_slip_time must be a finite number >= 0 s, got {self.belt_slip_time}")
 
 
-@njit
+@njit_inline
 def degrees_k(
     max_speed: float,
     overspeed_margin: float,

@@ -35,7 +35,7 @@ from cvpst_gym.envs.metrics import cycle_metrics_k
 from cvpst_gym.envs.reward import reward_terms_k
 from cvpst_gym.physics.cvpst import C_BELT_CAPACITY, C_RC_MAX, C_RC_MIN
 from cvpst_gym.physics.engine import E_INERTIA, E_LHV, E_MAX
-from cvpst_gym.physics.jit import njit, njit_parallel
+from cvpst_gym.physics.jit import njit, njit_inline, njit_parallel
 from cvpst_gym.physics.vehicle import V_IT, V_IW, V_RADIUS, V_RF
 from cvpst_gym.powertrain import (
     CLUTCH_LOCKED,
@@ -96,7 +96,7 @@ W_DY, W_DEG, W_TERMS, W_METRICS, W_CLOCK = (
 W_ROWS = itg.W_ROWS + 5
 
 
-@njit
+@njit_inline
 def speed_at_k(
     times: np.ndarray, speeds: np.ndarray, lengths: np.ndarray, shift: float, k: int, t: float
 ) -> float:
@@ -119,7 +119,7 @@ def speed_at_k(
     return speeds[j - 1] + w * (speeds[j] - speeds[j - 1])
 
 
-@njit
+@njit_inline
 def target_k(E, S, G, i, times, speeds, lengths, ahead: float) -> float:
     """Car ``i``'s target speed ``ahead`` seconds after its current time, m/s."""
     if E[E_TASK] == TASK_CYCLE:
@@ -129,7 +129,7 @@ def target_k(E, S, G, i, times, speeds, lengths, ahead: float) -> float:
     return S[S_TARGET, i]
 
 
-@njit
+@njit_inline
 def kinetic_energy_k(P, mass: float, speed: float, input_speed: float, engine_speed: float) -> float:
     """``½ M V² + ½ I_w (V/r)² + ½ It ω_in² + ½ Ie ωe²``, J (physics/vehicle.py docstring)."""
     pv = P[PV]
@@ -140,7 +140,7 @@ def kinetic_energy_k(P, mass: float, speed: float, input_speed: float, engine_sp
     )
 
 
-@njit
+@njit_inline
 def measure_k(P, S, G, i, rc_rate: float, throttle: float, brake: float, work) -> float:
     """Powertrain outputs of car ``i`` at its state under the held controls (into ``work[5]``); returns a."""
     c = P[PC]
@@ -164,7 +164,7 @@ def measure_k(P, S, G, i, rc_rate: float, throttle: float, brake: float, work) -
     return dy[itg.SPEED]
 
 
-@njit
+@njit_inline
 def observe_k(P, E, S, G, i, times, speeds, lengths, accel: float, out, target: float, obs_row) -> bool:
     """Car ``i``'s observation into ``obs_row`` (float32, scaled, clipped); False if one is not finite."""
     n_preview = int(E[E_N_PREVIEW])
@@ -199,14 +199,14 @@ def observe_k(P, E, S, G, i, times, speeds, lengths, accel: float, out, target: 
     return finite
 
 
-@njit
+@njit_inline
 def brake_fraction_k(E, brake: float, mass: float) -> float:
     """Brake force as a fraction of the full-pedal force (0 when the brake is disabled)."""
     full = E[E_BRAKE_DECEL] * mass
     return brake / full if full > 0.0 else 0.0
 
 
-@njit
+@njit_inline
 def info_k(
     P, E, S, G, i, times, speeds, lengths, accel, out, deg, terms, reached: bool, target: float, info
 ) -> None:
@@ -266,7 +266,7 @@ def info_k(
             info[b + 7 + k, i] = m[k]
 
 
-@njit
+@njit_inline
 def degrees_of_k(P, E, out, gear: int, ratio_action: float, deg) -> None:
     """The constraint degrees of a car from its outputs (:func:`~cvpst_gym.envs.constraints.degrees_k`)."""
     c = P[PC]
@@ -277,7 +277,7 @@ def degrees_of_k(P, E, out, gear: int, ratio_action: float, deg) -> None:
     )  # fmt: skip
 
 
-@njit
+@njit_inline
 def step_car_k(P, E, S, G, i, actions, times, speeds, lengths, obs, reward, ends, info, work) -> int:
     """One env step of car ``i`` under ``actions[i]``; returns -1, or the code of a non-finite value.
 
@@ -359,7 +359,7 @@ def step_car_k(P, E, S, G, i, actions, times, speeds, lengths, obs, reward, ends
     return bad
 
 
-@njit
+@njit_inline
 def start_car_k(P, E, S, G, i, times, speeds, lengths, obs, info, work) -> int:
     """Observation and info of car ``i`` just reset (controls zero, no reward); sets its kinetic energy."""
     accel = measure_k(P, S, G, i, 0.0, 0.0, 0.0, work)
@@ -389,7 +389,12 @@ def _step_range_k(P, E, S, G, actions, times, speeds, lengths, obs, reward, ends
 @njit
 def step_k(P, E, S, G, actions, times, speeds, lengths, obs, reward, ends, info, bad) -> None:
     """Step every car (module docstring); ``bad[i]`` ≥ 0 names a non-finite value of car ``i``."""
-    _step_range_k(P, E, S, G, actions, times, speeds, lengths, obs, reward, ends, info, bad, 0, G.shape[1])
+    n = G.shape[1]
+    for k in range((n + CHUNK - 1) // CHUNK):
+        _step_range_k(
+            P, E, S, G, actions, times, speeds, lengths, obs, reward, ends, info, bad, k * CHUNK,
+            min((k + 1) * CHUNK, n),
+        )  # fmt: skip
 
 
 CHUNK = 64

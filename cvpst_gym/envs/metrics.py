@@ -27,7 +27,7 @@ import math
 
 import numpy as np
 
-from cvpst_gym.physics.jit import njit
+from cvpst_gym.physics.jit import njit_inline
 from cvpst_gym.units import KMH_PER_MS
 
 GASOLINE_DENSITY = 0.745
@@ -48,7 +48,7 @@ METRIC_KEYS = (
 """Keys returned by :func:`cycle_metrics`."""
 
 
-@njit
+@njit_inline
 def cycle_metrics_k(
     fuel: float,
     dist: float,

@@ -9,7 +9,7 @@ gear, which drives the control gear on the ring; the carrier is the output. Symb
 * ``rc  = rpo / rps`` variator (belt CVT) ratio, secondary over primary pitch radius.
 
 The ratio and split formulas are plain arithmetic: called from Python they take floats or arrays,
-and the same source is compiled for the per-car kernels (``cvpst_ratio_k = njit(cvpst_ratio)``, …).
+and the same source is compiled for the per-car kernels (``cvpst_ratio_k = njit_inline(cvpst_ratio)``, …).
 :func:`cvpst_efficiency_k` reads the flat parameter vector of :func:`pack` (layout ``C_*``).
 """
 
@@ -20,7 +20,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from cvpst_gym.physics.jit import njit
+from cvpst_gym.physics.jit import njit_inline
 from cvpst_gym.physics.vectorize import call
 
 
@@ -131,13 +131,13 @@ def pack(params: CVPSTParams) -> np.ndarray:
     return np.array([*head, *params.step_up_ratios], dtype=float)
 
 
-cvpst_ratio_k = njit(cvpst_ratio)
-cvpst_ratio_derivative_k = njit(cvpst_ratio_derivative)
-variator_ratio_for_k = njit(variator_ratio_for)
-belt_power_share_k = njit(belt_power_share)
+cvpst_ratio_k = njit_inline(cvpst_ratio)
+cvpst_ratio_derivative_k = njit_inline(cvpst_ratio_derivative)
+variator_ratio_for_k = njit_inline(variator_ratio_for)
+belt_power_share_k = njit_inline(belt_power_share)
 
 
-@njit
+@njit_inline
 def cvpst_efficiency_k(p: np.ndarray, rc: float) -> float:
     """CVPST efficiency (fraction) vs variator ratio, the two quadratics of eq. 5-17 (see below)."""
     if p[C_OUTSIDE] == 1.0:

@@ -39,7 +39,7 @@ from pathlib import Path
 
 import numpy as np
 
-from cvpst_gym.physics.jit import njit
+from cvpst_gym.physics.jit import njit, njit_inline
 from cvpst_gym.physics.vectorize import call
 from cvpst_gym.units import RAD_S_PER_RPM
 
@@ -195,7 +195,7 @@ def pack(params: EngineParams) -> np.ndarray:
 # ---------------------------------------------------------------------------------------------
 
 
-@njit
+@njit_inline
 def _interp_k(p: np.ndarray, xs: int, ys: int, n: int, x: float) -> float:
     """``np.interp(x, p[xs:xs+n], p[ys:ys+n])``: linear, held at the end values."""
     if x <= p[xs]:
@@ -210,7 +210,7 @@ def _interp_k(p: np.ndarray, xs: int, ys: int, n: int, x: float) -> float:
     return y0 + (x - x0) * ((y1 - y0) / (x1 - x0))
 
 
-@njit
+@njit_inline
 def _bracket_k(p: np.ndarray, start: int, n: int, x: float) -> int:
     """Index i in [0, n-2] with ``p[start+i] < x <= p[start+i+1]`` (x already clamped to the grid)."""
     i = 0
@@ -219,7 +219,7 @@ def _bracket_k(p: np.ndarray, start: int, n: int, x: float) -> int:
     return i
 
 
-@njit
+@njit_inline
 def _bilinear_k(p: np.ndarray, start: int, ns: int, nt: int, speed: float, torque: float) -> float:
     """Bilinear lookup in a fuel map stored at ``p[start:]`` (speeds, torques, rates), clamped."""
     s0 = start
@@ -245,7 +245,7 @@ def _table_fuel_k(table: np.ndarray, speed: float, torque: float) -> float:
     return _bilinear_k(table, 2, int(table[0]), int(table[1]), speed, torque)
 
 
-@njit
+@njit_inline
 def wot_torque_k(p: np.ndarray, speed: float) -> float:
     """Wide-open-throttle torque (N·m) at engine speed (rad/s); eq. 3-4 / 6-1 (or the table)."""
     n_table = int(p[E_N_TORQUE])
@@ -255,7 +255,7 @@ def wot_torque_k(p: np.ndarray, speed: float) -> float:
     return (p[E_A] * n + p[E_B]) * n + p[E_C]
 
 
-@njit
+@njit_inline
 def friction_torque_k(p: np.ndarray, speed: float) -> float:
     """Friction (motoring) torque Tf ≥ 0, N·m, from the Barnes-Moss fmep (Heywood eq. 13.15)."""
     n = max(speed, 0.0) * (1.0 / (_RPM * 1000.0))
@@ -263,7 +263,7 @@ def friction_torque_k(p: np.ndarray, speed: float) -> float:
     return fmep * (p[E_DISPLACEMENT] / (4.0 * math.pi))
 
 
-@njit
+@njit_inline
 def engine_torque_k(p: np.ndarray, speed: float, throttle: float) -> float:
     """Brake torque ``Te = −Tf + u (T_wot + Tf)`` (N·m); above the rev limiter's cut only ``−Tf``."""
     u = min(max(throttle, 0.0), 1.0)
@@ -273,7 +273,7 @@ def engine_torque_k(p: np.ndarray, speed: float, throttle: float) -> float:
     return -tf + u * (wot_torque_k(p, speed) + tf)
 
 
-@njit
+@njit_inline
 def willans_efficiency_k(p: np.ndarray, speed: float) -> float:
     """Willans (indicated) efficiency e(ω), quadratic in speed about its best point."""
     best = p[E_WILLANS_SPEED]
@@ -281,7 +281,7 @@ def willans_efficiency_k(p: np.ndarray, speed: float) -> float:
     return p[E_WILLANS] * (1.0 - p[E_WILLANS_DROP] * dev * dev)
 
 
-@njit
+@njit_inline
 def fuel_rate_k(p: np.ndarray, speed: float, torque: float, throttle: float) -> float:
     """Fuel mass flow (kg/s) at engine speed (rad/s), brake torque (N·m) and throttle.
 

@@ -27,9 +27,18 @@ DISABLED = os.environ.get("NUMBA_DISABLE_JIT", "0") not in ("", "0")
 
 def njit(fn: F) -> F:
     """Compile ``fn`` with ``numba.njit(cache=True)`` (no fast-math, bounds as in Python)."""
-    return numba.njit(cache=True, nogil=True)(fn)  # type: ignore[no-any-return]
+    return numba.njit(cache=True, nogil=True, error_model="numpy")(fn)  # type: ignore[no-any-return]
+
+
+def njit_inline(fn: F) -> F:
+    """:func:`njit`, inlined into its callers by Numba.
+
+    No call, and no reference counting of array arguments, at each use: for the small kernels
+    that the per-car step calls many times.
+    """
+    return numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")(fn)  # type: ignore[no-any-return]
 
 
 def njit_parallel(fn: F) -> F:
     """Compile ``fn`` with ``prange`` loops run on Numba's thread pool (``numba.set_num_threads``)."""
-    return numba.njit(cache=True, nogil=True, parallel=True)(fn)  # type: ignore[no-any-return]
+    return numba.njit(cache=True, nogil=True, parallel=True, error_model="numpy")(fn)  # type: ignore[no-any-return]

@@ -41,7 +41,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from cvpst_gym.physics.jit import njit
+from cvpst_gym.physics.jit import njit_inline
 from cvpst_gym.physics.vectorize import call
 from cvpst_gym.units import G
 
@@ -147,7 +147,7 @@ def air_density(pressure, temperature_c):
 # ---------------------------------------------------------------------------------------------
 
 
-@njit
+@njit_inline
 def aerodynamic_drag_k(p: np.ndarray, speed: float, wind: float) -> float:
     """``DA = ½ ρ CD A (V + Vw)|V + Vw|`` (eq. 3-9, 3-12), N; ``wind`` NaN = the vehicle's."""
     vw = p[V_WIND] if math.isnan(wind) else wind
@@ -155,7 +155,7 @@ def aerodynamic_drag_k(p: np.ndarray, speed: float, wind: float) -> float:
     return p[V_AERO] * rel * abs(rel)
 
 
-@njit
+@njit_inline
 def rolling_coefficient_k(p: np.ndarray, speed: float) -> float:
     """Rolling resistance coefficient fr (table 3-1, eq. 3-15, eq. 3-16) at speed (m/s)."""
     v_kmh = abs(speed) * 3.6
@@ -167,13 +167,13 @@ def rolling_coefficient_k(p: np.ndarray, speed: float) -> float:
     return p[V_FO] + 3.24 * p[V_FS] * (v_kmh / 160.0) ** 2.5
 
 
-@njit
+@njit_inline
 def total_mass_k(p: np.ndarray, mass: float) -> float:
     """The car's mass with payload, kg; ``mass`` NaN = the vehicle's."""
     return p[V_MASS] + p[V_PAYLOAD] if math.isnan(mass) else mass
 
 
-@njit
+@njit_inline
 def road_load_k(p: np.ndarray, speed: float, grade_percent: float, wind: float, mass: float) -> float:
     """Total resistance ``Rx + DA + Rhx + W sin θ`` (eq. 3-17), N; NaN arguments = the vehicle's."""
     m = total_mass_k(p, mass)
@@ -188,19 +188,19 @@ def road_load_k(p: np.ndarray, speed: float, grade_percent: float, wind: float, 
     return rolling + aerodynamic_drag_k(p, speed, wind) + p[V_HITCH] + weight * sin_t
 
 
-@njit
+@njit_inline
 def mass_factor_k(total_ratio: float) -> float:
     """Gillespie's mass factor ``k = 1 + 0.04 + 0.0025 rtf²`` (eq. 3-20)."""
     return 1.04 + 0.0025 * total_ratio * total_ratio
 
 
-@njit
+@njit_inline
 def directional_efficiency_k(input_torque: float, efficiency: float) -> float:
     """η when the engine drives the wheels, 1/η when the wheels drive the engine (overrun)."""
     return efficiency if input_torque >= 0.0 else 1.0 / efficiency
 
 
-@njit
+@njit_inline
 def effective_mass_k(
     p: np.ndarray, total_ratio: float, efficiency: float, input_inertia: float, mass: float
 ) -> float:
@@ -212,7 +212,7 @@ def effective_mass_k(
     return m + (efficiency * input_inertia * total_ratio * total_ratio + p[V_IW]) / (r * r)
 
 
-@njit
+@njit_inline
 def longitudinal_acceleration_k(
     p: np.ndarray,
     input_torque: float,
