@@ -23,6 +23,11 @@ episodes on the BSFC map); on a drive cycle ``trajectories_<cycle>.png`` per cyc
 agents' speed, tracking error, engine speed and total ratio against time). ``--results-md FILE``
 writes/updates this env's section of a Markdown file (``docs/results.md``) between markers,
 leaving the rest of the file alone.
+
+The ``--out`` folder is assembled beside its target and swapped in whole
+(:func:`cvpst_gym.atomic.output_dir`), so a killed run leaves the previous complete output or
+none, and a rerun never mixes new tables with old plots; ``results.json`` is strict JSON (a
+metric that is NaN, e.g. the time to target of a miss, is ``null`` with a ``<key>_reason``).
 """
 
 from __future__ import annotations
@@ -36,6 +41,8 @@ from typing import Any
 import numpy as np
 
 from agents.metrics import CYCLE_SUMMARY_KEYS, SUMMARY_KEYS, EpisodeRecorder
+from cvpst_gym import strict_json
+from cvpst_gym.atomic import write_text
 
 RANDOMIZE: dict[str, list[float]] = {
     "grade_percent": [-3.0, 5.0],
@@ -69,6 +76,15 @@ CYCLE_DECIMALS = {"fuel_l_per_100km": 2, "fuel_g": 1}
 """Decimals of the drive-cycle tables where they differ from :data:`LABELS` (agents differ by ~1 %)."""
 PERCENT = ("time_in_band",)
 """Metrics stored as fractions and shown in %."""
+JSON_REASONS = {
+    "time_to_target_s": "target speed not reached",
+    "fuel_l_per_100km": "no distance driven",
+    "engine_efficiency": "no fuel burnt",
+    "belt_power_share": "engine never delivered power",
+    "mean": "no episode has a finite value (n = 0)",
+    "std": "no episode has a finite value (n = 0)",
+}
+"""Why a metric of results.json can be ``null`` (strict JSON: :mod:`cvpst_gym.strict_json`)."""
 DEFAULT_AGENTS = {"reach": "redline,thesis-bfe,ool", "cycle": "cycle-tracker"}
 """``--agents`` when not given, per kind of env."""
 
@@ -317,31 +333,40 @@ def evaluate(
         bar.close()
     md = format_markdown(results)
     if out is not None:
-        out = Path(out)
-        out.mkdir(parents=True, exist_ok=True)
-        (out / "results.json").write_text(json.dumps(results, indent=2, default=_json_default) + "\n")
-        (out / "results.md").write_text(md + "\n")
-        if plots and cycle_env:
-            from agents.plots import plot_cycle_trajectories
-
-            for cycle, tr in traces.items():
-                fig = plot_cycle_trajectories(tr, env_id, cycle, results["cycle_band_kmh"])
-                fig.savefig(out / f"trajectories_{cycle}.png", dpi=110)
-        elif plots:
-            from agents.plots import plot_operating_points, plot_trajectories
-
-            plot_trajectories(traces["nominal"], env_id).savefig(out / "trajectories.png", dpi=110)
-            plot_operating_points(traces["nominal"], env_id).savefig(out / "operating_points.png", dpi=110)
+        write_outputs(Path(out), results, md, traces if plots else None, cycle_env)
     if results_md is not None:
         update_markdown(Path(results_md), env_id, md)
     results["markdown"] = md
     return results
 
 
-def _json_default(x: Any) -> Any:
-    if isinstance(x, np.generic):
-        return x.item()
-    raise TypeError(f"not JSON-able: {type(x).__name__}")
+def write_outputs(
+    out: Path,
+    results: dict[str, Any],
+    md: str,
+    traces: dict[str, dict[str, dict[str, np.ndarray]]] | None,
+    cycle_env: bool,
+) -> None:
+    """Write results.json/.md and the plots into a staging folder swapped in as ``out`` when done."""
+    from cvpst_gym.atomic import output_dir, save_figure
+
+    env_id = results["env_id"]
+    with output_dir(out, "cvpst evaluate") as staging:
+        (staging / "results.json").write_text(strict_json.dumps(results, JSON_REASONS) + "\n")
+        (staging / "results.md").write_text(md + "\n")
+        if traces is not None and cycle_env:
+            from agents.plots import plot_cycle_trajectories
+
+            for cycle, tr in traces.items():
+                fig = plot_cycle_trajectories(tr, env_id, cycle, results["cycle_band_kmh"])
+                save_figure(fig, staging / f"trajectories_{cycle}.png", dpi=110)
+        elif traces is not None:
+            from agents.plots import plot_operating_points, plot_trajectories
+
+            save_figure(plot_trajectories(traces["nominal"], env_id), staging / "trajectories.png", dpi=110)
+            save_figure(
+                plot_operating_points(traces["nominal"], env_id), staging / "operating_points.png", dpi=110
+            )
 
 
 def _cell(stat: dict[str, float], decimals: int, factor: float = 1.0) -> str:
@@ -414,7 +439,7 @@ def update_markdown(path: Path, env_id: str, md: str) -> None:
     else:
         text = text.rstrip() + "\n\n" + block + "\n"
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(text)
+    write_text(path, text)
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:

@@ -3,12 +3,16 @@
 Each sub-command module defines ``add_parser(subparsers)`` (which registers its arguments and sets
 ``func``) and returns an exit code from ``func(args)``. Errors in user input are printed to stderr
 as ``cvpst <command>: error: ...`` and exit with status 2; nothing is written to stdout then.
+Ctrl-C (SIGINT) prints one line, ``cvpst <command>: interrupted``, and exits with status 130 (as a
+shell reports a process killed by SIGINT); a closed stdout (``cvpst ... | head``) ends the command
+quietly with status 141 (128 + SIGPIPE, as ``cat`` ends).
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 
 SUBCOMMANDS = ("design", "simulate", "reproduce", "calibrate", "fuel_map", "evaluate", "train")
@@ -32,15 +36,41 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+EXIT_USAGE, EXIT_SIGINT, EXIT_SIGPIPE = 2, 130, 141
+"""Exit statuses: bad input; interrupted by Ctrl-C; stdout closed by its reader."""
+
+
+def _quiet_stdout() -> None:
+    """Point stdout at /dev/null so that the interpreter's final flush does not fail again."""
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError):  # stdout without a file descriptor (captured in tests)
+        pass
+    finally:
+        os.close(devnull)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``cvpst`` console script."""
-    parser = build_parser()
-    args = parser.parse_args(argv)
+    command = "?"
     try:
-        return int(args.func(args) or 0)
+        parser = build_parser()
+        args = parser.parse_args(argv)
+        command = args.command
+        code = int(args.func(args) or 0)
+        sys.stdout.flush()
+        return code
     except ValueError as exc:
-        print(f"cvpst {args.command}: error: {exc}", file=sys.stderr)
-        return 2
+        print(f"cvpst {command}: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt as exc:
+        detail = f": {exc}" if str(exc) else ""
+        print(f"cvpst {command}: interrupted{detail}", file=sys.stderr)
+        return EXIT_SIGINT
+    except BrokenPipeError:
+        _quiet_stdout()
+        return EXIT_SIGPIPE
 
 
 if __name__ == "__main__":  # pragma: no cover

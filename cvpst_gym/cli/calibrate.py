@@ -3,10 +3,25 @@
 from __future__ import annotations
 
 import argparse
-import json
+import math
 
+from cvpst_gym import strict_json
 from cvpst_gym.calibration import calibrate, residuals
 from cvpst_gym.config import configs_dir, load_powertrain
+
+UNREACHED = "null: the run did not reach that speed"
+"""Why a time or residual of ``--json`` is ``null`` (strict JSON, :mod:`cvpst_gym.strict_json`)."""
+
+
+def _with_reasons(section: dict) -> dict:
+    """``section`` plus ``<key>_reason`` beside each per-speed mapping that holds an unreached speed."""
+    out = dict(section)
+    for key, value in section.items():
+        if isinstance(value, dict) and any(
+            isinstance(v, float) and not math.isfinite(v) for v in value.values()
+        ):
+            out[f"{key}_reason"] = UNREACHED
+    return out
 
 
 def add_parser(subparsers) -> None:
@@ -43,7 +58,8 @@ def run(args: argparse.Namespace) -> int:
         "configured_car_residuals_s": frozen,
     }
     if args.json:
-        print(json.dumps(out, indent=2))
+        out = {**_with_reasons(out), "fit": _with_reasons(out["fit"])}
+        print(strict_json.dumps(out, {"rms_s": "null: some speed was not reached"}))
         return 0
     print(
         f"fit: frontal area {fit.frontal_area:.3f} m², eitaf·eitagear {fit.driveline_efficiency:.4f}, "

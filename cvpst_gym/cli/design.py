@@ -8,9 +8,9 @@ example (4.3.3); with no option the command runs appendix A's case 0.
 from __future__ import annotations
 
 import argparse
-import json
 import math
 
+from cvpst_gym import strict_json
 from cvpst_gym.design import DesignInput, DesignResult, design_cvpst
 from cvpst_gym.units import kmh_to_ms, ms_to_kmh, rad_s_to_rpm, rpm_to_rad_s
 
@@ -237,7 +237,7 @@ def run(args: argparse.Namespace) -> int:
     """Run the design and print it (a table, or JSON with ``--json``); return the exit code."""
     res = design_cvpst(design_input_from_args(args))
     if args.json:
-        print(json.dumps(res.to_dict(), indent=2))
+        print(strict_json.dumps(res.to_dict()))
     else:
         print(format_design(res))
     return 0

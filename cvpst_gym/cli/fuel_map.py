@@ -2,7 +2,8 @@
 
 The engine comes from a YAML file: a component file like ``configs/engine.yml``, or a composed
 powertrain file whose ``engine:`` section is used (default ``configs/engine.yml``). Units at the
-command line: rpm, N·m, kW, g/kWh.
+command line: rpm, N·m, kW, g/kWh. ``--out`` is the PNG's file name (ending in ``.png``; a folder
+is refused rather than guessed into); files are written to a temporary name and renamed into place.
 """
 
 from __future__ import annotations
@@ -10,8 +11,11 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from cvpst_gym import config
+from cvpst_gym import atomic, config
+from cvpst_gym.cli import checks
 
+MAX_DPI = 600
+"""Largest ``--dpi`` (the map at 600 dpi is ~40 MB of pixels)."""
 _POWERTRAIN_KEYS = {"vehicle", "engine", "cvpst", "gearbox", "transmission", "launch"}
 
 
@@ -56,18 +60,19 @@ def run(args: argparse.Namespace) -> int:
     """Draw the map, optionally write the CSV, print the minimum BSFC; return the exit code."""
     from cvpst_gym.plots.engine_map import bsfc_grid, minimum_bsfc, plot_engine_map, write_bsfc_csv
 
-    if args.dpi <= 0:
-        raise ValueError(f"--dpi must be > 0, got {args.dpi}")
+    checks.int_in_range("--dpi", args.dpi, 1, MAX_DPI)
+    checks.output_file("--out", args.out, suffix=".png")
+    if args.csv is not None:
+        checks.output_file("--csv", args.csv)
     engine = load_engine_file(args.engine)
     grid = bsfc_grid(engine)
     best = minimum_bsfc(engine, grid)
     fig = plot_engine_map(engine, grid=grid)
     try:
-        args.out.parent.mkdir(parents=True, exist_ok=True)
-        fig.savefig(args.out, dpi=args.dpi)
+        atomic.save_figure(fig, args.out, dpi=args.dpi)
         if args.csv is not None:
-            args.csv.parent.mkdir(parents=True, exist_ok=True)
-            write_bsfc_csv(grid, args.csv)
+            with atomic.replace_path(args.csv) as tmp:
+                write_bsfc_csv(grid, tmp)
     except OSError as exc:
         raise ValueError(f"cannot write {exc.filename}: {exc.strerror}") from None
     print(

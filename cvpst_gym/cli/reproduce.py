@@ -3,16 +3,20 @@
 Runs every row of table 6-4 (:mod:`cvpst_gym.reproduce`) in the chosen model variants, prints the
 table with the thesis's time, ours and the difference in every cell, writes it as
 ``table_6_4.md`` and ``table_6_4.json``, and writes one PNG per thesis figure
-(:mod:`cvpst_gym.plots.figures`). Everything is computed before anything is written.
+(:mod:`cvpst_gym.plots.figures`). Everything is computed before anything is written, and the
+folder is assembled beside ``--out`` and swapped in whole (:func:`cvpst_gym.atomic.output_dir`): a
+killed run leaves the previous complete output or none. ``--out`` must be new, empty or an earlier
+output of a cvpst command, since its whole content is replaced.
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
 
+from cvpst_gym import atomic, strict_json
 from cvpst_gym import reproduce as rp
+from cvpst_gym.cli import checks
 from cvpst_gym.config import configs_dir, load_cvpst
 from cvpst_gym.simulator import THRESHOLDS_KMH
 from cvpst_gym.thesis_data import APPENDIX_B_CVPST_TLA, TABLE_6_4, TABLE_6_4_LABELS
@@ -23,6 +27,10 @@ MODEL_DESCRIPTIONS = {
     "consistent": "consistent model: slipping launch clutch + explicit inertias with the ratio-change term",
 }
 """One line per variant: which launch and inertia model it uses."""
+
+MAX_DPI = 600
+"""Largest ``--dpi``: the biggest figure at 600 dpi is ~60 MB of pixels; 100000 dpi would need
+terabytes."""
 
 SHORT_LABELS = {
     "manual5_tla": "5-speed, TLA (WOT)",
@@ -128,29 +136,26 @@ def build_figures(rep: rp.Reproduction, pt, variants: tuple[str, ...]) -> dict:
 
 def run(args: argparse.Namespace) -> int:
     """Run the rows, print and write the tables and figures; return the exit code."""
-    if args.dpi <= 0:
-        raise ValueError(f"--dpi must be > 0, got --dpi={args.dpi}")
-    if args.out.exists() and not args.out.is_dir():
-        raise ValueError(f"--out must be a folder, got --out={args.out} (an existing file)")
+    checks.int_in_range("--dpi", args.dpi, 1, MAX_DPI)
+    checks.output_folder("--out", args.out)
     variants = ("thesis", "consistent") if args.variant == "both" else (args.variant,)
     pt = rp.thesis_car()
     rep = rp.Reproduction({v: {row: rp.run_row(rp.variant(pt, v), row) for row in rp.ROWS} for v in variants})
     md = table_markdown(rep, variants)
-    js = json.dumps(table_json(rep, variants), indent=2, allow_nan=False)
+    js = strict_json.dumps(table_json(rep, variants), indent=2)
     figs = build_figures(rep, pt, variants)
     from cvpst_gym.plots.figures import save_png
 
-    written = []
+    names = ["table_6_4.md", "table_6_4.json", *figs]
     try:
-        args.out.mkdir(parents=True, exist_ok=True)
-        for name, text in (("table_6_4.md", md), ("table_6_4.json", js + "\n")):
-            (args.out / name).write_text(text, encoding="utf-8")
-            written.append(args.out / name)
-        for name, fig in figs.items():
-            save_png(fig, args.out / name, dpi=args.dpi)
-            written.append(args.out / name)
+        with atomic.output_dir(args.out, "cvpst reproduce") as staging:
+            (staging / "table_6_4.md").write_text(md, encoding="utf-8")
+            (staging / "table_6_4.json").write_text(js + "\n", encoding="utf-8")
+            for name, fig in figs.items():
+                save_png(fig, staging / name, dpi=args.dpi)
     except OSError as exc:
         raise ValueError(f"--out {args.out}: cannot write {exc.filename}: {exc.strerror}") from None
+    written = [args.out / name for name in names]
 
     for v in variants:
         print(f"Table 6-4, variant {v!r} ({MODEL_DESCRIPTIONS[v]})")

@@ -14,12 +14,12 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import math
 from pathlib import Path
 
+from cvpst_gym import atomic, schedules, strict_json
 from cvpst_gym import reproduce as rp
-from cvpst_gym import schedules
+from cvpst_gym.cli import checks
 from cvpst_gym.config import load_powertrain
 from cvpst_gym.simulator import simulate
 from cvpst_gym.units import kmh_to_ms
@@ -97,10 +97,12 @@ def _check(args: argparse.Namespace) -> None:
         raise ValueError(f"--dt must be in (0, {_DT_MAX:g}] s, got --dt={args.dt:g}")
     if not (math.isfinite(args.shift_time) and args.shift_time >= 0):
         raise ValueError(f"--shift-time must be a finite time >= 0 s, got --shift-time={args.shift_time:g}")
-    if args.csv is not None and args.csv.is_dir():
-        raise ValueError(f"--csv must be a file, got --csv={args.csv} (a folder)")
-    if args.plot is not None and args.plot.exists() and not args.plot.is_dir():
-        raise ValueError(f"--plot must be a folder, got --plot={args.plot} (an existing file)")
+    if args.csv is not None:
+        checks.output_file("--csv", args.csv)
+    if args.plot is not None:
+        if args.plot.exists() and not args.plot.is_dir():
+            raise ValueError(f"--plot must be a folder, got --plot={args.plot} (an existing file)")
+        checks.output_file("--plot", args.plot / "probe.png")  # the folder itself must be writable
 
 
 def _powertrain(args: argparse.Namespace):
@@ -170,7 +172,8 @@ def run(args: argparse.Namespace) -> int:
         shift_time_s=args.shift_time,
         vehicle=str(args.vehicle) if args.vehicle is not None else "configs/thesis_vehicle.yml",
     )
-    text = json.dumps(result, allow_nan=False) if args.json else _text(result)
+    reasons = {"times_to_speed_s": "null: speed not reached", "max_belt_power_share": "no CVPST"}
+    text = strict_json.dumps(result, reasons, indent=None) if args.json else _text(result)
 
     figs = {}
     if args.plot is not None:
@@ -188,7 +191,8 @@ def run(args: argparse.Namespace) -> int:
     written = []
     try:
         if args.csv is not None:
-            tr.to_csv(args.csv)
+            with atomic.replace_path(args.csv) as tmp:
+                tr.to_csv(tmp)
             written.append(args.csv)
         if figs:
             args.plot.mkdir(parents=True, exist_ok=True)

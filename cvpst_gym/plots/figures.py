@@ -62,20 +62,24 @@ _THESIS_MARK = {"marker": "o", "ms": 5, "mfc": "none", "mec": "k", "mew": 1.2, "
 
 
 def save_png(fig: Figure, path, dpi: int = 100) -> None:
-    """Write ``fig`` as an opaque RGB PNG (no alpha channel, zlib-optimised: about 10 % smaller)."""
+    """Write ``fig`` as an opaque RGB PNG (no alpha channel, zlib-optimised: about 10 % smaller).
+
+    Written to a temporary name and renamed into place (:mod:`cvpst_gym.atomic`).
+    """
     import io
-    from pathlib import Path
+
+    from cvpst_gym.atomic import replace_path, write_bytes
 
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=dpi, facecolor="white")
     try:
         from PIL import Image
     except ImportError:  # pragma: no cover - pillow ships with matplotlib
-        Path(path).write_bytes(buf.getvalue())
+        write_bytes(path, buf.getvalue())
         return
     buf.seek(0)
-    with Image.open(buf) as im:
-        im.convert("RGB").save(path, format="PNG", optimize=True)
+    with Image.open(buf) as im, replace_path(path) as tmp:
+        im.convert("RGB").save(tmp, format="PNG", optimize=True)
 
 
 def _figure(figsize: tuple[float, float]) -> Figure:

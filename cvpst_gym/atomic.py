@@ -1,0 +1,191 @@
+"""Writers that cannot leave half a file or a half-replaced folder behind.
+
+* A **file** is written to a temporary name in its own directory (``.<name>.<random>.tmp``), flushed
+  to disk and renamed over the target with :func:`os.replace`, which is atomic on POSIX and
+  Windows: a reader, or a run killed at any moment, sees the old file or the new one, never a
+  mix (git and SQLite write their files so).
+* An **output folder** (``cvpst reproduce --out D``, ``cvpst evaluate --out D``) is assembled in
+  a sibling staging folder (``.<D>.staging-<pid>-<random>``) and swapped in whole when complete.
+  On Linux the swap is one ``renameat2(RENAME_EXCHANGE)``; elsewhere two renames, so a kill between
+  them leaves no ``D`` (never a mixed one) with the previous output kept under ``.<D>.old-…``.
+
+A swapped-in folder holds a manifest, ``.cvpst-output.json`` (the command and the files it wrote),
+and only such a folder, or an empty one, may be replaced: :func:`check_replaceable` refuses to
+replace ``--out ~`` or a folder of someone else's files.
+
+Staging and old folders left by killed runs are removed by the next run into the same folder
+once the process that made them is gone.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import ctypes
+import ctypes.util
+import json
+import os
+import shutil
+import tempfile
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+__all__ = [
+    "MANIFEST",
+    "check_replaceable",
+    "output_dir",
+    "replace_path",
+    "save_figure",
+    "write_bytes",
+    "write_text",
+]
+
+_STAGING, _OLD = "staging", "old"
+MANIFEST = ".cvpst-output.json"
+"""Name of the manifest :func:`output_dir` writes last into every folder it swaps in."""
+
+
+@contextlib.contextmanager
+def replace_path(path: str | Path) -> Iterator[Path]:
+    """Yield a temporary path beside ``path``; on success rename it onto ``path``, else delete it.
+
+    The temporary name keeps the suffix of ``path`` (writers that pick the format from the
+    suffix, like matplotlib's ``savefig``, still work). Missing parent folders are created.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=f".tmp{path.suffix}", dir=path.parent)
+    os.close(fd)
+    tmp_path = Path(tmp)
+    os.chmod(tmp_path, _mode(path, 0o666))  # mkstemp makes 0600; keep the target's or the umask's
+    try:
+        yield tmp_path
+        _fsync(tmp_path)
+        os.replace(tmp_path, path)
+    finally:
+        with contextlib.suppress(FileNotFoundError):
+            tmp_path.unlink()
+
+
+def write_bytes(path: str | Path, data: bytes) -> Path:
+    """Write ``data`` to ``path`` atomically; return ``path``."""
+    with replace_path(path) as tmp:
+        tmp.write_bytes(data)
+    return Path(path)
+
+
+def write_text(path: str | Path, text: str, encoding: str = "utf-8") -> Path:
+    """Write ``text`` to ``path`` atomically; return ``path``."""
+    return write_bytes(path, text.encode(encoding))
+
+
+def save_figure(fig: Any, path: str | Path, **savefig_kwargs: Any) -> Path:
+    """``fig.savefig`` to a temporary name, then rename it onto ``path`` (format from its suffix)."""
+    path = Path(path)
+    savefig_kwargs.setdefault("format", path.suffix.lstrip(".") or "png")
+    with replace_path(path) as tmp:
+        fig.savefig(tmp, **savefig_kwargs)
+    return path
+
+
+def _mode(path: Path, default: int) -> int:
+    """The permission bits of ``path`` if it exists, else ``default`` minus the umask."""
+    try:
+        return path.stat().st_mode & 0o7777
+    except FileNotFoundError:
+        umask = os.umask(0)
+        os.umask(umask)
+        return default & ~umask
+
+
+def _fsync(path: Path) -> None:
+    with path.open("rb") as fh:
+        os.fsync(fh.fileno())
+
+
+def _sibling(target: Path, kind: str) -> Path:
+    return Path(tempfile.mkdtemp(prefix=f".{target.name}.{kind}-{os.getpid()}-", dir=target.parent))
+
+
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def _remove_leftovers(target: Path) -> None:
+    """Delete staging/old siblings of ``target`` whose process has ended (killed runs)."""
+    for kind in (_STAGING, _OLD):
+        for p in target.parent.glob(f".{target.name}.{kind}-*"):
+            pid = p.name[len(f".{target.name}.{kind}-") :].split("-", 1)[0]
+            if pid.isdigit() and int(pid) != os.getpid() and not _pid_alive(int(pid)):
+                shutil.rmtree(p, ignore_errors=True)
+
+
+def _exchange(a: Path, b: Path) -> bool:
+    """Swap ``a`` and ``b`` in one step (Linux ``renameat2(RENAME_EXCHANGE)``); False if unsupported."""
+    name = ctypes.util.find_library("c")
+    if os.name != "posix" or name is None:
+        return False
+    libc = ctypes.CDLL(name, use_errno=True)
+    renameat2 = getattr(libc, "renameat2", None)
+    if renameat2 is None:
+        return False
+    at_fdcwd, rename_exchange = -100, 2
+    rc = renameat2(at_fdcwd, os.fsencode(a), at_fdcwd, os.fsencode(b), rename_exchange)
+    return rc == 0
+
+
+def _swap_in(staging: Path, target: Path) -> None:
+    if not target.exists():
+        os.rename(staging, target)
+        return
+    if _exchange(staging, target):  # staging now holds the previous output
+        shutil.rmtree(staging, ignore_errors=True)
+        return
+    old = _sibling(target, _OLD)
+    os.rename(target, old / target.name)
+    os.rename(staging, target)
+    shutil.rmtree(old, ignore_errors=True)
+
+
+def check_replaceable(target: str | Path, option: str = "output folder") -> None:
+    """Raise ``ValueError`` unless ``target`` is missing, empty, or an earlier :func:`output_dir`."""
+    target = Path(target)
+    if not target.is_dir() or (target / MANIFEST).is_file() or not any(target.iterdir()):
+        return
+    raise ValueError(
+        f"{option} must be a new or empty folder or an earlier cvpst output (with {MANIFEST}), "
+        f"got {option}={target} (holds other files; its whole content would be replaced)"
+    )
+
+
+@contextlib.contextmanager
+def output_dir(target: str | Path, command: str) -> Iterator[Path]:
+    """Yield an empty staging folder beside ``target``; on success swap it in as ``target``.
+
+    Everything the caller writes into the staging folder appears in ``target`` at once, and
+    replaces what ``target`` held (the whole folder), with the manifest :data:`MANIFEST` naming
+    ``command`` and the files. On an exception the staging folder is deleted and ``target`` is
+    left as it was. Raises ``ValueError`` if ``target`` may not be replaced
+    (:func:`check_replaceable`).
+    """
+    target = Path(target).absolute()
+    check_replaceable(target)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    _remove_leftovers(target)
+    staging = _sibling(target, _STAGING)
+    os.chmod(staging, _mode(target, 0o777))  # mkdtemp makes 0700
+    try:
+        yield staging
+        files = sorted(str(p.relative_to(staging)) for p in staging.rglob("*") if p.is_file())
+        manifest = {"command": command, "files": files}
+        write_text(staging / MANIFEST, json.dumps(manifest, indent=2) + "\n")
+        _swap_in(staging, target)
+    finally:
+        if staging.exists():
+            shutil.rmtree(staging, ignore_errors=True)
