@@ -9,10 +9,11 @@ was logged.
 
 from __future__ import annotations
 
+import os
 from typing import Any
 
 import numpy as np
-from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.callbacks import BaseCallback, EvalCallback
 
 from agents.metrics import EpisodeRecorder
 
@@ -56,3 +57,33 @@ class PhysicsMetricsCallback(BaseCallback):
                 self.logger.record(f"cvpst/{k}", float(vals.mean()))
         self.logger.record("cvpst/episodes", len(self._done))
         self._done = []
+
+
+class ResumableEvalCallback(EvalCallback):
+    """SB3's ``EvalCallback`` that continues an earlier run's evaluations instead of restarting them.
+
+    If ``<log_path>/evaluations.npz`` exists (a resumed run directory), its timesteps, results and
+    episode lengths are loaded and new evaluations are appended to them, and the best mean reward
+    is restored from them: ``best_model.zip`` is replaced only by a model that beats every
+    earlier evaluation, not by the first one after the resume (SB3 restarts from −inf).
+    """
+
+    def _init_callback(self) -> None:
+        super()._init_callback()
+        path = None if self.log_path is None else f"{self.log_path}.npz"  # np.savez adds .npz
+        if path is None or not os.path.exists(path):
+            return
+        with np.load(path) as old:
+            results = [list(r) for r in old["results"]]
+            if results and len(results[0]) != self.n_eval_episodes:
+                raise ValueError(
+                    f"--eval-episodes must match the {len(results[0])} episodes of the evaluations "
+                    f"in {path} to append to them, got --eval-episodes={self.n_eval_episodes}"
+                )
+            self.evaluations_timesteps = [int(t) for t in old["timesteps"]]
+            self.evaluations_results = results
+            self.evaluations_length = [list(n) for n in old["ep_lengths"]]
+            if "successes" in old.files:
+                self.evaluations_successes = [list(x) for x in old["successes"]]
+        if self.evaluations_results:
+            self.best_mean_reward = float(max(np.mean(r) for r in self.evaluations_results))

@@ -33,7 +33,6 @@ metric that is NaN, e.g. the time to target of a miss, is ``null`` with a ``<key
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 from typing import Any
@@ -41,6 +40,7 @@ from typing import Any
 import numpy as np
 
 from agents.metrics import CYCLE_SUMMARY_KEYS, SUMMARY_KEYS, EpisodeRecorder
+from agents.model_meta import ModelMeta, check_compatible, read_model_meta
 from cvpst_gym import strict_json
 from cvpst_gym.atomic import write_text
 
@@ -92,36 +92,31 @@ DEFAULT_AGENTS = {"reach": "redline,thesis-bfe,ool", "cycle": "cycle-tracker"}
 class PPOAgent:
     """A trained PPO model with its observation normalisation (and residual baseline, if any).
 
-    Reads ``<model>.zip`` and the ``<model>.json`` written by :func:`agents.train.export_model`
-    (observation statistics of ``VecNormalize``, residual baseline and scale).
+    The metadata (:mod:`agents.model_meta`) comes from the ``<model>.json`` sidecar written by
+    :func:`agents.train.export_model` or from the model's run directory (``config.yml``,
+    ``best_vecnormalize.pkl``); a model with neither is refused.
     """
 
-    def __init__(self, path: str | Path, params: Any) -> None:
-        """Load ``path`` (.zip) for the env described by ``params``.
+    def __init__(
+        self, path: str | Path, params: Any, model: Any = None, meta: ModelMeta | None = None
+    ) -> None:
+        """Load ``path`` (.zip or run directory) for the env described by ``params``.
 
+        ``model`` and ``meta``, if given, are the loaded model and its metadata (not read again).
         The policy sees the observation on its training env's scaling (:mod:`agents.obs_map`:
         a Cycle-v0 model trained on windows, evaluated on whole cycles); the residual baseline
         acts on the env's own observation.
         """
-        from stable_baselines3 import PPO
-
         from agents.obs_map import ObservationMap, training_params
 
-        path = Path(path)
-        if not path.exists():
-            raise ValueError(f"PPO model file not found: {path}")
-        self.model = PPO.load(str(path), device="cpu")
-        meta_path = path.with_suffix(".json")
-        self.meta = json.loads(meta_path.read_text()) if meta_path.exists() else {}
-        env_kwargs = self.meta.get("env_kwargs")
-        if env_kwargs is None and path.with_suffix(".yml").exists():
-            import yaml
+        self.meta = meta or read_model_meta(path)
+        if model is None:
+            from stable_baselines3 import PPO
 
-            env_kwargs = (yaml.safe_load(path.with_suffix(".yml").read_text()) or {}).get("env_kwargs")
-        self._map = None
-        if self.meta.get("env_id"):
-            self._map = ObservationMap(params, training_params(self.meta["env_id"], env_kwargs))
-        norm = self.meta.get("obs_normalization")
+            model = PPO.load(str(self.meta.path), device="cpu")
+        self.model = model
+        self._map = ObservationMap(params, training_params(self.meta.env_id, self.meta.env_kwargs))
+        norm = self.meta.obs_normalization
         self._norm = None
         if norm:
             self._norm = (
@@ -130,12 +125,10 @@ class PPOAgent:
                 norm["clip_obs"],
             )
         self.residual = None
-        if self.meta.get("residual"):
+        if self.meta.residual:
             from agents.residual import Residual
 
-            self.residual = Residual(
-                self.meta["residual"], params, self.meta.get("residual_scale", (0.5, 0.5))
-            )
+            self.residual = Residual(self.meta.residual, params, self.meta.residual_scale)
         self.name = "ppo"
 
     def normalize(self, observation: np.ndarray) -> np.ndarray:
@@ -181,11 +174,42 @@ def parse_agents(spec: str) -> list[tuple[str, str | None]]:
     return out
 
 
-def make_agent(name: str, arg: str | None, params: Any) -> Any:
-    """The agent object for a parsed ``--agents`` entry."""
+def make_agent(name: str, arg: str | None, params: Any, loaded: dict[str, Any] | None = None) -> Any:
+    """The agent object for a parsed ``--agents`` entry (``loaded``: :func:`load_models`'s result)."""
     from agents.baselines import make_baseline
 
-    return PPOAgent(arg, params) if name == "ppo" else make_baseline(name, params)
+    if name != "ppo":
+        return make_baseline(name, params)
+    model, meta = (loaded or {}).get(arg, (None, None))
+    return PPOAgent(arg, params, model, meta)
+
+
+def load_models(
+    env_id: str, parsed: list[tuple[str, str | None]], env_kwargs: dict[str, Any] | None = None
+) -> dict[str, Any]:
+    """Load every PPO model of ``parsed`` with its metadata, checked against ``env_id``'s spaces.
+
+    Returns ``{PATH: (model, meta)}``; raises ``ValueError`` before any episode runs if a model
+    has no metadata or was trained for another env id or other spaces.
+    """
+    paths = [arg for name, arg in parsed if name == "ppo" and arg is not None]
+    if not paths:
+        return {}
+    metas = {p: read_model_meta(p) for p in paths}  # no metadata → refused before torch loads
+    import gymnasium as gym
+    from stable_baselines3 import PPO
+
+    import cvpst_gym  # noqa: F401
+
+    venv = gym.make_vec(env_id, num_envs=1, vectorization_mode="vector_entry_point", **(env_kwargs or {}))
+    obs_space, act_space = venv.single_observation_space, venv.single_action_space
+    venv.close()
+    loaded = {}
+    for p, meta in metas.items():
+        model = PPO.load(str(meta.path), device="cpu")
+        check_compatible(meta, model, env_id, obs_space, act_space)
+        loaded[p] = (model, meta)
+    return loaded
 
 
 def run_episodes(
@@ -260,6 +284,22 @@ def parse_cycles(spec: str | None) -> list[str]:
     return names
 
 
+def check_inputs(
+    env_id: str, seed: int, out: str | Path | None, results_md: str | Path | None, random_episodes: int | None
+) -> None:
+    """Refuse a bad env id, seed or output path before any episode runs (named as the CLI options)."""
+    from cvpst_gym.cli import checks
+
+    checks.env_id("--env", env_id)
+    checks.int_in_range("--seed", seed, 0, 2**31 - 1)
+    if random_episodes is not None:
+        checks.int_at_least("--random-episodes", random_episodes, 0)
+    if out is not None:
+        checks.output_folder("--out", out)
+    if results_md is not None:
+        checks.output_file("--results-md", results_md)
+
+
 def evaluate(
     env_id: str,
     agents: str | None = None,
@@ -280,6 +320,7 @@ def evaluate(
     ``cycles`` (default all four); no randomised set. ``env_kwargs`` are added to every set's env
     (e.g. ``{"window_s": 20.0}``: the first 20 s of each cycle, for quick checks).
     """
+    check_inputs(env_id, seed, out, results_md, random_episodes)
     cycle_env = is_cycle_env(env_id)
     if not cycle_env and cycles is not None:
         raise ValueError(f"cycles apply to a drive-cycle env (cvpst_gym/Cycle-v0), got env {env_id!r}")
@@ -301,6 +342,7 @@ def evaluate(
         sets = {"nominal": ({}, episodes)}
         if n_rand > 0:
             sets["randomized"] = ({"randomize": RANDOMIZE}, n_rand)
+    loaded = load_models(env_id, parsed, env_kwargs)
     jobs = [(s, name, arg) for s in sets for name, arg in parsed]
     bar = None
     if progress:
@@ -320,7 +362,7 @@ def evaluate(
         kwargs, n = sets[set_name]
         label = name if arg is None else f"ppo ({Path(arg).name})"
         set_kwargs = {**(env_kwargs or {}), **kwargs}
-        factory = lambda p, name=name, arg=arg: make_agent(name, arg, p)  # noqa: E731
+        factory = lambda p, name=name, arg=arg: make_agent(name, arg, p, loaded)  # noqa: E731
         recs = run_episodes(env_id, factory, n, seed, set_kwargs)
         summaries = [r.summary() for r in recs]
         entry = results["sets"].setdefault(set_name, {"episodes": n, "agents": {}})

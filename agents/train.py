@@ -26,13 +26,15 @@ import argparse
 import json
 import platform
 import re
-import shutil
 import sys
 import time
 from pathlib import Path
 from typing import Any
 
 import yaml
+
+from agents.hyperparams import check_section
+from cvpst_gym import atomic
 
 PPO_KEYS = (
     "n_steps", "batch_size", "n_epochs", "gamma", "gae_lambda", "clip_range", "clip_range_vf",
@@ -66,6 +68,7 @@ def load_config(path: str | Path, env_id: str) -> dict[str, Any]:
     unknown = sorted(set(cfg) - set(PPO_KEYS) - set(RUN_KEYS))
     if unknown:
         raise ValueError(f"{path}: unknown keys in section {env_id!r}: {unknown}")
+    check_section(cfg, f"{path}: section {env_id!r}")
     cfg.setdefault("n_timesteps", 1e5)
     cfg.setdefault("n_envs", 16)
     cfg.setdefault("policy", "MlpPolicy")
@@ -174,6 +177,79 @@ def _vecnormalize_for(checkpoint: Path) -> Path | None:
     return next((c for c in candidates if c.exists()), None)
 
 
+def check_inputs(
+    env_id: str,
+    config: str | Path,
+    out: str | Path | None,
+    seed: int,
+    timesteps: int | None,
+    n_envs: int | None,
+    resume: str | Path | None,
+    eval_freq: int,
+    eval_episodes: int,
+    checkpoint_freq: int,
+    threads: int,
+    export: str | Path | None,
+) -> dict[str, Any]:
+    """Check every input before anything is created; return the resolved config section.
+
+    Refused (``ValueError`` naming the option, value and rule): an unknown env id, a missing or
+    invalid config (values out of range, NaN: :mod:`agents.hyperparams`), counts below one,
+    ``--timesteps`` below one rollout (``n_steps × n_envs``), a ``--resume`` that is not an SB3
+    model or has another ``n_envs``, and output paths that cannot be written.
+    """
+    from cvpst_gym.cli import checks
+
+    checks.env_id("--env", env_id)
+    checks.input_file("--config", config)
+    checks.int_in_range("--seed", seed, 0, 2**31 - 1 - 10_000)  # the eval env uses seed + 10000
+    for option, value in (("--eval-freq", eval_freq), ("--eval-episodes", eval_episodes),
+                          ("--checkpoint-freq", checkpoint_freq), ("--threads", threads)):  # fmt: skip
+        checks.int_at_least(option, value, 1)
+    cfg = load_config(config, env_id)
+    if n_envs is not None:
+        cfg["n_envs"] = checks.int_at_least("--n-envs", n_envs, 1)
+    if timesteps is not None:
+        cfg["n_timesteps"] = checks.int_at_least("--timesteps", timesteps, 1)
+    rollout = int(cfg.get("n_steps", 2048)) * cfg["n_envs"]
+    if cfg["n_timesteps"] < rollout:
+        raise ValueError(
+            f"--timesteps must be at least one rollout (n_steps {cfg.get('n_steps', 2048)} x n_envs "
+            f"{cfg['n_envs']} = {rollout}), got --timesteps={cfg['n_timesteps']}"
+        )
+    if resume is not None:
+        _check_resume(Path(resume), cfg)
+    checks.writable_folder("--out", Path(out) if out is not None else Path("runs"))
+    if export is not None:
+        checks.output_file("--export", export, suffix=".zip")
+    return cfg
+
+
+def _check_resume(path: Path, cfg: dict[str, Any]) -> None:
+    """A ``--resume`` checkpoint must be an SB3 zip for the same ``n_envs``, with steps left to run."""
+    import zipfile
+
+    from cvpst_gym.cli import checks
+
+    checks.input_file("--resume", path)
+    try:
+        with zipfile.ZipFile(path) as zf:
+            data = json.loads(zf.read("data"))
+    except (zipfile.BadZipFile, KeyError, ValueError):
+        raise ValueError(f"--resume must be a model .zip saved by SB3, got --resume={path}") from None
+    if int(data.get("n_envs", cfg["n_envs"])) != cfg["n_envs"]:
+        raise ValueError(
+            f"--resume {path} was trained with n_envs={data['n_envs']}; n_envs must match, "
+            f"got n_envs={cfg['n_envs']}"
+        )
+    done = int(data.get("num_timesteps", 0))
+    if cfg["n_timesteps"] <= done:
+        raise ValueError(
+            f"--timesteps must exceed the {done} steps --resume {path} has done, "
+            f"got --timesteps={cfg['n_timesteps']}"
+        )
+
+
 def train(
     env_id: str,
     config: str | Path = DEFAULT_CONFIG,
@@ -191,22 +267,27 @@ def train(
     export: str | Path | None = None,
     verbose: int = 0,
 ) -> Path:
-    """Train PPO on ``env_id`` as configured; return the run directory (module docstring)."""
+    """Train PPO on ``env_id`` as configured; return the run directory (module docstring).
+
+    Every input is checked first (:func:`check_inputs`). Ctrl-C saves ``interrupted_model.zip``,
+    ``interrupted_vecnormalize.pkl`` and ``timesteps_done`` in ``config.yml``, then re-raises
+    ``KeyboardInterrupt`` naming the saved model (``--resume`` continues from it). A resumed run
+    appends to ``eval/evaluations.npz``, keeps ``best_model.zip`` unless an evaluation beats its
+    score, and continues the tensorboard steps.
+    """
+    cfg = check_inputs(
+        env_id, config, out, seed, timesteps, n_envs, resume, eval_freq, eval_episodes, checkpoint_freq,
+        threads, export,
+    )  # fmt: skip
     import torch
     from stable_baselines3 import PPO
-    from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback, EvalCallback
+    from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
     from stable_baselines3.common.vec_env import VecNormalize
 
-    from agents.callbacks import PhysicsMetricsCallback
+    from agents.callbacks import PhysicsMetricsCallback, ResumableEvalCallback
 
     torch.set_num_threads(threads)
-    cfg = load_config(config, env_id)
-    if timesteps is not None:
-        cfg["n_timesteps"] = int(timesteps)
-    if n_envs is not None:
-        cfg["n_envs"] = int(n_envs)
     run = Path(out) if out else Path("runs") / f"{env_id.split('/')[-1]}-seed{seed}"
-    run.mkdir(parents=True, exist_ok=True)
     ppo_kwargs = {k: cfg[k] for k in PPO_KEYS if k in cfg}
     if "learning_rate" in ppo_kwargs:
         ppo_kwargs["learning_rate"] = learning_rate(ppo_kwargs["learning_rate"])
@@ -229,10 +310,10 @@ def train(
             env = VecNormalize(env, **norm)
         eval_env = VecNormalize(eval_env, training=False, norm_obs=norm["norm_obs"], norm_reward=False)
 
+    run.mkdir(parents=True, exist_ok=True)
     resolved = {"env_id": env_id, "seed": seed, **cfg, "config_file": str(config)}
-    with (run / "config.yml").open("w", encoding="utf-8") as fh:
-        yaml.safe_dump(resolved, fh, sort_keys=False)
-    (run / "versions.json").write_text(json.dumps(versions(), indent=2) + "\n")
+    _write_config(run, resolved)
+    atomic.write_text(run / "versions.json", json.dumps(versions(), indent=2) + "\n")
 
     tb = str(run / "tb") if tensorboard else None
     if resume is not None:
@@ -256,7 +337,7 @@ def train(
     per_env = max(eval_freq // cfg["n_envs"], 1)
     callbacks = [
         PhysicsMetricsCallback(),
-        EvalCallback(
+        ResumableEvalCallback(
             eval_env,
             n_eval_episodes=eval_episodes,
             eval_freq=per_env,
@@ -275,30 +356,50 @@ def train(
     ]
     t0 = time.time()
     remaining = cfg["n_timesteps"] - (0 if reset else model.num_timesteps)
-    model.learn(
-        total_timesteps=max(remaining, 0),
-        callback=CallbackList(callbacks),
-        reset_num_timesteps=reset,
-        progress_bar=progress_bar,
-        tb_log_name="ppo",
-    )
-    model.save(str(run / "final_model.zip"))
-    vn = model.get_vec_normalize_env()
-    if vn is not None:
-        vn.save(str(run / "final_vecnormalize.pkl"))
+    try:
+        model.learn(
+            total_timesteps=max(remaining, 0),
+            callback=CallbackList(callbacks),
+            reset_num_timesteps=reset,
+            progress_bar=progress_bar,
+            tb_log_name="ppo",
+        )
+    except KeyboardInterrupt:
+        saved = _save_model(model, run, "interrupted")
+        resolved.update(wall_time_s=round(time.time() - t0, 1), timesteps_done=int(model.num_timesteps))
+        _write_config(run, resolved)
+        env.close()
+        eval_env.close()
+        raise KeyboardInterrupt(
+            f"saved {saved} at {model.num_timesteps} steps (continue with --resume {saved})"
+        ) from None
+    _save_model(model, run, "final")
     if not (run / "best_model.zip").exists():
-        shutil.copy(run / "final_model.zip", run / "best_model.zip")
-        if vn is not None:
-            vn.save(str(run / "best_vecnormalize.pkl"))
+        _save_model(model, run, "best")
     resolved["wall_time_s"] = round(time.time() - t0, 1)
     resolved["timesteps_done"] = int(model.num_timesteps)
-    with (run / "config.yml").open("w", encoding="utf-8") as fh:
-        yaml.safe_dump(resolved, fh, sort_keys=False)
+    _write_config(run, resolved)
     if export is not None:
         export_model(run, export)
     env.close()
     eval_env.close()
     return run
+
+
+def _write_config(run: Path, resolved: dict[str, Any]) -> None:
+    atomic.write_text(run / "config.yml", yaml.safe_dump(resolved, sort_keys=False))
+
+
+def _save_model(model: Any, run: Path, which: str) -> Path:
+    """Save ``<which>_model.zip`` and ``<which>_vecnormalize.pkl`` atomically; return the zip's path."""
+    path = run / f"{which}_model.zip"
+    with atomic.replace_path(path) as tmp:
+        model.save(str(tmp))
+    vn = model.get_vec_normalize_env()
+    if vn is not None:
+        with atomic.replace_path(run / f"{which}_vecnormalize.pkl") as tmp:
+            vn.save(str(tmp))
+    return path
 
 
 def export_model(run: str | Path, dest: str | Path, which: str = "best") -> Path:
@@ -307,13 +408,11 @@ def export_model(run: str | Path, dest: str | Path, which: str = "best") -> Path
     The JSON holds the versions and the observation-normalisation statistics (``obs_mean``,
     ``obs_var``, ``clip_obs``, ``epsilon``) so that the shipped model needs no pickle.
     """
-    import pickle
+    from agents.model_meta import normalization_stats
 
     run = Path(run)
     dest = Path(dest)
     dest.parent.mkdir(parents=True, exist_ok=True)
-    shutil.copy(run / f"{which}_model.zip", dest)
-    shutil.copy(run / "config.yml", dest.with_suffix(".yml"))
     cfg = yaml.safe_load((run / "config.yml").read_text())
     meta: dict[str, Any] = {
         "versions": json.loads((run / "versions.json").read_text()),
@@ -325,15 +424,11 @@ def export_model(run: str | Path, dest: str | Path, which: str = "best") -> Path
     }
     stats = run / f"{which}_vecnormalize.pkl"
     if stats.exists():
-        with stats.open("rb") as fh:
-            vn = pickle.load(fh)  # our own file, written by VecNormalize.save
-        meta["obs_normalization"] = {
-            "obs_mean": vn.obs_rms.mean.tolist(),
-            "obs_var": vn.obs_rms.var.tolist(),
-            "clip_obs": float(vn.clip_obs),
-            "epsilon": float(vn.epsilon),
-        }
-    dest.with_suffix(".json").write_text(json.dumps(meta, indent=2) + "\n")
+        meta["obs_normalization"] = normalization_stats(stats)
+    # The sidecar first, the model last: a model file never appears without its metadata.
+    atomic.write_text(dest.with_suffix(".json"), json.dumps(meta, indent=2) + "\n")
+    atomic.write_bytes(dest.with_suffix(".yml"), (run / "config.yml").read_bytes())
+    atomic.write_bytes(dest, (run / f"{which}_model.zip").read_bytes())
     return dest
 
 

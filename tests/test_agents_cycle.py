@@ -81,7 +81,7 @@ def test_shipped_cycle_model_loads_and_predicts_deterministically():
     obs = np.stack(obs)
     first = PPOAgent(MODEL, env.unwrapped.params)
     assert first.residual is not None and first.residual.base_name == "cycle-tracker"
-    assert first.meta["env_kwargs"]["window_s"] < env.unwrapped.params.task.time_limit
+    assert first.meta.env_kwargs["window_s"] < env.unwrapped.params.task.time_limit
     a, _ = first.predict(obs, None, np.array([True, False, False, False]))
     b, _ = PPOAgent(MODEL, env.unwrapped.params).predict(obs, None, np.array([True, False, False, False]))
     np.testing.assert_array_equal(a, b)

@@ -23,6 +23,7 @@ __all__ = [
     "int_in_range",
     "output_file",
     "output_folder",
+    "writable_folder",
 ]
 
 
@@ -59,8 +60,9 @@ def input_file(option: str, path: str | Path) -> Path:
     return p
 
 
-def _writable_ancestor(option: str, path: Path) -> None:
-    parent = path.absolute().parent
+def _writable_ancestor(option: str, path: Path, folder: bool = False) -> None:
+    """Probe the nearest existing folder of ``path`` (of ``path`` itself if ``folder``)."""
+    parent = path.absolute() if folder else path.absolute().parent
     while not parent.exists():
         parent = parent.parent
     if not parent.is_dir():
@@ -95,6 +97,15 @@ def output_folder(option: str, path: str | Path) -> Path:
         raise ValueError(f"{option} must not be a file system root, got {option}={path}")
     check_replaceable(p, option)
     _writable_ancestor(option, p.resolve())
+    return p
+
+
+def writable_folder(option: str, path: str | Path) -> Path:
+    """``path`` if it is a folder (or can be created as one) that files can be written into."""
+    p = Path(path)
+    if p.exists() and not p.is_dir():
+        raise ValueError(f"{option} must be a folder, got {option}={path} (an existing file)")
+    _writable_ancestor(option, p, folder=True)
     return p
 
 

@@ -100,9 +100,7 @@ def _check(args: argparse.Namespace) -> None:
     if args.csv is not None:
         checks.output_file("--csv", args.csv)
     if args.plot is not None:
-        if args.plot.exists() and not args.plot.is_dir():
-            raise ValueError(f"--plot must be a folder, got --plot={args.plot} (an existing file)")
-        checks.output_file("--plot", args.plot / "probe.png")  # the folder itself must be writable
+        checks.writable_folder("--plot", args.plot)
 
 
 def _powertrain(args: argparse.Namespace):

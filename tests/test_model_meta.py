@@ -1,0 +1,83 @@
+"""Models carry their metadata: sidecar or run directory, or refused; spaces checked."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+from agents.model_meta import check_compatible, read_model_meta
+from agents.train import train
+from cvpst_gym import cli
+
+MODELS = Path(__file__).resolve().parent.parent / "agents" / "models"
+ID = "cvpst_gym/Accel-v0"
+
+
+@pytest.fixture(scope="module")
+def run_dir(tmp_path_factory):
+    out = tmp_path_factory.mktemp("meta") / "run"
+    return train(ID, out=out, timesteps=1024, n_envs=8, eval_freq=1024, eval_episodes=2, checkpoint_freq=1024,
+                 progress_bar=False, tensorboard=False)  # fmt: skip
+
+
+def test_the_shipped_sidecar_gives_env_id_residual_and_normaliser():
+    meta = read_model_meta(MODELS / "ppo_accel.zip")
+    assert meta.env_id == ID and meta.residual == "redline"
+    assert meta.source.endswith("ppo_accel.json") and len(meta.obs_normalization["obs_mean"]) == 12
+
+
+def test_the_run_directory_gives_the_metadata_without_a_sidecar(run_dir):
+    for spec in (run_dir, run_dir / "best_model.zip"):
+        meta = read_model_meta(spec)
+        assert meta.env_id == ID and meta.residual == "redline" and meta.source.endswith("config.yml")
+        assert meta.path == run_dir / "best_model.zip" and len(meta.obs_normalization["obs_mean"]) == 12
+    ckpt = sorted((run_dir / "checkpoints").glob("ppo_*_steps.zip"))[0]  # config.yml one level up
+    assert read_model_meta(ckpt).obs_normalization is not None
+
+
+def test_evaluate_a_run_directory_model_equals_its_exported_model(run_dir, tmp_path, capsys):
+    from agents.train import export_model
+
+    export_model(run_dir, tmp_path / "m.zip")
+    results = []
+    for spec in (run_dir, tmp_path / "m.zip"):
+        argv = ["evaluate", "--env", ID, "--agents", f"ppo:{spec}", "--episodes", "1",
+                "--random-episodes", "0", "--no-progress", "--out", str(tmp_path / "ev")]  # fmt: skip
+        assert cli.main(argv) == 0
+        res = json.loads((tmp_path / "ev" / "results.json").read_text())
+        (agent,) = res["sets"]["nominal"]["agents"].values()
+        results.append(agent["episodes"])
+    assert results[0] == results[1]
+
+
+def test_a_run_without_its_normaliser_is_refused_naming_the_file(run_dir, tmp_path, capsys):
+    import shutil
+
+    copy = tmp_path / "run"
+    shutil.copytree(run_dir, copy)
+    (copy / "best_vecnormalize.pkl").unlink()
+    assert cli.main(["evaluate", "--env", ID, "--agents", f"ppo:{copy}", "--no-progress"]) == 2
+    err = capsys.readouterr().err
+    assert "best_vecnormalize.pkl are missing" in err and err.count("\n") == 1
+
+
+def test_spaces_are_checked_against_the_model():
+    env = gym.make(ID)
+    meta = read_model_meta(MODELS / "ppo_accel.zip")
+
+    class Model:
+        observation_space = gym.spaces.Box(-1, 1, (11,), np.float32)
+        action_space = env.action_space
+
+    with pytest.raises(ValueError, match="observation space"):
+        check_compatible(meta, Model(), ID, env.observation_space, env.action_space)
+    Model.observation_space = env.observation_space
+    Model.action_space = gym.spaces.Box(-1, 1, (3,), np.float32)
+    with pytest.raises(ValueError, match="action space"):
+        check_compatible(meta, Model(), ID, env.observation_space, env.action_space)
+    Model.action_space = env.action_space
+    check_compatible(meta, Model(), ID, env.observation_space, env.action_space)
