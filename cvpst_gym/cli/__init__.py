@@ -36,6 +36,8 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+RL_MODULES = ("stable_baselines3", "torch", "tensorboard", "tqdm", "rich")
+"""Modules of the ``[rl]`` extra (``cvpst train``, ``cvpst evaluate``); the core needs none of them."""
 EXIT_USAGE, EXIT_SIGINT, EXIT_SIGPIPE = 2, 130, 141
 """Exit statuses: bad input; interrupted by Ctrl-C; stdout closed by its reader."""
 
@@ -71,6 +73,12 @@ def main(argv: list[str] | None = None) -> int:
     except BrokenPipeError:
         _quiet_stdout()
         return EXIT_SIGPIPE
+    except ModuleNotFoundError as exc:
+        if (exc.name or "").split(".")[0] not in RL_MODULES:
+            raise
+        print(f"cvpst {command}: error: needs the rl extra: pip install 'cvpst-gym[rl]' "
+              f"(module {exc.name!r} is missing)", file=sys.stderr)  # fmt: skip
+        return EXIT_USAGE
 
 
 if __name__ == "__main__":  # pragma: no cover
