@@ -34,7 +34,7 @@ from cvpst_gym.envs.constraints import degrees_k
 from cvpst_gym.envs.metrics import cycle_metrics_k
 from cvpst_gym.envs.reward import reward_terms_k
 from cvpst_gym.physics.cvpst import C_BELT_CAPACITY, C_RC_MAX, C_RC_MIN
-from cvpst_gym.physics.engine import E_INERTIA, E_LHV, E_MAX
+from cvpst_gym.physics.engine import E_IDLE, E_INERTIA, E_LHV, E_MAX
 from cvpst_gym.physics.jit import njit, njit_inline, njit_parallel
 from cvpst_gym.physics.vehicle import V_IT, V_IW, V_RADIUS, V_RF
 from cvpst_gym.powertrain import (
@@ -53,12 +53,17 @@ from cvpst_gym.powertrain import (
     O_SLIPPING,
     O_TOTAL_RATIO,
     O_VARIATOR_RATIO,
+    P_CLUTCH_SPEED,
     P_N_GEARS,
+    P_RIGID,
     PC,
     PE,
     PP,
     PV,
     gear_ratio_k,
+    input_speed_k,
+    transmission_ratio_k,
+    variator_ratio_for_total_k,
 )  # fmt: skip
 from cvpst_gym.units import KMH_PER_MS, RAD_S_PER_RPM
 
@@ -372,6 +377,38 @@ def start_car_k(P, E, S, G, i, times, speeds, lengths, obs, info, work) -> int:
     target = target_k(E, S, G, i, times, speeds, lengths, 0.0)
     info_k(P, E, S, G, i, times, speeds, lengths, accel, out, deg, terms, False, target, info)
     return -1 if observe_k(P, E, S, G, i, times, speeds, lengths, accel, out, target, obs[i]) else itg.N_STATE
+
+
+@njit
+def initial_ratio_k(P, speed: float) -> tuple[float, int]:
+    """Variator ratio and step-up gear at reset (:func:`cvpst_gym.envs.state.initial_ratio`)."""
+    c = P[PC]
+    rc_min, rc_max = c[C_RC_MIN], c[C_RC_MAX]
+    if not speed > 0.0:
+        return rc_max, 0
+    pe = P[PE]
+    w_mid = 0.5 * (pe[E_IDLE] + pe[E_MAX])
+    rf = P[PV][V_RF]
+    rtf_max = transmission_ratio_k(P, 0, rc_max) * rf  # the largest total ratio there is
+    rtf_min_first = transmission_ratio_k(P, 0, rc_min) * rf
+    # Below ~6 km/h even rc_max cannot bring the engine to w_mid: take the largest ratio (the
+    # inverse of eq. 4-4 has no solution there and would give a negative rc).
+    want = min(w_mid * P[PV][V_RADIUS] / max(speed, 1e-9), rtf_max)
+    gear = 0 if want >= rtf_min_first else int(P[PP][P_N_GEARS]) - 1
+    rc = min(max(variator_ratio_for_total_k(P, gear, want), rc_min), rc_max)
+    return rc, gear
+
+
+@njit
+def place_k(P, S, G, idx) -> None:
+    """Put the cars ``idx`` (speeds set) at their initial ratio and gear, the clutch locked if it can be."""
+    for i in idx:
+        rc, gear = initial_ratio_k(P, S[itg.SPEED, i])
+        S[itg.VARIATOR_RATIO, i] = rc
+        G[G_GEAR, i] = gear
+        S[S_SINCE_SHIFT, i] = np.inf
+        w_in = input_speed_k(P, S[itg.SPEED, i], rc, gear)
+        G[G_LOCKED, i] = 1 if (P[PP][P_RIGID] != 0.0 or w_in >= P[PP][P_CLUTCH_SPEED]) else 0
 
 
 def work_buffer() -> np.ndarray:

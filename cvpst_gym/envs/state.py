@@ -91,24 +91,16 @@ class EnvState:
 
 
 def initial_ratio(pt: Powertrain, speed: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Variator ratio and step-up gear at reset.
+    """Variator ratio and step-up gear at reset, per car (:func:`cvpst_gym.envs.kernel.initial_ratio_k`).
 
     From standstill: rc_max in first gear. When rolling: the ratio that puts the engine midway
     between idle and redline (first gear if it can).
     """
-    c = pt.cvpst
-    e = pt.engine
-    w_mid = 0.5 * (e.idle_speed + e.max_speed)
-    rf = pt.vehicle.final_drive_ratio
-    first = np.zeros(speed.shape, dtype=np.int64)
-    rtf_max = pt.transmission_ratio(c.rc_max, first) * rf  # the largest total ratio there is
-    rtf_min_first = pt.transmission_ratio(c.rc_min, first) * rf
-    # Below ~6 km/h even rc_max cannot bring the engine to w_mid: take the largest ratio (the
-    # inverse of eq. 4-4 has no solution there and would give a negative rc).
-    want = np.minimum(w_mid * pt.vehicle.wheel_radius / np.maximum(speed, 1e-9), rtf_max)
-    gear = np.where(want >= rtf_min_first, 0, pt.n_gears - 1).astype(np.int64)
-    rc = np.clip(pt.variator_ratio_for_total(want, gear), c.rc_min, c.rc_max)
-    return np.where(speed > 0, rc, c.rc_max), np.where(speed > 0, gear, 0)
+    p = pt.packed
+    pairs = [kn.initial_ratio_k(p, float(v)) for v in np.asarray(speed, dtype=float).reshape(-1)]
+    rc = np.array([r for r, _ in pairs]).reshape(np.shape(speed))
+    gear = np.array([g for _, g in pairs], dtype=np.int64).reshape(np.shape(speed))
+    return rc, gear
 
 
 def _values(params: EnvParams, rng: np.random.Generator, options: Mapping[str, float]) -> dict[str, Any]:
@@ -154,6 +146,7 @@ def reset_batch(
     n = len(rngs)
     state = EnvState.zeros(n)
     S, G = state.S, state.G
+    total_mass = pt.vehicle.total_mass
     for i, rng in enumerate(rngs):
         values = _values(params, rng, road_opts)
         start = task.draw(rng, values, opts)  # the task draws after the road, from the same generator
@@ -164,16 +157,10 @@ def reset_batch(
         G[kn.G_CYCLE, i] = start["cycle"]
         S[kn.S_GRADE, i] = values["grade_percent"]
         S[kn.S_WIND, i] = values["wind_kmh"] / KMH_PER_MS
-        S[kn.S_MASS, i] = pt.vehicle.total_mass + values["payload_kg"]
-    speed = S[itg.SPEED].copy()
-    rc, gear = initial_ratio(pt, speed)
-    S[kn.S_START] = speed
-    S[itg.VARIATOR_RATIO] = rc
-    G[kn.G_GEAR] = gear
-    S[kn.S_SINCE_SHIFT] = np.inf
-    drive = itg.DriveState.initial(pt, n, speed=speed, rc=rc, gear=gear)
-    G[kn.G_LOCKED] = drive.clutch_locked
+        S[kn.S_MASS, i] = total_mass + values["payload_kg"]
+    S[kn.S_START] = S[itg.SPEED]
     k = params.kernel
+    kn.place_k(k.powertrain, S, G, np.arange(n))
     obs = np.empty((n, k.n_obs), dtype=np.float32)
     info = np.empty((len(k.info_keys), n))
     bad = np.empty(n, dtype=np.int64)

@@ -1,0 +1,182 @@
+"""The compiled core: batch independence, interpreted/compiled agreement, no masked non-finite values."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import cvpst_gym  # noqa: F401
+from cvpst_gym import integrate as itg
+from cvpst_gym.envs import kernel as kn
+
+ROOT = Path(__file__).resolve().parents[1]
+
+RANDOMIZE = {"grade_percent": [-6, 6], "payload_kg": [0, 400], "wind_kmh": [-30, 30]}
+KWARGS = {
+    "cvpst_gym/Accel-v0": {"time_limit_s": 4.0, "randomize": {**RANDOMIZE, "initial_speed_kmh": [0, 40]}},
+    "cvpst_gym/EcoAccel-v0": {"time_limit_s": 3.0, "randomize": {**RANDOMIZE, "initial_speed_kmh": [0, 40]}},
+    "cvpst_gym/Cycle-v0": {
+        "cycle": ["udds", "us06"],
+        "window_s": 20.0,
+        "random_offset": True,
+        "randomize": RANDOMIZE,
+    },
+}
+
+
+def _actions(rng: np.random.Generator, n: int) -> np.ndarray:
+    """Random actions with long runs of one ratio direction, so the stops and both shifts happen."""
+    a = rng.uniform(-1.2, 1.2, (n, 2))
+    a[:, 0] = np.sign(a[:, 0]) * np.maximum(np.abs(a[:, 0]), 0.6)
+    return a
+
+
+def _scalar_twin(env_id: str, seed: int):
+    env = gym.make(env_id, **KWARGS[env_id])
+    obs, info = env.reset(seed=seed)
+    return env, obs, info
+
+
+@pytest.mark.parametrize("n", [1, 7, 256, 4096])
+@pytest.mark.parametrize("env_id", sorted(KWARGS))
+def test_vector_car_is_bit_identical_to_a_scalar_env(env_id, n):
+    """Car i of an N-car vector env equals a scalar env seeded seed + i, over 2000 steps with resets."""
+    steps = 2000
+    venv = gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point", **KWARGS[env_id])
+    watched = sorted({0, n - 1, n // 2, (7 * n) // 11})
+    vobs, vinfo = venv.reset(seed=100)
+    twins = {i: _scalar_twin(env_id, 100 + i) for i in watched}
+    for i, (_, obs, info) in twins.items():
+        assert np.array_equal(vobs[i], obs)
+        assert all(vinfo[key][i] == value for key, value in info.items()), i
+    rng = np.random.default_rng(n)
+    pending = dict.fromkeys(watched, False)
+    resets = 0
+    for t in range(steps):
+        actions = _actions(rng, n)
+        vobs, vrew, vterm, vtrunc, vinfo = venv.step(actions)
+        for i in watched:
+            env = twins[i][0]
+            if pending[i]:  # NEXT_STEP: the vector env resets this car on this step
+                obs, info = env.reset()
+                rew, term, trunc = 0.0, False, False
+                resets += 1
+            else:
+                obs, rew, term, trunc, info = env.step(actions[i])
+            pending[i] = term or trunc
+            assert np.array_equal(vobs[i], obs), (t, i)
+            assert vrew[i] == rew and vterm[i] == term and vtrunc[i] == trunc, (t, i)
+            for key, value in info.items():
+                assert vinfo[key][i] == value, (key, t, i)
+    assert resets >= len(watched)
+
+
+def test_vector_batch_does_not_change_a_car():
+    """The same car, seeded alike, in batches of 1, 3 and 2048 (the threaded kernel) ends bit-identical."""
+    finals = []
+    for n in (1, 3, 2048):
+        venv = gym.make_vec("cvpst_gym/Accel-v0", num_envs=n, vectorization_mode="vector_entry_point")
+        venv.reset(seed=5)
+        rng = np.random.default_rng(9)
+        for _ in range(120):
+            a = np.tile(_actions(rng, 1), (n, 1))
+            obs, *_ = venv.step(a)
+        finals.append(obs[0].copy())
+    assert np.array_equal(finals[0], finals[1]) and np.array_equal(finals[0], finals[2])
+
+
+_TRAJECTORY = r"""
+import json, sys
+import numpy as np
+import gymnasium as gym
+import cvpst_gym
+from cvpst_gym.simulator import simulate
+from cvpst_gym.schedules import schedule_for
+from cvpst_gym.powertrain import Powertrain
+
+kwargs = json.loads(sys.argv[1])
+out = {}
+for env_id, kw in kwargs.items():
+    env = gym.make(env_id, **kw)
+    obs, info = env.reset(seed=3)
+    rng = np.random.default_rng(11)
+    rows = []
+    for t in range(260):
+        a = rng.uniform(-1.2, 1.2, 2)
+        a[0] = np.sign(a[0]) * max(abs(a[0]), 0.6)
+        obs, r, term, trunc, info = env.step(a)
+        rows.append([*obs.tolist(), r, *(float(info[k]) for k in sorted(info))])
+        if term or trunc:
+            env.reset()
+    out[env_id] = rows
+for transmission, schedule, launch in (("cvpst", "bfea", "clutch"), ("manual5", "tla", "rigid")):
+    pt = Powertrain(transmission="cvpst" if transmission == "cvpst" else "step", launch=launch)
+    traj = simulate(pt, schedule_for(transmission, schedule), target_speed=100 / 3.6)
+    out[transmission + schedule] = [traj.time.tolist(), traj.speed.tolist(), traj.fuel.tolist()]
+print(json.dumps(out))
+"""
+
+
+def _run_trajectories(disable_jit: bool) -> dict:
+    env = dict(os.environ, NUMBA_DISABLE_JIT="1" if disable_jit else "0")
+    res = subprocess.run(
+        [sys.executable, "-c", _TRAJECTORY, json.dumps(KWARGS)],
+        capture_output=True, text=True, env=env, cwd=ROOT, timeout=600, check=True,
+    )  # fmt: skip
+    return json.loads(res.stdout)
+
+
+def test_interpreted_and_compiled_kernels_agree():
+    """NUMBA_DISABLE_JIT=1 runs the same source as Python: every env id and two schedules agree to 1e-12."""
+    compiled = _run_trajectories(False)
+    interpreted = _run_trajectories(True)
+    for key, rows in compiled.items():
+        a, b = np.array(rows, dtype=float), np.array(interpreted[key], dtype=float)
+        assert a.shape == b.shape, key
+        np.testing.assert_allclose(b, a, rtol=1e-12, atol=1e-12, err_msg=key)
+
+
+def test_the_trajectories_exercise_every_event():
+    """The parity trajectories cross clutch lock-up, both variator stops and both step-up shifts."""
+    env = gym.make("cvpst_gym/Accel-v0", **KWARGS["cvpst_gym/Accel-v0"])
+    env.reset(seed=3)
+    rng = np.random.default_rng(11)
+    seen = {"lock": False, "up": False, "down": False, "rc_min": False, "rc_max": False}
+    prev = None
+    for _ in range(260):
+        a = rng.uniform(-1.2, 1.2, 2)
+        a[0] = np.sign(a[0]) * max(abs(a[0]), 0.6)
+        _, _, term, trunc, info = env.step(a)
+        if prev is not None:
+            seen["lock"] |= prev["clutch_slipping"] and not info["clutch_slipping"]
+            seen["up"] |= info["step_up_gear"] > prev["step_up_gear"]
+            seen["down"] |= info["step_up_gear"] < prev["step_up_gear"]
+        seen["rc_min"] |= info["variator_ratio"] == 0.5
+        seen["rc_max"] |= info["variator_ratio"] == 2.5
+        prev = None if (term or trunc) else info
+        if term or trunc:
+            env.reset()
+    assert all(seen.values()), seen
+
+
+def test_a_non_finite_state_raises_naming_the_quantity_and_the_car():
+    """What nan_to_num used to hide is an error: a NaN speed of car 3 stops the step and names both."""
+    venv = gym.make_vec("cvpst_gym/Accel-v0", num_envs=5, vectorization_mode="vector_entry_point")
+    venv.reset(seed=0)
+    venv.unwrapped._state.S[itg.SPEED, 3] = np.nan
+    with pytest.raises(ValueError, match=r"non-finite speed for car 3"):
+        venv.step(np.zeros((5, 2)))
+
+
+def test_state_layout_covers_the_rows():
+    """The state rows of the kernel are distinct and inside N_S (a layout typo would alias two)."""
+    rows = [getattr(kn, k) for k in dir(kn) if k.startswith("S_")]
+    assert len(set(rows)) == len(rows) and max(rows) == kn.N_S - 1
+    assert min(rows) == itg.N_STATE
