@@ -25,7 +25,7 @@ IDS = sorted(ENV_IDS)
 def test_registered_with_json_spec(env_id):
     spec = gym.spec(env_id)
     assert spec.vector_entry_point is not None
-    assert spec.max_episode_steps == round(gym.make(env_id).unwrapped.params.task.time_limit / 0.1)
+    assert spec.max_episode_steps is None  # the env's own kwargs decide the episode's length
     back = json.loads(spec.to_json())
     assert back["kwargs"] == spec.kwargs
 
@@ -249,3 +249,19 @@ def test_rolling_start_picks_a_sensible_ratio(kmh):
     rtf = pt.transmission_ratio(rc, gear)[0] * pt.vehicle.final_drive_ratio
     w = rtf * kmh / 3.6 / pt.vehicle.wheel_radius
     assert w <= pt.engine.max_speed
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "seconds"), [({"time_limit_s": 30.0}, 30.0), ({"time_limit_s": 4.0, "dt": 0.05}, 4.0)]
+)
+def test_time_limit_and_dt_kwargs_decide_the_episode(kwargs, seconds):
+    """EcoAccel with a 30 s budget runs 30 s (the registration once cut it at 15 s); dt sets the steps."""
+    env = gym.make("cvpst_gym/EcoAccel-v0", **kwargs)
+    env.reset(seed=0)
+    steps, trunc, info = 0, False, {}
+    while not trunc:
+        _, _, term, trunc, info = env.step(np.array([0.0, -1.0]))  # closed throttle: never arrives
+        assert not term
+        steps += 1
+    assert steps == round(seconds / kwargs.get("dt", 0.1))
+    assert info["time_s"] == pytest.approx(seconds) and info["reward_miss"] < 0

@@ -32,7 +32,7 @@ def test_registered_with_json_spec_and_vector_entry_point():
     assert ID in CYCLE_ENV_IDS
     spec = gym.spec(ID)
     assert spec.vector_entry_point is not None
-    assert spec.max_episode_steps == 18000  # WLTC 3b, the longest cycle
+    assert spec.max_episode_steps is None  # a cycle of any length runs to its end
     assert json.loads(spec.to_json())["kwargs"] == spec.kwargs
     env = gym.make(ID).unwrapped
     assert env.observation_space.shape == (18,) and env.params.task.time_limit == 1800.0
@@ -314,3 +314,19 @@ def test_baseline_tracks_every_cycle_within_band():
     results = run_cycles()
     for name, m in results.items():
         assert 1.0 - m["outside_band_frac"] >= 0.98, (name, m)
+
+
+def test_a_long_user_cycle_runs_to_its_end(tmp_path):
+    """A 3000 s user cycle is not cut at the longest shipped cycle's 1800 s, scalar or vector."""
+    t = np.arange(0.0, 3001.0)
+    csv = tmp_path / "long.csv"
+    csv.write_text("time_s,speed_mps\n" + "\n".join(f"{a:g},{0.0:g}" for a in t) + "\n")
+    env = gym.make(ID, cycle=str(csv))
+    env.reset(seed=0)
+    steps, trunc = 0, False
+    while not trunc:
+        *_, trunc, info = env.step(np.array([0.0, -0.1]))
+        steps += 1
+    assert steps == 30000 and info["time_s"] == pytest.approx(3000.0)
+    venv = gym.make_vec(ID, num_envs=2, vectorization_mode="vector_entry_point", cycle=str(csv))
+    assert venv.max_episode_steps is None

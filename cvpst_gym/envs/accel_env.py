@@ -99,8 +99,9 @@ class CVPSTAccelEnv(gym.Env[np.ndarray, np.ndarray]):
     ## Episode End
 
     Terminated when the car reaches the target speed, or when the belt has slipped for 0.5 s.
-    Truncated at the time limit (Accel 30 s, EcoAccel: the 15 s budget, with the miss penalty);
-    ``max_episode_steps`` in the spec is the same limit in steps.
+    Truncated at the time limit (Accel 30 s, EcoAccel: the 15 s budget, with the miss penalty),
+    or at ``time_limit_s`` when given, in steps of ``dt``. The spec registers no
+    ``max_episode_steps``: the env's own limit follows its keywords.
 
     ## Arguments
 

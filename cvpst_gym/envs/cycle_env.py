@@ -94,7 +94,8 @@ class CVPSTCycleEnv(CVPSTAccelEnv):
     ## Episode End
 
     Truncated at the end of the trace (or of the ``window_s`` window). Terminated only when the
-    belt has slipped for 0.5 s. ``max_episode_steps`` in the spec is 18000 (WLTC 3b, 1800 s).
+    belt has slipped for 0.5 s. The spec registers no ``max_episode_steps``: a cycle of any
+    length (a user's CSV included) runs to its end.
 
     ``info`` at every step adds the tracking error, pedal, brake force/power/work, the cycle and its
     time, and the episode metrics so far: fuel in L/100 km and US mpg (0.745 kg/L), tracking RMS,

@@ -85,6 +85,8 @@ E_TASK, E_BUDGETED, E_BAND, E_BRAKE_DECEL, E_SHIFT, E_N_PREVIEW, E_N_OBS = range
 E_DATA = 23
 """Preview times, then the observation's centres, then its inverse half-ranges."""
 TASK_REACH, TASK_CYCLE = 0, 1
+TIME_TOLERANCE = 1e-6
+"""How close to its horizon (s) an episode's clock counts as there (the clock accumulates steps)."""
 
 # Info rows (the order of cvpst_gym.envs.observation.INFO_KEYS, then CYCLE_INFO_KEYS).
 N_INFO_BASE = 39
@@ -338,7 +340,9 @@ def step_car_k(P, E, S, G, i, actions, times, speeds, lengths, obs, reward, ends
     reached = (not cycle) and speed1 >= target
     slip_end = S[S_BELT_OVER, i] >= E[E_SLIP_TIME] - 1e-9 and belt_slip and not reached
     terminated = reached or slip_end
-    truncated = S[S_TIME, i] >= S[S_HORIZON, i] - 1e-9 and not terminated
+    # The clock sums 0.1 s steps: after 18,000 of them it is ~1e-8 s short of the exact time, so
+    # the horizon is met within a microsecond (a tighter 1e-9 ran long cycles one step over).
+    truncated = S[S_TIME, i] >= S[S_HORIZON, i] - TIME_TOLERANCE and not terminated
     missed = truncated and E[E_BUDGETED] != 0.0
     fuel_g = (S[itg.FUEL, i] - fuel0) * 1000.0
     error = speed1 - target

@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import gymnasium as gym
 
-from cvpst_gym.envs.params import DEFAULT_DT
-from cvpst_gym.envs.tasks import TASKS
 
 ENTRY_POINT = "cvpst_gym.envs.accel_env:CVPSTAccelEnv"
 VECTOR_ENTRY_POINT = "cvpst_gym.envs.vector_env:CVPSTVectorEnv"
@@ -25,32 +23,21 @@ whose ids all take the Accel keywords (target speed, time limit)."""
 
 
 def register_envs() -> None:
-    """Register every id of :data:`ENV_IDS` (idempotent)."""
-    for env_id, kwargs in ENV_IDS.items():
-        if env_id in gym.registry:
-            continue
-        steps = round(TASKS[kwargs["task"]].time_limit / DEFAULT_DT)
-        gym.register(
-            id=env_id,
-            entry_point=ENTRY_POINT,
-            vector_entry_point=VECTOR_ENTRY_POINT,
-            max_episode_steps=steps,
-            kwargs=dict(kwargs),
-        )
-    for env_id, kwargs in CYCLE_ENV_IDS.items():
-        if env_id in gym.registry:
-            continue
-        gym.register(
-            id=env_id,
-            entry_point=CYCLE_ENTRY_POINT,
-            vector_entry_point=VECTOR_ENTRY_POINT,
-            max_episode_steps=cycle_episode_steps(),
-            kwargs=dict(kwargs),
-        )
+    """Register every id of :data:`ENV_IDS` and :data:`CYCLE_ENV_IDS` (idempotent).
 
-
-def cycle_episode_steps() -> int:
-    """Steps of the longest shipped cycle (WLTC class 3b, 1800 s → 18000 steps of 0.1 s)."""
-    from cvpst_gym.cycles import CYCLES, load_cycle
-
-    return round(max(load_cycle(name).duration for name in CYCLES) / DEFAULT_DT)
+    No ``max_episode_steps`` is registered: the episode's length follows the env's own keywords
+    (``time_limit_s``, ``dt``, the cycle and ``window_s``), and the env truncates itself there. A
+    registered step limit would be a second, fixed limit that cuts a longer budget or cycle short
+    (an EcoAccel budget of 30 s ended at 15 s, a 3000 s user cycle at 1800 s).
+    """
+    for ids, entry_point in ((ENV_IDS, ENTRY_POINT), (CYCLE_ENV_IDS, CYCLE_ENTRY_POINT)):
+        for env_id, kwargs in ids.items():
+            if env_id in gym.registry:
+                continue
+            gym.register(
+                id=env_id,
+                entry_point=entry_point,
+                vector_entry_point=VECTOR_ENTRY_POINT,
+                max_episode_steps=None,
+                kwargs=dict(kwargs),
+            )
