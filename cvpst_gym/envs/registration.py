@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import gymnasium as gym
 
-
 ENTRY_POINT = "cvpst_gym.envs.accel_env:CVPSTAccelEnv"
 VECTOR_ENTRY_POINT = "cvpst_gym.envs.vector_env:CVPSTVectorEnv"
 
