@@ -50,9 +50,6 @@ from cvpst_gym.powertrain import (
     P_N_GEARS,
     P_RIGID,
     P_STEP,
-    PC,
-    PE,
-    PP,
     V_RF,
     Outputs,
     Powertrain,
@@ -153,8 +150,8 @@ def line_torque_k(c: float, top: float, top_rpm: float, engine_speed: float) -> 
 def engine_speed_k(P, y: np.ndarray, gear: int) -> float:
     """Kinematic engine speed of state ``y``: the input shaft's, or the clutch's held speed if higher."""
     w = input_speed_k(P, y[SPEED], y[VARIATOR_RATIO], gear)
-    if P[PP][P_RIGID] == 0.0:
-        w = max(w, P[PP][P_CLUTCH_SPEED])
+    if P[P_RIGID] == 0.0:
+        w = max(w, P[P_CLUTCH_SPEED])
     return w
 
 
@@ -162,7 +159,7 @@ def engine_speed_k(P, y: np.ndarray, gear: int) -> float:
 def line_throttle_k(P, y: np.ndarray, gear: int, c: float, top: float, top_rpm: float) -> float:
     """Throttle that puts the engine of state ``y`` on a straight torque line (:func:`line_torque_k`)."""
     w = engine_speed_k(P, y, gear)
-    return throttle_for_torque_k(P[PE], w, line_torque_k(c, top, top_rpm, w))
+    return throttle_for_torque_k(P, w, line_torque_k(c, top, top_rpm, w))
 
 
 @njit
@@ -180,7 +177,7 @@ def derivatives_k(P, y, gear, u, grade, wind, mass, clutch_mode, dy, out) -> Non
         accel = 0.0
     dy[SPEED] = accel
     dy[DISTANCE] = speed
-    dy[VARIATOR_RATIO] = out[O_VARIATOR_RATIO_RATE] if P[PP][P_STEP] == 0.0 else 0.0
+    dy[VARIATOR_RATIO] = out[O_VARIATOR_RATIO_RATE] if P[P_STEP] == 0.0 else 0.0
     dy[FUEL] = out[O_FUEL_RATE]
     dy[ENGINE_WORK] = out[O_ENGINE_POWER]
     dy[ROAD_WORK] = out[O_ROAD_LOAD] * speed
@@ -235,7 +232,7 @@ def locate_lockup_k(
     this car's own bracket, so the answer does not depend on any other car. ``mode`` is the
     slipping clutch mode (a variable, so that Numba compiles :func:`rk4_k` once, not per literal).
     """
-    w_l = P[PP][P_CLUTCH_SPEED]
+    w_l = P[P_CLUTCH_SPEED]
     a = 0.0
     b = h
     ga = input_speed_k(P, y[SPEED], y[VARIATOR_RATIO], gear) - w_l
@@ -268,8 +265,8 @@ def locate_lockup_k(
 @njit_inline
 def shift_k(P, y, gear: int, new_gear: int) -> None:
     """Shift the step-up gearbox keeping the total ratio (eq. 5-13): the variator ratio is reset."""
-    rc_min, rc_max = P[PC][C_RC_MIN], P[PC][C_RC_MAX]
-    total = transmission_ratio_k(P, gear, y[VARIATOR_RATIO]) * P[0][V_RF]
+    rc_min, rc_max = P[C_RC_MIN], P[C_RC_MAX]
+    total = transmission_ratio_k(P, gear, y[VARIATOR_RATIO]) * P[V_RF]
     y[VARIATOR_RATIO] = min(max(variator_ratio_for_total_k(P, new_gear, total), rc_min), rc_max)
 
 
@@ -282,11 +279,11 @@ def advance_car_k(
     ``y`` (N_STATE) is updated in place; ``clock`` holds ``[time, since_shift, clutch_locked]`` and is
     updated too; ``work`` is a :func:`work_buffer`. Returns the new gear.
     """
-    pp = P[PP]
+    pp = P
     cvpst = pp[P_STEP] == 0.0
     clutch = pp[P_RIGID] == 0.0
     w_l = pp[P_CLUTCH_SPEED]
-    rc_min, rc_max = P[PC][C_RC_MIN], P[PC][C_RC_MAX]
+    rc_min, rc_max = P[C_RC_MIN], P[C_RC_MAX]
     top = int(pp[P_N_GEARS]) - 1
     y_new = work[6, :N_STATE]
     y_try = work[7, :N_STATE]

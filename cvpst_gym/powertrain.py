@@ -33,7 +33,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from functools import lru_cache
+from functools import lru_cache, partial
 from typing import NamedTuple
 
 import numpy as np
@@ -43,8 +43,8 @@ from cvpst_gym.physics import engine as eng
 from cvpst_gym.physics import gearbox as gb
 from cvpst_gym.physics import vehicle as veh
 from cvpst_gym.physics.cvpst import (
-    C_DATA,
     C_ETA_STEP,
+    C_RATIOS_AT,
     C_RC_MAX,
     C_RC_MIN,
     C_RCG,
@@ -56,7 +56,9 @@ from cvpst_gym.physics.cvpst import (
     variator_ratio_for_k,
 )  # fmt: skip
 from cvpst_gym.physics.engine import E_IDLE, E_INERTIA, engine_torque_k, fuel_rate_k
+from cvpst_gym.physics.gearbox import G_EFFICIENCIES_AT, G_RATIOS_AT
 from cvpst_gym.physics.jit import njit, njit_inline
+from cvpst_gym.physics.layout import P0, Tail, assemble
 from cvpst_gym.physics.vehicle import (
     V_ETA_F,
     V_INERTIA_MODEL,
@@ -109,7 +111,7 @@ class Powertrain:
         return len(self.gearbox.ratios)
 
     @property
-    def packed(self) -> tuple[np.ndarray, ...]:
+    def packed(self) -> np.ndarray:
         """The flat parameter vectors the kernels read (:func:`pack`)."""
         return pack(self)
 
@@ -130,19 +132,24 @@ class Powertrain:
         return _gear_call(variator_ratio_for_total_k, self, gear, total_ratio)
 
 
-# Layout of the powertrain's own vector (the fifth of :func:`pack`).
-P_STEP, P_RIGID, P_CLUTCH_SPEED, P_N_GEARS = range(4)
-# Positions of the component vectors in the tuple of :func:`pack`.
-PV, PE, PC, PG, PP = range(5)
+# The car's own block of the parameter vector (:mod:`cvpst_gym.physics.layout`).
+P_STEP, P_RIGID, P_CLUTCH_SPEED, P_N_GEARS = range(P0, P0 + 4)
+
+
+def _fill(pt: Powertrain, head: np.ndarray, tail: Tail) -> None:
+    head[P_STEP] = float(pt.transmission == "step")
+    head[P_RIGID] = float(pt.launch == "rigid")
+    head[P_CLUTCH_SPEED] = pt.clutch_speed
+    head[P_N_GEARS] = pt.n_gears
 
 
 @lru_cache(maxsize=64)
-def pack(pt: Powertrain) -> tuple[np.ndarray, ...]:
-    """``(vehicle, engine, cvpst, gearbox, powertrain)`` flat float64 vectors for the kernels."""
-    own = np.array(
-        [float(pt.transmission == "step"), float(pt.launch == "rigid"), pt.clutch_speed, pt.n_gears]
-    )
-    return (veh.pack(pt.vehicle), eng.pack(pt.engine), cv.pack(pt.cvpst), gb.pack(pt.gearbox), own)
+def pack(pt: Powertrain) -> np.ndarray:
+    """The one flat float64 parameter vector the kernels read (:mod:`cvpst_gym.physics.layout`)."""
+    return assemble(
+        partial(veh.fill, pt.vehicle), partial(eng.fill, pt.engine), partial(cv.fill, pt.cvpst),
+        partial(gb.fill, pt.gearbox), partial(_fill, pt),
+    )  # fmt: skip
 
 
 def _gear_call(kernel, pt: Powertrain, gear, x=None):
@@ -168,44 +175,41 @@ def _gear_call(kernel, pt: Powertrain, gear, x=None):
 @njit_inline
 def gear_ratio_k(P, gear: int) -> float:
     """Ratio of the discrete gear (step-up ratio rst for the CVPST; gear ratio otherwise)."""
-    if P[PP][P_STEP] == 0.0:
-        return P[PC][C_DATA + gear]
-    return P[PG][1 + gear]
+    if P[P_STEP] == 0.0:
+        return P[int(P[C_RATIOS_AT]) + gear]
+    return P[int(P[G_RATIOS_AT]) + gear]
 
 
 @njit_inline
 def transmission_ratio_k(P, gear: int, rc: float) -> float:
     """Transmission ratio engine→final-drive input (rt · rst for the CVPST, eq. 4-4, 4-27)."""
-    if P[PP][P_STEP] == 0.0:
-        c = P[PC]
-        return cvpst_ratio_k(rc, c[C_RG], c[C_RCG]) * gear_ratio_k(P, gear)
-    return P[PG][1 + gear]
+    if P[P_STEP] == 0.0:
+        return cvpst_ratio_k(rc, P[C_RG], P[C_RCG]) * gear_ratio_k(P, gear)
+    return P[int(P[G_RATIOS_AT]) + gear]
 
 
 @njit_inline
 def transmission_efficiency_k(P, gear: int, rc: float) -> float:
     """Efficiency of transmission and final drive."""
-    if P[PP][P_STEP] == 0.0:
-        eta = cvpst_efficiency_k(P[PC], rc) * P[PC][C_ETA_STEP]
+    if P[P_STEP] == 0.0:
+        eta = cvpst_efficiency_k(P, rc) * P[C_ETA_STEP]
     else:
-        g = P[PG]
-        eta = g[1 + int(g[0]) + gear]
-    return eta * P[PV][V_ETA_F]
+        eta = P[int(P[G_EFFICIENCIES_AT]) + gear]
+    return eta * P[V_ETA_F]
 
 
 @njit_inline
 def variator_ratio_for_total_k(P, gear: int, total_ratio: float) -> float:
     """Variator ratio giving ``total_ratio`` (engine→wheel) in step-up gear ``gear``."""
-    c = P[PC]
-    rt = total_ratio / (P[PV][V_RF] * gear_ratio_k(P, gear))
-    return variator_ratio_for_k(rt, c[C_RG], c[C_RCG])
+    rt = total_ratio / (P[V_RF] * gear_ratio_k(P, gear))
+    return variator_ratio_for_k(rt, P[C_RG], P[C_RCG])
 
 
 @njit_inline
 def input_speed_k(P, speed: float, rc: float, gear: int) -> float:
     """Kinematic speed of the transmission input shaft, ``rtf V / r`` (eq. 3-5), rad/s."""
-    rtf = transmission_ratio_k(P, gear, rc) * P[PV][V_RF]
-    return rtf * max(speed, 0.0) / P[PV][V_RADIUS]
+    rtf = transmission_ratio_k(P, gear, rc) * P[V_RF]
+    return rtf * max(speed, 0.0) / P[V_RADIUS]
 
 
 # Layout of a row of outputs (the fields of :class:`Outputs`, in order).
@@ -242,7 +246,7 @@ def evaluate_k(
     Arguments as :func:`evaluate`, one car each: NaN ``hold_speed`` = rate mode; NaN ``grade``,
     ``wind``, ``mass`` = the vehicle's; ``clutch_mode`` one of ``CLUTCH_*``; ``brake_force`` 0 = none.
     """
-    pv, pe, pc, pp = P[PV], P[PE], P[PC], P[PP]
+    pv = pe = pc = pp = P  # the blocks of the one parameter vector
     r = pv[V_RADIUS]
     rf = pv[V_RF]
     throttle = min(max(throttle, 0.0), 1.0)

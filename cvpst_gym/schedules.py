@@ -31,7 +31,7 @@ from cvpst_gym.units import RAD_S_PER_RPM
 
 def throttle_for_torque(pt: Powertrain, engine_speed, torque):
     """Throttle in [0, 1] that makes the engine deliver ``torque`` (N·m) at ``engine_speed``."""
-    return call(itg.throttle_for_torque_k, pack(pt)[1], engine_speed, torque)
+    return call(itg.throttle_for_torque_k, pack(pt), engine_speed, torque)
 
 
 @dataclass(frozen=True)

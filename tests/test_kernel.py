@@ -180,3 +180,23 @@ def test_state_layout_covers_the_rows():
     rows = [getattr(kn, k) for k in dir(kn) if k.startswith("S_")]
     assert len(set(rows)) == len(rows) and max(rows) == kn.N_S - 1
     assert min(rows) == itg.N_STATE
+
+
+def test_parameter_blocks_do_not_overlap():
+    """Each component's block of the one parameter vector stays in its own space."""
+    from cvpst_gym import powertrain
+    from cvpst_gym.physics import cvpst, engine, gearbox, layout, vehicle
+
+    def span(module, prefix):
+        idx = [
+            v for k, v in vars(module).items() if k.startswith(prefix) and isinstance(v, int) and k.isupper()
+        ]
+        return min(idx), max(idx)
+
+    blocks = {
+        "vehicle": span(vehicle, "V_"), "engine": span(engine, "E_"), "cvpst": span(cvpst, "C_"),
+        "gearbox": span(gearbox, "G_"), "car": span(powertrain, "P_"),
+    }  # fmt: skip
+    layout.check_blocks(blocks)
+    with pytest.raises(ValueError, match="overlaps"):
+        layout.check_blocks({**blocks, "gearbox": (blocks["cvpst"][1], blocks["gearbox"][1])})

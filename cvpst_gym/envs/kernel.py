@@ -56,10 +56,6 @@ from cvpst_gym.powertrain import (
     P_CLUTCH_SPEED,
     P_N_GEARS,
     P_RIGID,
-    PC,
-    PE,
-    PP,
-    PV,
     gear_ratio_k,
     input_speed_k,
     transmission_ratio_k,
@@ -139,18 +135,18 @@ def target_k(E, S, G, i, times, speeds, lengths, ahead: float) -> float:
 @njit_inline
 def kinetic_energy_k(P, mass: float, speed: float, input_speed: float, engine_speed: float) -> float:
     """``½ M V² + ½ I_w (V/r)² + ½ It ω_in² + ½ Ie ωe²``, J (physics/vehicle.py docstring)."""
-    pv = P[PV]
+    pv = P
     v = max(speed, 0.0)
     w_wheel = v / pv[V_RADIUS]
     return 0.5 * (
-        mass * v**2 + pv[V_IW] * w_wheel**2 + pv[V_IT] * input_speed**2 + P[PE][E_INERTIA] * engine_speed**2
+        mass * v**2 + pv[V_IW] * w_wheel**2 + pv[V_IT] * input_speed**2 + P[E_INERTIA] * engine_speed**2
     )
 
 
 @njit_inline
 def measure_k(P, S, G, i, rc_rate: float, throttle: float, brake: float, work) -> float:
     """Powertrain outputs of car ``i`` at its state under the held controls (into ``work[5]``); returns a."""
-    c = P[PC]
+    c = P
     rc = S[itg.VARIATOR_RATIO, i]
     at_stop = (rc <= c[C_RC_MIN] + 1e-12 and rc_rate < 0.0) or (rc >= c[C_RC_MAX] - 1e-12 and rc_rate > 0.0)
     u = work[8, : itg.N_U]
@@ -190,7 +186,7 @@ def observe_k(P, E, S, G, i, times, speeds, lengths, accel: float, out, target: 
     raw[7] = target
     raw[8] = target - speed
     raw[9] = S[S_HORIZON, i] - S[S_TIME, i]
-    raw[10] = out[O_BELT_TORQUE] / P[PC][C_BELT_CAPACITY]
+    raw[10] = out[O_BELT_TORQUE] / P[C_BELT_CAPACITY]
     raw[11] = S[S_GRADE, i]
     if E[E_TASK] == TASK_CYCLE:
         for k in range(n_preview):
@@ -220,7 +216,7 @@ def info_k(
     """Car ``i``'s info into column ``i`` of ``info`` (rows in the order of the info keys)."""
     y = S
     gear = G[G_GEAR, i]
-    rf = P[PV][V_RF]
+    rf = P[V_RF]
     speed = y[itg.SPEED, i]
     info[0, i] = speed * KMH_PER_MS
     info[1, i] = accel
@@ -267,7 +263,7 @@ def info_k(
         m = np.empty(6)
         cycle_metrics_k(
             y[itg.FUEL, i], y[itg.DISTANCE, i], S[S_TIME, i], S[S_SQ_ERROR, i], S[S_OUTSIDE, i],
-            S[S_ENGINE_WORK_POS, i], S[S_SHIFTS, i], P[PE][E_LHV], m,
+            S[S_ENGINE_WORK_POS, i], S[S_SHIFTS, i], P[E_LHV], m,
         )  # fmt: skip
         for k in range(6):
             info[b + 7 + k, i] = m[k]
@@ -276,10 +272,10 @@ def info_k(
 @njit_inline
 def degrees_of_k(P, E, out, gear: int, ratio_action: float, deg) -> None:
     """The constraint degrees of a car from its outputs (:func:`~cvpst_gym.envs.constraints.degrees_k`)."""
-    c = P[PC]
+    c = P
     degrees_k(
-        P[PE][E_MAX], E[E_OVERSPEED_MARGIN], c[C_BELT_CAPACITY], E[E_BELT_ONSET], c[C_RC_MIN], c[C_RC_MAX],
-        int(P[PP][P_N_GEARS]) - 1, out[O_ENGINE_SPEED], out[O_BELT_TORQUE], out[O_VARIATOR_RATIO], gear,
+        P[E_MAX], E[E_OVERSPEED_MARGIN], c[C_BELT_CAPACITY], E[E_BELT_ONSET], c[C_RC_MIN], c[C_RC_MAX],
+        int(P[P_N_GEARS]) - 1, out[O_ENGINE_SPEED], out[O_BELT_TORQUE], out[O_VARIATOR_RATIO], gear,
         ratio_action, deg,
     )  # fmt: skip
 
@@ -386,19 +382,19 @@ def start_car_k(P, E, S, G, i, times, speeds, lengths, obs, info, work) -> int:
 @njit
 def initial_ratio_k(P, speed: float) -> tuple[float, int]:
     """Variator ratio and step-up gear at reset (:func:`cvpst_gym.envs.state.initial_ratio`)."""
-    c = P[PC]
+    c = P
     rc_min, rc_max = c[C_RC_MIN], c[C_RC_MAX]
     if not speed > 0.0:
         return rc_max, 0
-    pe = P[PE]
+    pe = P
     w_mid = 0.5 * (pe[E_IDLE] + pe[E_MAX])
-    rf = P[PV][V_RF]
+    rf = P[V_RF]
     rtf_max = transmission_ratio_k(P, 0, rc_max) * rf  # the largest total ratio there is
     rtf_min_first = transmission_ratio_k(P, 0, rc_min) * rf
     # Below ~6 km/h even rc_max cannot bring the engine to w_mid: take the largest ratio (the
     # inverse of eq. 4-4 has no solution there and would give a negative rc).
-    want = min(w_mid * P[PV][V_RADIUS] / max(speed, 1e-9), rtf_max)
-    gear = 0 if want >= rtf_min_first else int(P[PP][P_N_GEARS]) - 1
+    want = min(w_mid * P[V_RADIUS] / max(speed, 1e-9), rtf_max)
+    gear = 0 if want >= rtf_min_first else int(P[P_N_GEARS]) - 1
     rc = min(max(variator_ratio_for_total_k(P, gear, want), rc_min), rc_max)
     return rc, gear
 
@@ -412,7 +408,7 @@ def place_k(P, S, G, idx) -> None:
         G[G_GEAR, i] = gear
         S[S_SINCE_SHIFT, i] = np.inf
         w_in = input_speed_k(P, S[itg.SPEED, i], rc, gear)
-        G[G_LOCKED, i] = 1 if (P[PP][P_RIGID] != 0.0 or w_in >= P[PP][P_CLUTCH_SPEED]) else 0
+        G[G_LOCKED, i] = 1 if (P[P_RIGID] != 0.0 or w_in >= P[P_CLUTCH_SPEED]) else 0
 
 
 def work_buffer() -> np.ndarray:

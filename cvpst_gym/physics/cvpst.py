@@ -16,11 +16,12 @@ and the same source is compiled for the per-car kernels (``cvpst_ratio_k = njit_
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import lru_cache, partial
 
 import numpy as np
 
 from cvpst_gym.physics.jit import njit_inline
+from cvpst_gym.physics.layout import C0, Tail, assemble
 from cvpst_gym.physics.vectorize import call
 
 
@@ -114,21 +115,30 @@ def crossover_variator_ratio(c0, rc_max, rc_min):
     return c0 * (rc_max - rc_min) + rc_min
 
 
-# Layout of the flat CVPST parameter vector (:func:`pack`); the step-up ratios follow C_DATA.
-C_RG, C_RCG, C_RC_MAX, C_RC_MIN, C_ETA_STEP, C_BELT_CAPACITY, C_RATE_MAX, C_OUTSIDE = range(8)
-C_LO0, C_LO1, C_LO2, C_HI0, C_HI1, C_HI2, C_N_GEARS = range(8, 15)
-C_DATA = 15
+# The CVPST block of the parameter vector (:mod:`cvpst_gym.physics.layout`); the step-up
+# ratios are a table, starting at the offset held in C_RATIOS_AT.
+C_RG, C_RCG, C_RC_MAX, C_RC_MIN, C_ETA_STEP, C_BELT_CAPACITY, C_RATE_MAX, C_OUTSIDE = range(C0, C0 + 8)
+C_LO0, C_LO1, C_LO2, C_HI0, C_HI1, C_HI2, C_N_GEARS, C_RATIOS_AT = range(C0 + 8, C0 + 16)
+
+
+def fill(params: CVPSTParams, head: np.ndarray, tail: Tail) -> None:
+    """Write the CVPST's block (layout ``C_*``) of the parameter vector, its step-up ratios to the tail."""
+    head[C_RG], head[C_RCG] = params.rg, params.rcg
+    head[C_RC_MAX], head[C_RC_MIN] = params.rc_max, params.rc_min
+    head[C_ETA_STEP] = params.step_up_efficiency
+    head[C_BELT_CAPACITY] = params.belt_torque_capacity
+    head[C_RATE_MAX] = params.rc_rate_max
+    head[C_OUTSIDE] = 1.0 if params.efficiency_outside == "clamp" else 0.0
+    head[C_LO0], head[C_LO1], head[C_LO2] = params.efficiency_low
+    head[C_HI0], head[C_HI1], head[C_HI2] = params.efficiency_high
+    head[C_N_GEARS] = len(params.step_up_ratios)
+    head[C_RATIOS_AT] = tail.add(params.step_up_ratios)
 
 
 @lru_cache(maxsize=64)
 def pack(params: CVPSTParams) -> np.ndarray:
-    """The CVPST's parameters as the flat float64 vector the kernels read (layout ``C_*``)."""
-    head = [
-        params.rg, params.rcg, params.rc_max, params.rc_min, params.step_up_efficiency,
-        params.belt_torque_capacity, params.rc_rate_max, 1.0 if params.efficiency_outside == "clamp" else 0.0,
-        *params.efficiency_low, *params.efficiency_high, len(params.step_up_ratios),
-    ]  # fmt: skip
-    return np.array([*head, *params.step_up_ratios], dtype=float)
+    """A parameter vector (:mod:`cvpst_gym.physics.layout`) holding this CVPST."""
+    return assemble(partial(fill, params))
 
 
 cvpst_ratio_k = njit_inline(cvpst_ratio)

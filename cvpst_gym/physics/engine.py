@@ -34,12 +34,13 @@ from __future__ import annotations
 import csv
 import math
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import lru_cache, partial
 from pathlib import Path
 
 import numpy as np
 
 from cvpst_gym.physics.jit import njit, njit_inline
+from cvpst_gym.physics.layout import E0, Tail, assemble
 from cvpst_gym.physics.vectorize import call
 from cvpst_gym.units import RAD_S_PER_RPM
 
@@ -146,11 +147,11 @@ class EngineParams:
         return self.max_speed * (1.0 + self.rev_limit_margin)
 
 
-# Layout of the flat engine parameter vector (:func:`pack`); the optional tables follow E_DATA.
-E_A, E_B, E_C, E_IDLE, E_MAX, E_K0, E_K1, E_K2 = range(8)
-E_DISPLACEMENT, E_WILLANS, E_WILLANS_SPEED, E_WILLANS_DROP, E_LHV, E_ONSET, E_ENRICH = range(8, 15)
-E_IDLE_FUEL, E_INERTIA, E_CUT, E_N_TORQUE, E_N_MAP_SPEED, E_N_MAP_TORQUE = range(15, 21)
-E_DATA = 21
+# The engine block of the parameter vector (:mod:`cvpst_gym.physics.layout`); E_TORQUE_AT and
+# E_MAP_AT hold where the optional WOT table and fuel map start in the vector's tables.
+E_A, E_B, E_C, E_IDLE, E_MAX, E_K0, E_K1, E_K2 = range(E0, E0 + 8)
+E_DISPLACEMENT, E_WILLANS, E_WILLANS_SPEED, E_WILLANS_DROP, E_LHV, E_ONSET, E_ENRICH = range(E0 + 8, E0 + 15)
+E_IDLE_FUEL, E_INERTIA, E_CUT, E_N_TORQUE, E_TORQUE_AT, E_MAP_AT = range(E0 + 15, E0 + 21)
 
 
 def _pack_table(table: FuelMapTable) -> np.ndarray:
@@ -159,10 +160,8 @@ def _pack_table(table: FuelMapTable) -> np.ndarray:
     return np.concatenate(([len(table.speeds), len(table.torques)], table.speeds, table.torques, f))
 
 
-@lru_cache(maxsize=64)
-def pack(params: EngineParams) -> np.ndarray:
-    """The engine's parameters as the flat float64 vector the kernels read (layout ``E_*``)."""
-    head = np.zeros(E_DATA)
+def fill(params: EngineParams, head: np.ndarray, tail: Tail) -> None:
+    """Write the engine's block (layout ``E_*``) of the parameter vector, its tables to the tail."""
     head[E_A], head[E_B], head[E_C] = params.torque_coefficients_rpm
     head[E_IDLE] = params.idle_speed
     head[E_MAX] = params.max_speed
@@ -177,17 +176,19 @@ def pack(params: EngineParams) -> np.ndarray:
     head[E_IDLE_FUEL] = params.idle_fuel_rate
     head[E_INERTIA] = params.inertia
     head[E_CUT] = params.fuel_cut_speed
-    parts = [head]
     if params.torque_table is not None:
         ws, ts = params.torque_table
         head[E_N_TORQUE] = len(ws)
-        parts += [np.asarray(ws, dtype=float), np.asarray(ts, dtype=float)]
+        head[E_TORQUE_AT] = tail.add(ws)
+        tail.add(ts)
     if params.fuel_map is not None:
-        m = params.fuel_map
-        head[E_N_MAP_SPEED], head[E_N_MAP_TORQUE] = len(m.speeds), len(m.torques)
-        parts.append(_pack_table(m)[2:])
-    p = np.concatenate(parts)
-    return p
+        head[E_MAP_AT] = tail.add(_pack_table(params.fuel_map))  # [ns, nt, speeds, torques, rates]
+
+
+@lru_cache(maxsize=64)
+def pack(params: EngineParams) -> np.ndarray:
+    """A parameter vector (:mod:`cvpst_gym.physics.layout`) holding this engine."""
+    return assemble(partial(fill, params))
 
 
 # ---------------------------------------------------------------------------------------------
@@ -250,7 +251,8 @@ def wot_torque_k(p: np.ndarray, speed: float) -> float:
     """Wide-open-throttle torque (N·m) at engine speed (rad/s); eq. 3-4 / 6-1 (or the table)."""
     n_table = int(p[E_N_TORQUE])
     if n_table > 0:
-        return _interp_k(p, E_DATA, E_DATA + n_table, n_table, speed)
+        at = int(p[E_TORQUE_AT])
+        return _interp_k(p, at, at + n_table, n_table, speed)
     n = speed / _RPM
     return (p[E_A] * n + p[E_B]) * n + p[E_C]
 
@@ -289,9 +291,9 @@ def fuel_rate_k(p: np.ndarray, speed: float, torque: float, throttle: float) -> 
     above idle is overrun: fuel cut. Above the rev limiter's cut speed: fuel cut.
     """
     w = max(speed, 0.0)
-    ns = int(p[E_N_MAP_SPEED])
-    if ns > 0:
-        mf = _bilinear_k(p, E_DATA + 2 * int(p[E_N_TORQUE]), ns, int(p[E_N_MAP_TORQUE]), w, torque)
+    at = int(p[E_MAP_AT])
+    if at > 0:
+        mf = _bilinear_k(p, at + 2, int(p[at]), int(p[at + 1]), w, torque)
     else:
         tf = friction_torque_k(p, w)
         indicated = max(torque + tf, 0.0) * w

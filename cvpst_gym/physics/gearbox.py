@@ -6,6 +6,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from cvpst_gym.physics.layout import G0, Tail
+
 
 @dataclass(frozen=True, slots=True)
 class StepGearboxParams:
@@ -18,9 +20,16 @@ class StepGearboxParams:
     five-speed row, docs/calibration.md)."""
 
 
-def pack(params: StepGearboxParams) -> np.ndarray:
-    """``[n, ratios…, efficiencies…]``: the gearbox as the flat vector the kernels read."""
-    return np.array([len(params.ratios), *params.ratios, *params.efficiencies], dtype=float)
+# The gearbox block of the parameter vector (:mod:`cvpst_gym.physics.layout`): the number of
+# gears and where the ratio and efficiency tables start.
+G_N, G_RATIOS_AT, G_EFFICIENCIES_AT = range(G0, G0 + 3)
+
+
+def fill(params: StepGearboxParams, head: np.ndarray, tail: Tail) -> None:
+    """Write the gearbox's block (layout ``G_*``), its ratios and efficiencies to the tail."""
+    head[G_N] = len(params.ratios)
+    head[G_RATIOS_AT] = tail.add(params.ratios)
+    head[G_EFFICIENCIES_AT] = tail.add(params.efficiencies)
 
 
 def gear_ratio(gear_index, params: StepGearboxParams = StepGearboxParams()):

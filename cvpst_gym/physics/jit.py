@@ -3,7 +3,10 @@
 Every physics function that the simulator and the environments call per car is written once,
 on plain Python floats, and decorated with :func:`njit`. Numba compiles it to machine code the
 first time it is called (a few seconds per entry point, paid once per machine: the result is cached
-in ``__pycache__`` next to the source, or under ``NUMBA_CACHE_DIR`` when that is set). Fast-math
+under ``cvpst_gym/__pycache__/numba/``, or under ``NUMBA_CACHE_DIR`` when that is set, in a
+sub-directory named after a digest of all the package's sources, so that an edit anywhere
+invalidates it; a read-only install falls back to ``~/.cache/cvpst_gym`` or the temporary
+directory). Fast-math
 stays off, so the compiled code performs the same IEEE operations in the same order as the source.
 
 With ``NUMBA_DISABLE_JIT=1`` in the environment the same functions run as ordinary Python: slow,
@@ -13,8 +16,12 @@ modes agree.
 
 from __future__ import annotations
 
+import hashlib
 import os
-from collections.abc import Callable
+import shutil
+import tempfile
+from collections.abc import Callable, Sequence
+from pathlib import Path
 from typing import Any, TypeVar
 
 import numba
@@ -23,6 +30,56 @@ F = TypeVar("F", bound=Callable[..., Any])
 
 DISABLED = os.environ.get("NUMBA_DISABLE_JIT", "0") not in ("", "0")
 """True when Numba runs the physics as plain Python (``NUMBA_DISABLE_JIT=1``)."""
+
+PACKAGE = Path(__file__).resolve().parents[1]
+
+
+def source_tag(package: Path = PACKAGE) -> str:
+    """A digest of every Python source of the package: the name of the cache this code may use.
+
+    Numba checks only the modification time of the file that defines a function, but the kernels
+    inline functions and read constants of other modules; a cache keyed on all the sources
+    cannot hand back machine code compiled from an older version of any of them.
+    """
+    digest = hashlib.sha256()
+    for path in sorted(package.rglob("*.py")):
+        digest.update(path.relative_to(package).as_posix().encode())
+        digest.update(path.read_bytes())
+    return "cvpst-" + digest.hexdigest()[:16]
+
+
+def choose_cache_dir(candidates: Sequence[Path], tag: str) -> Path:
+    """The first candidate directory that can be written, with the ``tag`` sub-directory made.
+
+    Caches of other source versions in the same directory are removed (they can never be used
+    again). The system's temporary directory is the last resort, so a read-only install works.
+    """
+    for base in [*candidates, Path(tempfile.gettempdir()) / f"cvpst-numba-{os.environ.get('USER', 'user')}"]:
+        target = base / tag
+        try:
+            target.mkdir(parents=True, exist_ok=True)
+            probe = target / ".write-test"
+            probe.write_bytes(b"")
+            probe.unlink()
+        except OSError:
+            continue
+        for old in base.glob("cvpst-*"):
+            if old != target and old.is_dir():
+                shutil.rmtree(old, ignore_errors=True)
+        return target
+    raise OSError("no writable directory for Numba's cache")  # pragma: no cover - tmp is writable
+
+
+def _configure_cache() -> None:
+    """Point Numba's cache at ``$NUMBA_CACHE_DIR/<tag>``, else ``cvpst_gym/__pycache__/numba/<tag>``."""
+    user = os.environ.get("NUMBA_CACHE_DIR")
+    candidates = [Path(user)] if user else [PACKAGE / "__pycache__" / "numba"]
+    candidates.append(Path.home() / ".cache" / "cvpst_gym" / "numba")
+    numba.config.CACHE_DIR = str(choose_cache_dir(candidates, source_tag()))
+
+
+if not DISABLED:
+    _configure_cache()
 
 
 def njit(fn: F) -> F:

@@ -37,11 +37,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import lru_cache, partial
 
 import numpy as np
 
 from cvpst_gym.physics.jit import njit_inline
+from cvpst_gym.physics.layout import V0, Tail, assemble
 from cvpst_gym.physics.vectorize import call
 from cvpst_gym.units import G
 
@@ -106,18 +107,16 @@ class VehicleParams:
         return air_density(self.air_pressure, self.air_temperature)
 
 
-# Layout of the flat vehicle parameter vector (:func:`pack`).
-V_MASS, V_PAYLOAD, V_AERO, V_WIND, V_ROLLING_MODEL, V_FR, V_FO, V_FS = range(8)
-V_GRADE, V_HITCH, V_RADIUS, V_RF, V_ETA_F, V_INERTIA_MODEL, V_IT, V_IW = range(8, 16)
-V_SIZE = 16
+# The vehicle block of the parameter vector (:mod:`cvpst_gym.physics.layout`, offset V0 = 0).
+V_MASS, V_PAYLOAD, V_AERO, V_WIND, V_ROLLING_MODEL, V_FR, V_FO, V_FS = range(V0, V0 + 8)
+V_GRADE, V_HITCH, V_RADIUS, V_RF, V_ETA_F, V_INERTIA_MODEL, V_IT, V_IW = range(V0 + 8, V0 + 16)
 ROLLING_MODELS = ("constant", "linear", "pressure")
 INERTIA_MODELS = ("mass_factor", "inertias")
 
 
-@lru_cache(maxsize=64)
-def pack(params: VehicleParams) -> np.ndarray:
-    """The vehicle's parameters as the flat float64 vector the kernels read (layout ``V_*``)."""
-    p = np.zeros(V_SIZE)
+def fill(params: VehicleParams, head: np.ndarray, tail: Tail) -> None:
+    """Write the vehicle's block (layout ``V_*``) of the parameter vector."""
+    p = head
     p[V_MASS] = params.mass
     p[V_PAYLOAD] = params.payload
     p[V_AERO] = 0.5 * params.density * params.drag_coefficient * params.frontal_area
@@ -134,7 +133,12 @@ def pack(params: VehicleParams) -> np.ndarray:
     p[V_INERTIA_MODEL] = INERTIA_MODELS.index(params.inertia_model)
     p[V_IT] = params.transmission_inertia
     p[V_IW] = params.wheel_side_inertia
-    return p
+
+
+@lru_cache(maxsize=64)
+def pack(params: VehicleParams) -> np.ndarray:
+    """A parameter vector (:mod:`cvpst_gym.physics.layout`) holding this vehicle."""
+    return assemble(partial(fill, params))
 
 
 def air_density(pressure, temperature_c):
