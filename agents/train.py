@@ -1,8 +1,8 @@
 """Train PPO on the native vector env: ``python -m agents.train`` or ``cvpst train``.
 
-The configuration is rl-zoo3's YAML (``configs/ppo.yml``): one section per env id, a ``default:``
-section merged under it, ``n_timesteps``, ``n_envs``, ``policy``, ``normalize``, ``env_kwargs`` and
-PPO's keyword arguments. The cars of one run step together in
+The configuration is rl-zoo3's YAML (default: the shipped ``ppo.yml``, :data:`DEFAULT_CONFIG`): one
+section per env id, a ``default:`` section merged under it, ``n_timesteps``, ``n_envs``, ``policy``,
+``normalize``, ``env_kwargs`` and PPO's keyword arguments. The cars of one run step together in
 :class:`~cvpst_gym.envs.vector_env.CVPSTVectorEnv` behind :class:`~cvpst_gym.wrappers.sb3.SB3VecEnv`,
 with SB3's ``VecNormalize`` (observation and reward). During training:
 
@@ -35,6 +35,7 @@ import yaml
 
 from agents.hyperparams import check_section
 from cvpst_gym import atomic
+from cvpst_gym.config import configs_dir
 
 PPO_KEYS = (
     "n_steps", "batch_size", "n_epochs", "gamma", "gae_lambda", "clip_range", "clip_range_vf",
@@ -49,7 +50,8 @@ AGENT_KEYS = ("residual", "residual_scale", "eval_env_kwargs")
 residual on this baseline (:mod:`agents.residual`); ``eval_env_kwargs`` are the keywords of the
 ``EvalCallback``'s env (default none: the registered task), e.g. whole training cycles for
 Cycle-v0, whose registered default (all four whole cycles) would select the model on held-out ones."""
-DEFAULT_CONFIG = Path(__file__).resolve().parent.parent / "configs" / "ppo.yml"
+DEFAULT_CONFIG = configs_dir() / "ppo.yml"
+"""The shipped configuration (package data): ``--config ppo.yml`` from any working directory."""
 
 
 def load_config(path: str | Path, env_id: str) -> dict[str, Any]:
@@ -193,6 +195,9 @@ def check_inputs(
 ) -> dict[str, Any]:
     """Check every input before anything is created; return the resolved config section.
 
+    ``config`` is a file or a shipped config's name (:func:`cvpst_gym.cli.checks.config_file`); the
+    section's ``config_file`` is the file read.
+
     Refused (``ValueError`` naming the option, value and rule): an unknown env id, a missing or
     invalid config (values out of range, NaN: :mod:`agents.hyperparams`), counts below one,
     ``--timesteps`` below one rollout (``n_steps × n_envs``), a ``--resume`` that is not an SB3
@@ -201,12 +206,13 @@ def check_inputs(
     from cvpst_gym.cli import checks
 
     checks.env_id("--env", env_id)
-    checks.input_file("--config", config)
+    config = checks.config_file("--config", config)
     checks.int_in_range("--seed", seed, 0, 2**31 - 1 - 10_000)  # the eval env uses seed + 10000
     for option, value in (("--eval-freq", eval_freq), ("--eval-episodes", eval_episodes),
                           ("--checkpoint-freq", checkpoint_freq), ("--threads", threads)):  # fmt: skip
         checks.int_at_least(option, value, 1)
     cfg = load_config(config, env_id)
+    cfg["config_file"] = str(config)  # recorded in the run's config.yml
     if n_envs is not None:
         cfg["n_envs"] = checks.int_at_least("--n-envs", n_envs, 1)
     if timesteps is not None:
@@ -311,7 +317,7 @@ def train(
         eval_env = VecNormalize(eval_env, training=False, norm_obs=norm["norm_obs"], norm_reward=False)
 
     run.mkdir(parents=True, exist_ok=True)
-    resolved = {"env_id": env_id, "seed": seed, **cfg, "config_file": str(config)}
+    resolved = {"env_id": env_id, "seed": seed, **cfg}
     _write_config(run, resolved)
     atomic.write_text(run / "versions.json", json.dumps(versions(), indent=2) + "\n")
 
@@ -436,7 +442,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     """The training command's arguments (shared by ``cvpst train`` and ``python -m agents.train``)."""
     p.add_argument("--env", required=True, help="env id, e.g. cvpst_gym/Accel-v0")
     p.add_argument(
-        "--config", default=str(DEFAULT_CONFIG), help="rl-zoo3-style YAML (default configs/ppo.yml)"
+        "--config",
+        default=str(DEFAULT_CONFIG),
+        help="rl-zoo3-style YAML: a file, or a shipped config by name (default: the shipped ppo.yml)",
     )
     p.add_argument("--out", default=None, help="run directory (default runs/<env>-seed<seed>)")
     p.add_argument("--seed", type=int, default=0)

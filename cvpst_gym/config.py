@@ -1,6 +1,7 @@
 """Load the powertrain from YAML, and validate parameters however they were built.
 
-Layout of ``configs/`` (the repository's top-level folder, found by :func:`configs_dir`):
+Layout of the shipped configs, ``cvpst_gym/configs/`` (package data, found by :func:`configs_dir`
+through ``importlib.resources``; :func:`shipped_config` looks a file up by name):
 
 * one **component file** per part, a flat mapping of that dataclass's fields:
   ``vehicle.yml`` (:class:`~cvpst_gym.physics.vehicle.VehicleParams`), ``engine.yml``
@@ -17,7 +18,7 @@ Layout of ``configs/`` (the repository's top-level folder, found by :func:`confi
 
 So a variant is a three-line file (``cvpst: cvpst_table63.yml``, or
 ``vehicle: {from: vehicle.yml, mass: 900}``) and each part can be read, tested and plotted on its
-own (``cvpst fuel-map --engine configs/engine.yml``).
+own (``cvpst fuel-map --engine engine.yml``).
 
 Keys and units. A key is either a field name, whose value is in SI units as in the dataclass, or a
 field name plus one **unit suffix**, allowed only on fields of the matching kind:
@@ -45,19 +46,23 @@ dataclass has a few cross-field rules (``rc_max > rc_min``, ``idle_speed < max_s
 ratios decreasing, step-up continuity eq. 4-31 …). The loaders and :func:`validate` apply the same
 rules, so parameters built in code (an env's kwargs) are checked exactly like a file. A violation
 raises ``ValueError`` naming the file, the key as written, the value and the rule, e.g.
-``configs/vehicle.yml: vehicle.mass must be > 0, got -5``. A loader returns only a fully
+``my_vehicle.yml: vehicle.mass must be > 0, got -5``. A loader returns only a fully
 validated object; nothing is half-loaded.
 """
 
 from __future__ import annotations
 
+import atexit
+import contextlib
 import dataclasses
 import difflib
+import functools
 import math
 import numbers
 import re
 from collections.abc import Callable, Mapping, Sequence
-from pathlib import Path
+from importlib import resources
+from pathlib import Path, PurePath
 from typing import Any, TypeVar
 
 import numpy as np
@@ -77,6 +82,8 @@ __all__ = [
     "load_powertrain",
     "load_vehicle",
     "read_yaml",
+    "shipped_config",
+    "shipped_configs",
     "validate",
 ]
 
@@ -84,9 +91,38 @@ Source = str | Path | Mapping[str, Any]
 P = TypeVar("P")
 
 
+@functools.cache
 def configs_dir() -> Path:
-    """The repository's top-level ``configs/`` folder (located from this file, never the cwd)."""
-    return Path(__file__).resolve().parent.parent / "configs"
+    """The folder of the shipped configs, ``cvpst_gym/configs/`` (``importlib.resources``, never the cwd).
+
+    A folder on the file system, because a composed file names its parts relative to itself. It
+    is one for every pip-installed or editable package; a package imported from a zip is extracted
+    for the life of the process (Python 3.12+, ``importlib.resources.as_file`` of a folder).
+    """
+    stack = contextlib.ExitStack()
+    atexit.register(stack.close)
+    return stack.enter_context(resources.as_file(resources.files("cvpst_gym") / "configs"))
+
+
+def shipped_configs() -> list[str]:
+    """File names of the shipped configs (``cvpst.yml``, …, ``ppo.yml``, ``vehicle.yml``)."""
+    return sorted(p.name for p in configs_dir().glob("*.yml"))
+
+
+def shipped_config(name: str | Path) -> Path | None:
+    """The shipped config ``name`` means, or None: ``ppo.yml``, ``ppo`` or ``configs/ppo.yml``.
+
+    ``configs/`` is the folder the files lived in before they became package data, as the model
+    records (``config_file:`` in ``agents/models/*.yml``) and older commands name them. Any other
+    folder in ``name`` makes it a path, not a name.
+    """
+    parts = PurePath(name).parts
+    if len(parts) == 2 and parts[0] == "configs":
+        parts = parts[1:]
+    if len(parts) != 1:
+        return None
+    stem = parts[0].removesuffix(".yml")
+    return configs_dir() / f"{stem}.yml" if f"{stem}.yml" in shipped_configs() else None
 
 
 # --------------------------------------------------------------------------------------------
@@ -678,25 +714,25 @@ def _component(cls: type[P], source: Source, base_dir: str | Path | None = None)
 
 
 def load_vehicle(source: Source, base_dir: str | Path | None = None) -> veh.VehicleParams:
-    """Load :class:`VehicleParams` from a component YAML file (e.g. ``configs/vehicle.yml``) or dict."""
+    """Load :class:`VehicleParams` from a component YAML file (e.g. the shipped ``vehicle.yml``) or dict."""
     return _component(veh.VehicleParams, source, base_dir)
 
 
 def load_engine(source: Source, base_dir: str | Path | None = None) -> eng.EngineParams:
-    """Load :class:`EngineParams` from a component YAML file (e.g. ``configs/engine.yml``) or dict.
+    """Load :class:`EngineParams` from a component YAML file (e.g. the shipped ``engine.yml``) or dict.
 
-    ``base_dir`` is where a relative ``fuel_map_csv`` of a dict is looked for (default: ``configs/``).
+    ``base_dir`` is where a relative ``fuel_map_csv`` of a dict is looked for (default: :func:`configs_dir`).
     """
     return _component(eng.EngineParams, source, base_dir)
 
 
 def load_cvpst(source: Source, base_dir: str | Path | None = None) -> cv.CVPSTParams:
-    """Load :class:`CVPSTParams` from a component YAML file (e.g. ``configs/cvpst.yml``) or dict."""
+    """Load :class:`CVPSTParams` from a component YAML file (e.g. the shipped ``cvpst.yml``) or dict."""
     return _component(cv.CVPSTParams, source, base_dir)
 
 
 def load_gearbox(source: Source, base_dir: str | Path | None = None) -> gb.StepGearboxParams:
-    """Load :class:`StepGearboxParams` from a component YAML file (``configs/five_speed.yml``) or dict."""
+    """Load :class:`StepGearboxParams` from a component YAML file (the shipped ``five_speed.yml``) or dict."""
     return _component(gb.StepGearboxParams, source, base_dir)
 
 
@@ -743,13 +779,13 @@ def load_powertrain(
     """Load a :class:`Powertrain` from a composed YAML file or dict (module docstring).
 
     Args:
-        source: Composed file (default ``configs/thesis_vehicle.yml``) or a mapping with sections
+        source: Composed file (default shipped ``thesis_vehicle.yml``) or a mapping with sections
             ``vehicle``, ``engine``, ``cvpst``, ``gearbox`` (each a file name, a mapping, or a
             mapping with ``from:``) and the keys ``transmission``, ``launch``, ``launch_speed`` /
             ``launch_speed_rpm``.
         transmission: Override of the file's ``transmission`` ("cvpst" or "step").
         launch: Override of the file's ``launch`` ("clutch" or "rigid").
-        base_dir: Folder for relative file names in a mapping (default ``configs/``).
+        base_dir: Folder for relative file names in a mapping (default :func:`configs_dir`).
 
     Raises:
         ValueError: naming the file, key, value and rule of the first problem found.

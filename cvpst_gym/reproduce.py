@@ -1,6 +1,6 @@
 """Reproduction of the thesis's table 6-4: the runs, and ours beside the thesis's numbers.
 
-Every run uses the thesis car (``configs/thesis_vehicle.yml``, unknowns calibrated on the
+Every run uses the thesis car (the shipped ``thesis_vehicle.yml``, unknowns calibrated on the
 five-speed column only, docs/calibration.md). Two model variants are run:
 
 ``thesis``
@@ -46,7 +46,7 @@ VARIANTS = ("thesis", "consistent")
 
 
 def thesis_car(path=None) -> Powertrain:
-    """The thesis car as configured (default ``configs/thesis_vehicle.yml``)."""
+    """The thesis car as configured (default: the shipped ``thesis_vehicle.yml``)."""
     return load_powertrain(path or configs_dir() / "thesis_vehicle.yml")
 
 

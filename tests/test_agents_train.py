@@ -3,12 +3,17 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from agents.evaluate import PPOAgent
-from agents.train import DEFAULT_CONFIG, load_config, train
+from agents.train import DEFAULT_CONFIG, check_inputs, load_config, train
+from cvpst_gym.cli import checks
+from cvpst_gym.config import configs_dir
+
+MODELS = Path(__file__).resolve().parent.parent / "agents" / "models"
 
 
 def test_smoke_train_save_reload_predict(tmp_path):
@@ -56,3 +61,35 @@ def test_config_sections():
         assert cfg["n_timesteps"] > 0 and isinstance(cfg["env_kwargs"], dict)
     with pytest.raises(ValueError, match="no section"):
         load_config(DEFAULT_CONFIG, "cvpst_gym/Nope-v0")
+
+
+ARGS = (None, 0, None, None, None, 10_000, 4, 50_000, 1, None)  # check_inputs after env id and config
+
+
+@pytest.mark.parametrize("name", ["ppo_scratch.yml", "ppo_scratch", "configs/ppo_scratch.yml"])
+def test_config_by_shipped_name_from_any_cwd(name, tmp_path, monkeypatch):
+    """A shipped config by name (or by its former repository path, as the model records give it)."""
+    monkeypatch.chdir(tmp_path)
+    assert DEFAULT_CONFIG == configs_dir() / "ppo.yml" and DEFAULT_CONFIG.is_file()
+    cfg = check_inputs("cvpst_gym/Accel-v0", name, *ARGS)
+    assert cfg["config_file"] == str(configs_dir() / "ppo_scratch.yml")
+    assert cfg["residual"] is None  # ppo_scratch.yml's section, not ppo.yml's (residual on redline)
+
+
+def test_config_file_in_the_cwd_wins_over_the_shipped_name(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "ppo.yml").write_text("cvpst_gym/Accel-v0: {n_steps: 64, n_timesteps: 1024}\n")
+    cfg = check_inputs("cvpst_gym/Accel-v0", "ppo.yml", *ARGS)
+    assert cfg["config_file"] == "ppo.yml" and cfg["n_steps"] == 64
+
+
+def test_shipped_model_records_name_a_config_that_still_resolves(tmp_path, monkeypatch):
+    """``config_file: configs/ppo.yml`` (the folder's former place) in agents/models/*.yml."""
+    import yaml
+
+    monkeypatch.chdir(tmp_path)
+    records = sorted(MODELS.glob("*.yml"))
+    assert records
+    for record in records:
+        name = yaml.safe_load(record.read_text())["config_file"]
+        assert checks.config_file("--config", name).parent == configs_dir(), record.name

@@ -21,6 +21,7 @@ CVPST = [sys.executable, "-c", "import sys; from cvpst_gym.cli import main; sys.
 ACCEL = ["--env", "cvpst_gym/Accel-v0"]
 EV = ["evaluate", *ACCEL, "--episodes", "1", "--random-episodes", "0", "--no-progress"]
 TR = ["train", *ACCEL, "--no-progress", "--n-envs", "8"]
+SIM = ["simulate", "--transmission", "cvpst", "--schedule", "tla"]
 
 
 def _setup(tmp: Path) -> None:
@@ -59,6 +60,9 @@ CASES = [
     ([*EV, "--out", "{tmp}/home"], "--out", "other files"),
     ([*TR, "--config", "/nonexistent.yml"], "--config", "existing file"),
     ([*TR, "--config", "{tmp}/folder"], "--config", "a folder"),
+    ([*TR, "--config", "nope.yml"], "--config", "shipped config (cvpst.yml, "),
+    ([*SIM, "--vehicle", "nope"], "--vehicle", "no such file"),
+    (["calibrate", "--vehicle", "configs/nope.yml"], "--vehicle", "shipped config"),
     ([*TR, "--threads", "0"], "--threads", ">= 1"),
     ([*TR, "--resume", "/nonexistent.zip"], "--resume", "existing file"),
     ([*TR, "--resume", "{tmp}/notzip.zip"], "--resume", "saved by SB3"),

@@ -50,12 +50,27 @@ def test_fuel_map_accepts_a_powertrain_file(tmp_path):
                      "--out", str(tmp_path / "m.png")]) == 0  # fmt: skip
 
 
+@pytest.mark.parametrize("name", ["engine.yml", "thesis_vehicle", "configs/thesis_vehicle.yml"])
+def test_fuel_map_reads_a_shipped_config_by_name_from_any_cwd(name, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # holds no config: the name can only mean the shipped file
+    assert cli.main(["fuel-map", "--engine", name, "--out", "m.png"]) == 0
+    assert (tmp_path / "m.png").is_file()
+
+
+def test_fuel_map_prefers_an_existing_file_to_the_shipped_name(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "engine.yml").write_text("idle_speed_rpm: 4000\n", encoding="utf-8")
+    assert cli.main(["fuel-map", "--engine", "engine.yml", "--out", "m.png"]) == 2
+    assert "engine.yml: engine.idle_speed_rpm must be below" in capsys.readouterr().err
+
+
 def test_bad_engine_path_exits_2_with_error_on_stderr(tmp_path, capsys):
     out = tmp_path / "m.png"
     code = cli.main(["fuel-map", "--engine", str(tmp_path / "missing.yml"), "--out", str(out)])
     assert code == 2
     err = capsys.readouterr()
-    assert "cvpst fuel-map: error:" in err.err and "missing.yml: no such file" in err.err
+    assert "cvpst fuel-map: error: --engine must be an existing file or a shipped config" in err.err
+    assert "missing.yml (no such file)" in err.err
     assert err.out == ""
     assert not out.exists()
 

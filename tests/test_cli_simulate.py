@@ -126,7 +126,7 @@ def test_text_summary_csv_and_plots(tmp_path, capsys):
         ("--dt", "-0.1", "--dt=-0.1"),
         ("--dt", "nan", "--dt=nan"),
         ("--shift-time", "-1", "--shift-time=-1"),
-        ("--vehicle", "missing.yml", "missing.yml: no such file"),
+        ("--vehicle", "missing.yml", "missing.yml (no such file)"),
     ],
 )
 def test_bad_input_exits_2_names_the_option_and_writes_nothing(tmp_path, capsys, option, value, field):

@@ -19,7 +19,7 @@ from cvpst_gym.powertrain import Powertrain
 from cvpst_gym.units import RAD_S_PER_RPM
 
 REPO = Path(__file__).resolve().parent.parent
-CONFIGS = REPO / "configs"
+CONFIGS = REPO / "cvpst_gym" / "configs"
 
 COMPONENTS = [
     ("vehicle.yml", config.load_vehicle, veh.VehicleParams),
@@ -39,10 +39,29 @@ def write(path: Path, text: str) -> Path:
 # ---------------------------------------------------------------------------------------------
 
 
-def test_configs_dir_is_the_repo_folder_whatever_the_cwd(tmp_path, monkeypatch):
+def test_configs_dir_is_the_package_folder_whatever_the_cwd(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     assert config.configs_dir() == CONFIGS
     assert (config.configs_dir() / "thesis_vehicle.yml").is_file()
+
+
+def test_each_config_has_one_copy_in_the_package():
+    """Package data only: a top-level configs/ would not be installed, and would drift from it."""
+    assert not (REPO / "configs").exists()
+    assert not list((REPO / "cvpst_gym" / "data").glob("*.yml"))
+    assert config.shipped_configs() == sorted(p.name for p in CONFIGS.glob("*.yml"))
+    assert {"ppo.yml", "ppo_scratch.yml", "thesis_vehicle.yml", "engine.yml"} <= set(config.shipped_configs())
+
+
+@pytest.mark.parametrize("name", ["ppo.yml", "ppo", "configs/ppo.yml", Path("configs/ppo.yml")])
+def test_shipped_config_by_name_or_former_path(name, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert config.shipped_config(name) == CONFIGS / "ppo.yml"
+
+
+@pytest.mark.parametrize("name", ["nope.yml", "other/ppo.yml", "configs/x/ppo.yml", "/configs/ppo.yml", ""])
+def test_shipped_config_is_none_for_other_names(name):
+    assert config.shipped_config(name) is None
 
 
 @pytest.mark.parametrize(("name", "loader", "cls"), COMPONENTS, ids=[c[0] for c in COMPONENTS])

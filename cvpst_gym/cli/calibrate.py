@@ -7,7 +7,8 @@ import math
 
 from cvpst_gym import strict_json
 from cvpst_gym.calibration import calibrate, residuals
-from cvpst_gym.config import configs_dir, load_powertrain
+from cvpst_gym.cli import checks
+from cvpst_gym.config import load_powertrain
 
 UNREACHED = "null: the run did not reach that speed"
 """Why a time or residual of ``--json`` is ``null`` (strict JSON, :mod:`cvpst_gym.strict_json`)."""
@@ -36,14 +37,18 @@ def add_parser(subparsers) -> None:
             "the configured car."
         ),
     )
-    p.add_argument("--vehicle", default=None, help="composed config (default configs/thesis_vehicle.yml)")
+    p.add_argument(
+        "--vehicle",
+        default=None,
+        help="composed config: a file, or a shipped config by name (default: thesis_vehicle.yml)",
+    )
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     """Run the calibration and print it."""
-    pt = load_powertrain(args.vehicle or configs_dir() / "thesis_vehicle.yml")
+    pt = load_powertrain(None if args.vehicle is None else checks.config_file("--vehicle", args.vehicle))
     fit = calibrate(pt)
     frozen = residuals(pt)
     out = {

@@ -16,6 +16,7 @@ from pathlib import Path
 from cvpst_gym.atomic import check_replaceable
 
 __all__ = [
+    "config_file",
     "env_id",
     "finite",
     "input_file",
@@ -58,6 +59,25 @@ def input_file(option: str, path: str | Path) -> Path:
     if not os.access(p, os.R_OK):
         raise ValueError(f"{option} must be a readable file, got {option}={path} (permission denied)")
     return p
+
+
+def config_file(option: str, value: str | Path) -> Path:
+    """The YAML file ``value`` names: an existing file, else a shipped config by name.
+
+    A path that exists is read as given; otherwise ``ppo.yml``, ``ppo`` and ``configs/ppo.yml``
+    name the shipped file (:func:`cvpst_gym.config.shipped_config`), from any working directory.
+    """
+    from cvpst_gym import config
+
+    if Path(value).exists():
+        return input_file(option, value)
+    shipped = config.shipped_config(value)
+    if shipped is None:
+        raise ValueError(
+            f"{option} must be an existing file or a shipped config ({', '.join(config.shipped_configs())}), "
+            f"got {option}={value} (no such file)"
+        )
+    return shipped
 
 
 def _writable_ancestor(option: str, path: Path, folder: bool = False) -> None:

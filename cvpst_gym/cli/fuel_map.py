@@ -1,7 +1,8 @@
 """``cvpst fuel-map``: draw the engine map (BSFC contours, WOT curve, best-efficiency line).
 
-The engine comes from a YAML file: a component file like ``configs/engine.yml``, or a composed
-powertrain file whose ``engine:`` section is used (default ``configs/engine.yml``). Units at the
+The engine comes from a YAML file: a component file like the shipped ``engine.yml``, or a composed
+powertrain file whose ``engine:`` section is used (default: the shipped ``engine.yml``). A shipped
+config is named without a folder (``--engine thesis_vehicle.yml``). Units at the
 command line: rpm, N·m, kW, g/kWh. ``--out`` is the PNG's file name (ending in ``.png``; a folder
 is refused rather than guessed into); files are written to a temporary name and renamed into place.
 """
@@ -36,8 +37,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
         type=Path,
         default=None,
         metavar="FILE",
-        help="engine YAML (component file, or a powertrain file with an engine: section); "
-        "default: configs/engine.yml",
+        help="engine YAML (component file, or a powertrain file with an engine: section), a file or "
+        "a shipped config by name; default: the shipped engine.yml",
     )
     p.add_argument("--out", type=Path, default=Path("bsfc_map.png"), metavar="PNG", help="figure to write")
     p.add_argument("--csv", type=Path, default=None, metavar="FILE", help="also write the BSFC grid as CSV")
@@ -64,7 +65,7 @@ def run(args: argparse.Namespace) -> int:
     checks.output_file("--out", args.out, suffix=".png")
     if args.csv is not None:
         checks.output_file("--csv", args.csv)
-    engine = load_engine_file(args.engine)
+    engine = load_engine_file(None if args.engine is None else checks.config_file("--engine", args.engine))
     grid = bsfc_grid(engine)
     best = minimum_bsfc(engine, grid)
     fig = plot_engine_map(engine, grid=grid)

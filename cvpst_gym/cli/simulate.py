@@ -68,7 +68,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
         type=Path,
         default=None,
         metavar="FILE",
-        help="composed powertrain YAML (default: configs/thesis_vehicle.yml)",
+        help="composed powertrain YAML: a file, or a shipped config by name (default: thesis_vehicle.yml)",
     )
     p.add_argument(
         "--target-speed", type=float, default=120.0, metavar="KMH", help="stop at this speed, km/h"
@@ -104,8 +104,9 @@ def _check(args: argparse.Namespace) -> None:
 
 
 def _powertrain(args: argparse.Namespace):
+    vehicle = None if args.vehicle is None else checks.config_file("--vehicle", args.vehicle)
     try:
-        pt = load_powertrain(args.vehicle, transmission="cvpst" if args.transmission == "cvpst" else "step")
+        pt = load_powertrain(vehicle, transmission="cvpst" if args.transmission == "cvpst" else "step")
     except ValueError as exc:
         raise ValueError(f"--vehicle={args.vehicle}: {exc}") from None
     if args.launch is not None:
@@ -168,7 +169,7 @@ def run(args: argparse.Namespace) -> int:
         table_6_4_row=row,
         target_speed_kmh=args.target_speed,
         shift_time_s=args.shift_time,
-        vehicle=str(args.vehicle) if args.vehicle is not None else "configs/thesis_vehicle.yml",
+        vehicle=str(args.vehicle) if args.vehicle is not None else "thesis_vehicle.yml",  # shipped
     )
     reasons = {"times_to_speed_s": "null: speed not reached", "max_belt_power_share": "no CVPST"}
     text = strict_json.dumps(result, reasons, indent=None) if args.json else _text(result)

@@ -32,7 +32,7 @@ class CVPSTParams:
     variator 2.5 … 0.5, step-up ratios 1.55 and 0.46. That is the only set in the thesis whose
     numbers are mutually consistent (CVPST ratio 2.51 … 0.74, the "2.5 ~ 0.75" of table 6-1, and
     step-up continuity 0.46 · 2.51 ≥ 1.55 · 0.74). The table 6-3 gear set (rg 0.28, rcg 0.571)
-    is shipped as ``configs/cvpst_table63.yml``; see ``docs/thesis-differences.md``.
+    is shipped as ``cvpst_gym/configs/cvpst_table63.yml``; see ``docs/thesis-differences.md``.
     """
 
     rg: float = 0.19

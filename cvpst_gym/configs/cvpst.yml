@@ -1,7 +1,7 @@
 # The CVPST of the simulation: the thesis's overdrive redesign (section 4.3.3), the only set whose
 # numbers agree with table 6-1 (CVPST ratio 2.51 … 0.74 ≈ "2.5 ~ 0.75", step-up 1.55 and 0.46, and
 # step-up continuity 0.46 · 2.51 = 1.155 ≥ 1.55 · 0.74 = 1.146, eq. 4-31).
-# The table 6-3 gear set is configs/cvpst_table63.yml.
+# The table 6-3 gear set is cvpst_table63.yml.
 # Component file for cvpst_gym.physics.cvpst.CVPSTParams, loaded by cvpst_gym.config.load_cvpst.
 # These values equal the dataclass defaults (tests/test_config.py).
 

@@ -7,7 +7,7 @@
 # (eq. 5-13, rt = rtmin·rst1/rst2 ≤ rtmax), which needs rst2 ≥ rst1·rtmin/rtmax (eq. 4-31)
 # = 1.5556 · 0.8996 / 2.5169 = 0.5560. With 0.484, 0.484 · 2.5169 = 1.218 < 1.5556 · 0.8996 = 1.399:
 # a ratio gap the variator cannot bridge (the 0.46/0.484 belong to the overdrive redesign of 4.3.3,
-# rg 0.19, rcg 0.71, configs/cvpst.yml). The thesis program's remedy (appendix A) is to raise rst2
+# rg 0.19, rcg 0.71, cvpst.yml). The thesis program's remedy (appendix A) is to raise rst2
 # to the continuity value, done here (rounded up so the check holds).
 
 rg: 0.28                       # sun/ring = 28/100 teeth (7 in / 25 in), table 6-3
@@ -19,5 +19,5 @@ step_up_efficiency: 0.9912     # the program's one eitagear; fitted on the five-
 efficiency_low: [-36.091, 69.84, 59.47]    # eq. 5-17, 0.5 ≤ rc ≤ 1.0
 efficiency_high: [-4.2592, 7.9364, 89.54]  # eq. 5-17, 1.0 ≤ rc ≤ 2.0
 efficiency_outside: extrapolate  # thesis program practice up to rc 2.5
-belt_torque_capacity: 150.0    # N·m; thesis: not given; assumed (as configs/cvpst.yml)
-rc_rate_max: 4.0               # 1/s; assumed (as configs/cvpst.yml)
+belt_torque_capacity: 150.0    # N·m; thesis: not given; assumed (as cvpst.yml)
+rc_rate_max: 4.0               # 1/s; assumed (as cvpst.yml)

@@ -1,7 +1,7 @@
 # PPO hyperparameters in rl-zoo3's format: one section per env id, `default:` merged under it
 # (YAML merge keys, so rl-zoo3 sees the merged section too), `n_timesteps`, `normalize`, `env_kwargs`.
-#   cvpst train --config configs/ppo.yml --env cvpst_gym/Accel-v0
-#   python -m rl_zoo3.train --algo ppo --env cvpst_gym/Accel-v0 --gym-packages cvpst_gym --conf-file configs/ppo.yml
+#   cvpst train --config ppo.yml --env cvpst_gym/Accel-v0
+#   python -m rl_zoo3.train --algo ppo --env cvpst_gym/Accel-v0 --gym-packages cvpst_gym --conf-file cvpst_gym/configs/ppo.yml
 # Evaluation (agents.evaluate, the EvalCallback) uses the registered env's default task; for the
 # Accel envs `env_kwargs` here only reshape the training reward (weights of cvpst_gym.envs.reward),
 # for Cycle-v0 they pick the training cycles and windows (agents.evaluate: whole cycles).

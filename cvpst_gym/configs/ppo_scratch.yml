@@ -1,6 +1,6 @@
-# Plain PPO from scratch on Accel-v0 (no residual baseline), rl-zoo3's format as configs/ppo.yml.
-#   cvpst train --config configs/ppo_scratch.yml --env cvpst_gym/Accel-v0 --out runs/scratch-accel
-#   python -m rl_zoo3.train --algo ppo --env cvpst_gym/Accel-v0 --gym-packages cvpst_gym --conf-file configs/ppo_scratch.yml
+# Plain PPO from scratch on Accel-v0 (no residual baseline), rl-zoo3's format as ppo.yml.
+#   cvpst train --config ppo_scratch.yml --env cvpst_gym/Accel-v0 --out runs/scratch-accel
+#   python -m rl_zoo3.train --algo ppo --env cvpst_gym/Accel-v0 --gym-packages cvpst_gym --conf-file cvpst_gym/configs/ppo_scratch.yml
 # No `agents:` section: the policy's action is the env action. Evaluation (agents.evaluate, the
 # EvalCallback) uses the registered default task; `env_kwargs` only change the training episodes.
 # Results and the runs that were tried: docs/results.md, "PPO from scratch (Accel-v0)".
