@@ -526,10 +526,16 @@ def _rk4_batch_k(P, y, gear, h, u, grade, wind, mass, clutch, y_out) -> None:
 # ---------------------------------------------------------------------------------------------
 
 
+def _gears(gear, n: int) -> np.ndarray:
+    g = np.empty(n, dtype=np.int64)
+    g[:] = gear
+    return g
+
+
 def _clutch_modes(clutch_locked: np.ndarray | None, n: int) -> np.ndarray:
-    if clutch_locked is None:
-        return np.full(n, -1, dtype=np.int64)
-    return np.broadcast_to(np.asarray(clutch_locked, dtype=bool), (n,)).astype(np.int64)
+    modes = np.empty(n, dtype=np.int64)
+    modes[:] = -1 if clutch_locked is None else clutch_locked
+    return modes
 
 
 def derivatives(
@@ -542,7 +548,7 @@ def derivatives(
 ) -> tuple[np.ndarray, Outputs]:
     """Time derivative of the integrated state ``(N_STATE, n)``, and the powertrain outputs at ``y``."""
     n = y.shape[1]
-    gear_i = np.broadcast_to(np.asarray(gear, dtype=np.int64), (n,)).copy()
+    gear_i = _gears(gear, n)
     grade, wind, mass = _road_rows(road, n)
     dy = np.empty((N_STATE, n))
     rows = np.empty((n, N_OUT))
@@ -574,7 +580,7 @@ def rk4(
     hh[:] = h
     _rk4_batch_k(
         pack(pt), np.ascontiguousarray(y, dtype=float),
-        np.broadcast_to(np.asarray(gear, dtype=np.int64), (n,)).copy(), hh, _control_rows(controls, n),
+        _gears(gear, n), hh, _control_rows(controls, n),
         grade, wind, mass, _clutch_modes(clutch_locked, n), out,
     )  # fmt: skip
     return out

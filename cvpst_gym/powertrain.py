@@ -143,9 +143,26 @@ def _fill(pt: Powertrain, head: np.ndarray, tail: Tail) -> None:
     head[P_N_GEARS] = pt.n_gears
 
 
-@lru_cache(maxsize=64)
+_PACKED: dict[int, tuple[Powertrain, np.ndarray]] = {}
+"""Vectors already built, by the identity of their (frozen) powertrain: hashing the nested
+dataclasses on every call cost the simulator 4 ms per run. The entry holds the powertrain, so its
+id cannot be reused while cached."""
+
+
 def pack(pt: Powertrain) -> np.ndarray:
     """The one flat float64 parameter vector the kernels read (:mod:`cvpst_gym.physics.layout`)."""
+    hit = _PACKED.get(id(pt))
+    if hit is not None and hit[0] is pt:
+        return hit[1]
+    if len(_PACKED) >= 256:
+        _PACKED.pop(next(iter(_PACKED)))
+    p = _pack(pt)
+    _PACKED[id(pt)] = (pt, p)
+    return p
+
+
+@lru_cache(maxsize=64)
+def _pack(pt: Powertrain) -> np.ndarray:
     return assemble(
         partial(veh.fill, pt.vehicle), partial(eng.fill, pt.engine), partial(cv.fill, pt.cvpst),
         partial(gb.fill, pt.gearbox), partial(_fill, pt),
