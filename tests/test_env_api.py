@@ -265,3 +265,38 @@ def test_time_limit_and_dt_kwargs_decide_the_episode(kwargs, seconds):
         steps += 1
     assert steps == round(seconds / kwargs.get("dt", 0.1))
     assert info["time_s"] == pytest.approx(seconds) and info["reward_miss"] < 0
+
+
+def _docstring_table(cls) -> list[tuple[int, str, float | None, float | None]]:
+    rows = []
+    for line in cls.__doc__.split("## Observation Space")[1].split("##")[0].splitlines():
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if len(cells) == 5 and cells[0].isdigit():
+            lo, hi = (None if c == "T" else float(c.replace("−", "-")) for c in cells[3:5])
+            rows.append((int(cells[0]), cells[2], lo, hi))
+    return rows
+
+
+@pytest.mark.parametrize(
+    ("cls_path", "env_id"),
+    [("cvpst_gym.envs.accel_env:CVPSTAccelEnv", "cvpst_gym/Accel-v0"),
+     ("cvpst_gym.envs.cycle_env:CVPSTCycleEnv", "cvpst_gym/Cycle-v0")],
+)  # fmt: skip
+def test_class_docstring_observation_table_is_the_env_table(cls_path, env_id):
+    """Every row of the docstring's observation table is the env's own entry, in display units."""
+    import importlib
+
+    from cvpst_gym.envs.params import observation_table
+
+    module, name = cls_path.split(":")
+    cls = getattr(importlib.import_module(module), name)
+    entries = observation_table(gym.make(env_id).unwrapped.params)
+    rows = _docstring_table(cls)
+    assert [r[0] for r in rows] == list(range(len(entries)))
+    scale = {"m/s": ("km/h", 3.6), "rad/s": ("rpm", 60 / (2 * np.pi))}
+    for (k, unit, lo, hi), e in zip(rows, entries, strict=True):
+        shown, factor = scale.get(e.unit, (e.unit, 1.0))
+        assert unit.replace("—", "-").replace("m/s²", "m/s2") == shown, (k, unit, e)
+        for printed, value in ((lo, e.low), (hi, e.high)):
+            if printed is not None:
+                assert printed == pytest.approx(value * factor, abs=0.051), (k, printed, value * factor)
