@@ -147,7 +147,10 @@ def reset_batch(
     state = EnvState.zeros(n)
     S, G = state.S, state.G
     total_mass = pt.vehicle.total_mass
-    for i, rng in enumerate(rngs):
+    # Without randomisation every car starts alike and no generator is drawn from: one start for all.
+    same = not params.randomize and not task.draws_randomly
+    for i, rng in enumerate(rngs[:1] if same else rngs):
+        i = slice(None) if same else i
         values = _values(params, rng, road_opts)
         start = task.draw(rng, values, opts)  # the task draws after the road, from the same generator
         S[itg.SPEED, i] = start["speed"]

@@ -50,6 +50,7 @@ class Task(Protocol):
     budgeted: bool
     kind: ClassVar[int]
     option_keys: ClassVar[tuple[str, ...]]
+    draws_randomly: bool
 
     def draw(
         self, rng: np.random.Generator, values: dict[str, Any], options: Mapping[str, Any]
@@ -121,6 +122,8 @@ class ReachSpeed:
 
     kind: ClassVar[int] = TASK_REACH
     option_keys: ClassVar[tuple[str, ...]] = OPTION_KEYS
+    draws_randomly: ClassVar[bool] = False
+    """The start of a car needs no random draw (only the env's ``randomize`` does)."""
     band: ClassVar[float] = math.inf
     max_brake_decel: ClassVar[float] = 0.0
     preview: ClassVar[tuple[float, ...]] = ()
@@ -251,6 +254,11 @@ class FollowCycle:
     def names(self) -> tuple[str, ...]:
         """Names of the known cycles, in index order."""
         return tuple(c.name for c in self.cycles)
+
+    @property
+    def draws_randomly(self) -> bool:
+        """True if a car's start draws a cycle or an offset from its generator."""
+        return len(self.choices) > 1 or self.random_offset
 
     @property
     def time_limit(self) -> float:
