@@ -40,25 +40,44 @@ import numpy as np
 
 from cvpst_gym.envs.params import EnvParams, observation_table
 from cvpst_gym.envs.tasks import FollowCycle
-from cvpst_gym.physics import cvpst as cv
 from cvpst_gym.physics import engine as eng
-from cvpst_gym.physics import vehicle as veh
+from cvpst_gym.physics.cvpst import C_RC_MAX, C_RC_MIN, C_RCG, C_RG, cvpst_ratio_derivative_k
+from cvpst_gym.physics.engine import friction_torque_k, wot_torque_k
+from cvpst_gym.physics.jit import njit, njit_inline
+from cvpst_gym.physics.vehicle import V_RADIUS, V_RF, effective_mass_k, road_load_k
+from cvpst_gym.powertrain import (
+    P_CLUTCH_SPEED,
+    P_N_GEARS,
+    gear_ratio_k,
+    transmission_efficiency_k,
+    transmission_ratio_k,
+    variator_ratio_for_total_k,
+)  # fmt: skip
 
 _NAMES = {
     "speed": "speed",
-    "accel": "acceleration",
-    "engine_speed": "engine_speed",
     "rc": "variator_ratio",
     "gear": "step_up_gear",
-    "rtf": "total_ratio",
     "target": "target_speed",
     "grade": "grade",
     "target_1s": "target_speed_1s",
 }
+"""Observation entries the tracker reads (the order of its column vector)."""
+X_SPEED, X_RC, X_GEAR, X_TARGET, X_GRADE, X_TARGET_1S = range(6)
+
+# The tracker's parameter vector (built once by CycleTracker; layout T_*).
+T_KP, T_KI, T_LIMIT, T_HYSTERESIS, T_AIM_LOW, T_AIM_HIGH, T_DT, T_RATE_MAX = range(8)
+T_RATE_STEP, T_MASS, T_WIND, T_FULL_BRAKE, T_INPUT_INERTIA, T_SLIP_SPEED = range(8, 14)
+N_T = 14
 
 
 class CycleTracker:
-    """PI + feedforward speed tracker on the pedal, best-efficiency line on the ratio."""
+    """PI + feedforward speed tracker on the pedal, best-efficiency line on the ratio.
+
+    The control law runs compiled, one car at a time (:func:`tracker_k`), on the physics kernels
+    the env steps with (ratios, efficiency, effective mass, road load, engine torques): one
+    implementation of every formula, and no per-call NumPy work on one-element arrays.
+    """
 
     def __init__(
         self,
@@ -91,12 +110,36 @@ class CycleTracker:
         self.idle_margin = idle_margin
         table = observation_table(params)
         names = [e.name for e in table]
-        self._col = {k: names.index(v) for k, v in _NAMES.items()}
+        self._cols = np.array([names.index(v) for v in _NAMES.values()], dtype=np.int64)
         lo = np.array([e.low for e in table])
         hi = np.array([e.high for e in table])
         self._centre, self._half = 0.5 * (lo + hi), 0.5 * (hi - lo)
         self.line = eng.best_efficiency_line(params.powertrain.engine)
+        self._P = params.powertrain.packed
+        self._T = self._vector()
         self._integral: np.ndarray | None = None
+
+    def _vector(self) -> np.ndarray:
+        """The tracker's gains and the car's constants as :func:`tracker_k` reads them (``T_*``)."""
+        p = self.params
+        pt = p.powertrain
+        v_p, e_p = pt.vehicle, pt.engine
+        mass = v_p.total_mass + p.payload
+        t = np.zeros(N_T)
+        t[T_KP], t[T_KI], t[T_LIMIT] = self.kp, self.ki, self.integral_limit
+        t[T_HYSTERESIS] = self.shift_hysteresis
+        # The line sits at idle (= the clutch's lock-up speed) below ~10 kW; aim a margin above it so
+        # that the locked clutch is never read as slipping (which asked for rc_max on every other
+        # step: the ratio and pedal hunted 0.7 ↔ 1.1 and 0.9 ↔ 0 at 0.1 s on HWFET's cruise), and a
+        # margin below the redline, which ratio transients otherwise cross.
+        t[T_AIM_LOW] = pt.clutch_speed * (1.0 + self.idle_margin)
+        t[T_AIM_HIGH] = 0.97 * e_p.max_speed
+        t[T_DT], t[T_RATE_MAX], t[T_RATE_STEP] = p.dt, p.rc_rate_max, p.rc_rate_max * p.dt
+        t[T_MASS], t[T_WIND] = mass, p.wind
+        t[T_FULL_BRAKE] = p.task.max_brake_decel * mass
+        t[T_INPUT_INERTIA] = e_p.inertia + v_p.transmission_inertia
+        t[T_SLIP_SPEED] = pt.clutch_speed * (1.0 - 1e-6)
+        return t
 
     def reset(self) -> None:
         """Forget the internal PI state (for callers that do not pass ``state``)."""
@@ -111,123 +154,240 @@ class CycleTracker:
     ) -> tuple[np.ndarray, Any]:
         """Actions for one observation ``(18,)`` or a batch ``(n, 18)``; the state is the PI integral."""
         single = np.ndim(observation) == 1
-        o = np.atleast_2d(np.asarray(observation, dtype=np.float64))
+        o = np.ascontiguousarray(np.atleast_2d(np.asarray(observation, dtype=np.float64)))
         n = o.shape[0]
-        x = o * self._half + self._centre
         integral = state[0] if isinstance(state, tuple) else (state if state is not None else self._integral)
         if integral is None or np.shape(integral) != (n,):
             integral = np.zeros(n)
-        integral = np.array(integral, dtype=float)
+        integral = np.array(integral, dtype=np.float64)  # a copy: the caller's state is not written
         if episode_start is not None:
             integral[np.asarray(episode_start, dtype=bool).reshape(-1)] = 0.0
-        a, integral = self._act(x, integral)
+        a = np.empty((n, 2), dtype=np.float32)
+        line = self.line
+        tracker_k(
+            self._P, self._T, line.power, line.speed, self._cols, self._half, self._centre, o, integral, a
+        )
         self._integral = integral
         return (a[0] if single else a), (integral,)
 
-    def _act(self, x: np.ndarray, integral: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        p = self.params
-        pt = p.powertrain
-        v_p, e_p, c = pt.vehicle, pt.engine, pt.cvpst
-        task = p.task
-        col = self._col
-        dt = p.dt
-        speed = np.maximum(x[:, col["speed"]], 0.0)
-        target = np.maximum(x[:, col["target"]], 0.0)
-        target_1s = np.maximum(x[:, col["target_1s"]], 0.0)
-        rc = x[:, col["rc"]]
-        gear = np.clip(np.rint(x[:, col["gear"]]), 0, pt.n_gears - 1).astype(np.int64)
-        grade = x[:, col["grade"]]
-        r = v_p.wheel_radius
-        mass = v_p.total_mass + p.payload
 
-        # 1. demand: feedforward acceleration of the trace + PI on the speed error
-        error = target - speed
-        a_ff = target_1s - target
-        a_cmd = a_ff + self.kp * error + self.ki * integral
-        rtf = pt.transmission_ratio(rc, gear) * v_p.final_drive_ratio
-        eta = pt.transmission_efficiency(rc, gear)
-        i_in = e_p.inertia + v_p.transmission_inertia
-        m_eff = veh.effective_mass(rtf, eta, i_in, v_p, mass)
-        load = veh.road_load(speed, v_p, grade, p.wind, mass)
-        force = m_eff * a_cmd + load
+# ---------------------------------------------------------------------------------------------
+# The control law, compiled: one car, plain floats (steps 1-3 of the module docstring). Same
+# operations in the same order as the NumPy version it replaced, so the actions are bit-identical
+# (tests/test_cycle_tracker.py); the sign of a zero may differ, and nothing here divides by one.
+# ---------------------------------------------------------------------------------------------
 
-        # 2. ratio on the best-efficiency line
-        power = np.maximum(force * speed / eta, 0.0)
-        # The line sits at idle (= the clutch's lock-up speed) below ~10 kW; aim a margin above it so
-        # that the locked clutch is never read as slipping (which asked for rc_max on every other
-        # step: the ratio and pedal hunted 0.7 ↔ 1.1 and 0.9 ↔ 0 at 0.1 s on HWFET's cruise).
-        w_best = np.clip(
-            self.line.speed_for(power), pt.clutch_speed * (1.0 + self.idle_margin), 0.97 * e_p.max_speed
-        )  # and a margin below the redline, which ratio transients otherwise cross
-        rtf_want = w_best * r / np.maximum(speed, 0.1)
-        g_ratio = pt.gear_ratio(gear)
-        rtf_lo = pt.transmission_ratio(c.rc_min, gear) * v_p.final_drive_ratio
-        rtf_hi = pt.transmission_ratio(c.rc_max, gear) * v_p.final_drive_ratio
-        h = self.shift_hysteresis
-        up_ok = (gear < pt.n_gears - 1) & (rtf_want < rtf_lo * (1.0 - h))
-        down_ok = (gear > 0) & (rtf_want > rtf_hi * (1.0 + h))
-        rtf_goal = np.where(up_ok | down_ok, rtf_want, np.clip(rtf_want, rtf_lo, rtf_hi))
-        rc_goal = pt.variator_ratio_for_total(rtf_goal, gear)
-        input_speed = rtf * speed / r
-        slipping = input_speed < pt.clutch_speed * (1.0 - 1e-6)
-        rc_goal = np.where(slipping, c.rc_max, rc_goal)
-        a0 = np.clip((rc_goal - rc) / (p.rc_rate_max * dt), -1.0, 1.0)
-        # A shift is asked by running into the stop; the gearbox then resets rc so that the total
-        # ratio is unchanged and rc keeps moving at the same rate in the new gear. The rate covers
-        # both distances, to the stop in this gear and on to the goal in the next (a full-rate push
-        # overshot: after a downshift at 67 km/h on US06 the engine reached 4600 rpm).
-        shift = (up_ok | down_ok) & ~slipping
-        if np.any(shift):
-            new_gear = np.clip(np.where(up_ok, gear + 1, gear - 1), 0, pt.n_gears - 1)
-            rtf_stop = np.where(up_ok, rtf_lo, rtf_hi)
-            rc_jump = np.clip(pt.variator_ratio_for_total(rtf_stop, new_gear), c.rc_min, c.rc_max)
-            rc_new = np.clip(pt.variator_ratio_for_total(rtf_want, new_gear), c.rc_min, c.rc_max)
-            dist = np.where(
-                up_ok,
-                np.maximum(rc - c.rc_min, 0.0) + np.maximum(rc_jump - rc_new, 1e-3),
-                np.maximum(c.rc_max - rc, 0.0) + np.maximum(rc_new - rc_jump, 1e-3),
-            )
-            rate = np.clip(dist / (p.rc_rate_max * dt), 0.0, 1.0)
-            a0 = np.where(shift, np.where(up_ok, -rate, rate), a0)
-        into_stop = ((rc >= c.rc_max - 1e-6) & (gear == 0) & (a0 > 0)) | (
-            (rc <= c.rc_min + 1e-6) & (gear == pt.n_gears - 1) & (a0 < 0)
-        )
-        a0 = np.where(into_stop, 0.0, a0)
 
-        # 3. pedal: engine torque for the force (with the ratio-change term), else the brake
-        rc_rate = a0 * p.rc_rate_max
-        rc_rate = np.where(
-            ((rc <= c.rc_min) & (rc_rate < 0)) | ((rc >= c.rc_max) & (rc_rate > 0)), 0.0, rc_rate
-        )
-        rt_per_rc = cv.cvpst_ratio_derivative(rc, c.rg, c.rcg)
-        rtf_rate = rt_per_rc * g_ratio * v_p.final_drive_ratio * rc_rate
-        ratio_force = eta * i_in * speed * rtf_rate * rtf / (r * r)
-        w_eng = np.maximum(input_speed, pt.clutch_speed)
-        t_wot = eng.wot_torque(w_eng, e_p)
-        t_f = eng.friction_torque(w_eng, e_p)
-        need = force + ratio_force
+@njit_inline
+def _maximum_k(a: float, b: float) -> float:
+    """``np.maximum(a, b)``: the larger, NaN if either is (the sign of a zero tie aside)."""
+    return a if (a >= b or a != a) else b
+
+
+@njit_inline
+def _clip_k(x: float, lo: float, hi: float) -> float:
+    """``np.clip(x, lo, hi)`` for ``lo <= hi``: NaN stays NaN (the sign of a zero tie aside)."""
+    y = x if (x != x or x > lo) else lo
+    return y if (y != y or y < hi) else hi
+
+
+@njit_inline
+def _interp_k(xp: np.ndarray, fp: np.ndarray, x: float) -> float:
+    """``np.interp(x, xp, fp)`` exactly: held at the ends, ``fp[j]`` on a knot, NumPy's slope form."""
+    n = xp.size
+    if x != x:
+        return x
+    if x < xp[0]:
+        return fp[0]
+    if x > xp[n - 1]:
+        return fp[n - 1]
+    lo, hi = 0, n  # j = last index with xp[j] <= x (NumPy's binary search)
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if x >= xp[mid]:
+            lo = mid + 1
+        else:
+            hi = mid
+    j = lo - 1
+    if j == n - 1 or xp[j] == x:
+        return fp[j]
+    slope = (fp[j + 1] - fp[j]) / (xp[j + 1] - xp[j])
+    y = slope * (x - xp[j]) + fp[j]
+    if y != y:
+        y = slope * (x - xp[j + 1]) + fp[j + 1]
+        if y != y and fp[j] == fp[j + 1]:
+            y = fp[j]
+    return y
+
+
+@njit_inline
+def _demand_k(
+    P, T, speed: float, target: float, target_1s: float, rc: float, gear: int, grade: float, integral: float
+) -> tuple[float, float, float, float]:
+    """Step 1: the wheel force for ``a* = a_ff + kp e + ki ∫e``; returns ``(e, rtf, η, F)``."""
+    error = target - speed
+    a_ff = target_1s - target
+    a_cmd = a_ff + T[T_KP] * error + T[T_KI] * integral
+    rtf = transmission_ratio_k(P, gear, rc) * P[V_RF]
+    eta = transmission_efficiency_k(P, gear, rc)
+    m_eff = effective_mass_k(P, rtf, eta, T[T_INPUT_INERTIA], T[T_MASS])
+    load = road_load_k(P, speed, grade, T[T_WIND], T[T_MASS])
+    return error, rtf, eta, m_eff * a_cmd + load
+
+
+@njit_inline
+def _shift_rate_k(
+    P, T, rc: float, gear: int, up: bool, rtf_lo: float, rtf_hi: float, rtf_want: float
+) -> float:
+    """Step 2, through a shift: the rate covers the distance to the stop and on in the new gear.
+
+    A shift is asked by running into the stop; the gearbox then resets rc so that the total ratio
+    is unchanged and rc keeps moving at the same rate in the new gear (a full-rate push overshot:
+    after a downshift at 67 km/h on US06 the engine reached 4600 rpm).
+    """
+    rc_min, rc_max = P[C_RC_MIN], P[C_RC_MAX]
+    new_gear = min(max(gear + 1 if up else gear - 1, 0), int(P[P_N_GEARS]) - 1)
+    rtf_stop = rtf_lo if up else rtf_hi
+    rc_jump = _clip_k(variator_ratio_for_total_k(P, new_gear, rtf_stop), rc_min, rc_max)
+    rc_new = _clip_k(variator_ratio_for_total_k(P, new_gear, rtf_want), rc_min, rc_max)
+    if up:
+        dist = _maximum_k(rc - rc_min, 0.0) + _maximum_k(rc_jump - rc_new, 1e-3)
+    else:
+        dist = _maximum_k(rc_max - rc, 0.0) + _maximum_k(rc_new - rc_jump, 1e-3)
+    rate = _clip_k(dist / T[T_RATE_STEP], 0.0, 1.0)
+    return -rate if up else rate
+
+
+@njit_inline
+def _ratio_action_k(
+    P,
+    T,
+    line_power: np.ndarray,
+    line_speed: np.ndarray,
+    speed: float,
+    rc: float,
+    gear: int,
+    rtf: float,
+    eta: float,
+    force: float,
+) -> tuple[float, float, bool]:
+    """Step 2: the ratio-rate action toward the best-efficiency line; returns ``(a₀, ω_in, slipping)``."""
+    r, rf = P[V_RADIUS], P[V_RF]
+    rc_min, rc_max = P[C_RC_MIN], P[C_RC_MAX]
+    n_gears = int(P[P_N_GEARS])
+    power = _maximum_k(force * speed / eta, 0.0)
+    w_best = _clip_k(_interp_k(line_power, line_speed, power), T[T_AIM_LOW], T[T_AIM_HIGH])
+    rtf_want = w_best * r / _maximum_k(speed, 0.1)
+    rtf_lo = transmission_ratio_k(P, gear, rc_min) * rf
+    rtf_hi = transmission_ratio_k(P, gear, rc_max) * rf
+    h = T[T_HYSTERESIS]
+    up_ok = gear < n_gears - 1 and rtf_want < rtf_lo * (1.0 - h)
+    down_ok = gear > 0 and rtf_want > rtf_hi * (1.0 + h)
+    rtf_goal = rtf_want if (up_ok or down_ok) else _clip_k(rtf_want, rtf_lo, rtf_hi)
+    rc_goal = variator_ratio_for_total_k(P, gear, rtf_goal)
+    input_speed = rtf * speed / r
+    slipping = input_speed < T[T_SLIP_SPEED]
+    if slipping:
+        rc_goal = rc_max
+    a0 = _clip_k((rc_goal - rc) / T[T_RATE_STEP], -1.0, 1.0)
+    if (up_ok or down_ok) and not slipping:
+        a0 = _shift_rate_k(P, T, rc, gear, up_ok, rtf_lo, rtf_hi, rtf_want)
+    if (rc >= rc_max - 1e-6 and gear == 0 and a0 > 0) or (
+        rc <= rc_min + 1e-6 and gear == n_gears - 1 and a0 < 0
+    ):
+        a0 = 0.0  # never into a stop the gearbox cannot shift out of
+    return a0, input_speed, slipping
+
+
+@njit_inline
+def _pedal_k(
+    P,
+    T,
+    speed: float,
+    target: float,
+    target_1s: float,
+    rc: float,
+    gear: int,
+    rtf: float,
+    eta: float,
+    force: float,
+    a0: float,
+    input_speed: float,
+    slipping: bool,
+) -> tuple[float, bool]:
+    """Step 3: the engine torque for the force (with the ratio-change term), else the brake.
+
+    Returns ``(pedal, standing)``.
+    """
+    r, rf = P[V_RADIUS], P[V_RF]
+    rc_min, rc_max = P[C_RC_MIN], P[C_RC_MAX]
+    rc_rate = a0 * T[T_RATE_MAX]
+    if (rc <= rc_min and rc_rate < 0) or (rc >= rc_max and rc_rate > 0):
+        rc_rate = 0.0
+    rt_per_rc = cvpst_ratio_derivative_k(rc, P[C_RG], P[C_RCG])
+    rtf_rate = rt_per_rc * gear_ratio_k(P, gear) * rf * rc_rate
+    ratio_force = eta * T[T_INPUT_INERTIA] * speed * rtf_rate * rtf / (r * r)
+    w_eng = _maximum_k(input_speed, P[P_CLUTCH_SPEED])
+    t_wot = wot_torque_k(P, w_eng)
+    t_f = friction_torque_k(P, w_eng)
+    need = force + ratio_force
+    if need >= 0:
         torque = need * r / (rtf * eta)
-        torque_overrun = need * r * eta / rtf  # wheels drive the engine: 1/η the other way
-        torque = np.where(need >= 0, torque, torque_overrun)
-        throttle = np.where(torque > -t_f, (torque + t_f) / (t_wot + t_f), 0.0)
-        # closed throttle: the engine brakes with −Tf while the clutch is locked, nothing while it slips
-        engine_brake = np.where(slipping, 0.0, -t_f * rtf / (r * eta))
-        brake_force = np.maximum(engine_brake - need, 0.0)
-        brake_force = np.where(throttle > 0, 0.0, brake_force)
-        full = task.max_brake_decel * mass
-        brake = np.where(full > 0, brake_force / np.where(full > 0, full, 1.0), 0.0)
-        stand = (target < 0.05) & (target_1s < 0.05) & (speed < 0.5)
-        throttle = np.where(stand, 0.0, throttle)
-        brake = np.where(stand, np.maximum(brake, 0.2), brake)
-        pedal = np.where(throttle > 0, np.clip(throttle, 0.0, 1.0), -np.clip(brake, 0.0, 1.0))
+    else:
+        torque = need * r * eta / rtf  # wheels drive the engine: 1/η the other way
+    throttle = (torque + t_f) / (t_wot + t_f) if torque > -t_f else 0.0
+    # closed throttle: the engine brakes with −Tf while the clutch is locked, nothing while it slips
+    engine_brake = 0.0 if slipping else -t_f * rtf / (r * eta)
+    brake_force = 0.0 if throttle > 0 else _maximum_k(engine_brake - need, 0.0)
+    full = T[T_FULL_BRAKE]
+    brake = brake_force / full if full > 0 else 0.0
+    stand = target < 0.05 and target_1s < 0.05 and speed < 0.5
+    if stand:
+        throttle = 0.0
+        brake = _maximum_k(brake, 0.2)
+    pedal = _clip_k(throttle, 0.0, 1.0) if throttle > 0 else -_clip_k(brake, 0.0, 1.0)
+    return pedal, stand
 
-        # PI integral: frozen at saturation and at standstill (anti-windup)
-        saturated = ((pedal >= 1.0) & (error > 0)) | ((pedal <= -1.0) & (error < 0))
-        frozen = saturated | stand
-        integral = np.where(frozen, integral, integral + error * dt)
-        integral = np.clip(integral, -self.integral_limit, self.integral_limit)
-        a = np.stack([a0, pedal], axis=1).astype(np.float32)
-        return a, integral
+
+@njit_inline
+def tracker_car_k(
+    P, T, line_power: np.ndarray, line_speed: np.ndarray, x: np.ndarray, integral: float
+) -> tuple[float, float, float]:
+    """One car: ``(a₀, pedal, new integral)`` from its unscaled observation entries ``x`` (``X_*``)."""
+    speed = _maximum_k(x[X_SPEED], 0.0)
+    target = _maximum_k(x[X_TARGET], 0.0)
+    target_1s = _maximum_k(x[X_TARGET_1S], 0.0)
+    rc, grade = x[X_RC], x[X_GRADE]
+    gear = int(_clip_k(np.rint(x[X_GEAR]), 0.0, P[P_N_GEARS] - 1.0))
+    error, rtf, eta, force = _demand_k(P, T, speed, target, target_1s, rc, gear, grade, integral)
+    a0, input_speed, slipping = _ratio_action_k(
+        P, T, line_power, line_speed, speed, rc, gear, rtf, eta, force
+    )
+    pedal, stand = _pedal_k(
+        P, T, speed, target, target_1s, rc, gear, rtf, eta, force, a0, input_speed, slipping
+    )
+    # PI integral: frozen at saturation and at standstill (anti-windup)
+    saturated = (pedal >= 1.0 and error > 0) or (pedal <= -1.0 and error < 0)
+    if not (saturated or stand):
+        integral = integral + error * T[T_DT]
+    return a0, pedal, _clip_k(integral, -T[T_LIMIT], T[T_LIMIT])
+
+
+@njit
+def tracker_k(P, T, line_power, line_speed, cols, half, centre, obs, integral, actions) -> None:
+    """Every car of ``obs`` ``(n, n_obs)``: actions into ``actions`` ``(n, 2)``, integrals in place.
+
+    ``cols`` are the observation columns of the ``X_*`` entries; ``half`` and ``centre`` unscale
+    the observation (``x = o · half + centre``).
+    """
+    x = np.empty(cols.size)
+    for i in range(obs.shape[0]):
+        for k in range(cols.size):
+            c = cols[k]
+            x[k] = obs[i, c] * half[c] + centre[c]
+        a0, pedal, integral[i] = tracker_car_k(P, T, line_power, line_speed, x, integral[i])
+        actions[i, 0] = a0
+        actions[i, 1] = pedal
 
 
 def run_cycles(
