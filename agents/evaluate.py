@@ -33,13 +33,14 @@ metric that is NaN, e.g. the time to target of a miss, is ``null`` with a ``<key
 from __future__ import annotations
 
 import argparse
+import operator
 import sys
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from agents.metrics import CYCLE_SUMMARY_KEYS, SUMMARY_KEYS, EpisodeRecorder
+from agents.metrics import CYCLE_SUMMARY_KEYS, SUMMARY_KEYS, TRACE_KEYS, EpisodeRecorder
 from agents.model_meta import ModelMeta, check_compatible, read_model_meta
 from cvpst_gym import strict_json
 from cvpst_gym.atomic import write_text
@@ -217,7 +218,9 @@ def run_episodes(
 ) -> list[EpisodeRecorder]:
     """Run ``episodes`` episodes (one car each, seeds ``seed + i``) and record every step's info.
 
-    ``agent_factory(params)`` builds the agent from the env's parameters.
+    ``agent_factory(params)`` builds the agent from the env's parameters. Each step copies only
+    the quantities the recorders keep (:data:`agents.metrics.TRACE_KEYS`) into one preallocated
+    array, so the loop costs little beside the env's step and the agent's ``predict``.
     """
     import gymnasium as gym
 
@@ -229,21 +232,44 @@ def run_episodes(
     params = venv.unwrapped.params
     agent = agent_factory(params)
     obs, info = venv.reset(seed=seed)
-    recs = [EpisodeRecorder() for _ in range(episodes)]
-    for i, r in enumerate(recs):
-        r.add({k: v[i] for k, v in info.items() if not k.startswith("_")})
-    done = np.zeros(episodes, dtype=bool)
+    keys = [k for k in TRACE_KEYS if k in info]
+    values = operator.itemgetter(*keys)
     limit = params.max_episode_steps + 1
-    for _ in range(limit):
+    trace = np.empty((limit + 1, len(keys), episodes))  # step (the reset first), quantity, episode
+    trace[0] = values(info)
+    length = np.ones(episodes, dtype=np.int64)  # rows of each episode: up to and with its last step
+    done = np.zeros(episodes, dtype=bool)
+    for t in range(1, limit + 1):
         action, _ = agent.predict(obs, deterministic=True)
         obs, _, term, trunc, info = venv.step(action)
-        for i in np.flatnonzero(~done):
-            recs[i].add({k: v[i] for k, v in info.items() if not k.startswith("_")})
+        trace[t] = values(info)
+        length += ~done
         done |= term | trunc
         if done.all():
             break
     venv.close()
-    return recs
+    return [
+        EpisodeRecorder.from_arrays(dict(zip(keys, trace[: length[i], :, i].T, strict=True)))
+        for i in range(episodes)
+    ]
+
+
+def run_agent(
+    env_id: str,
+    name: str,
+    arg: str | None,
+    episodes: int,
+    seed: int,
+    env_kwargs: dict[str, Any] | None = None,
+    loaded: dict[str, Any] | None = None,
+) -> tuple[list[EpisodeRecorder], list[dict[str, float]]]:
+    """One agent of ``--agents`` on one episode set: its episodes and their metrics.
+
+    What :func:`evaluate` does for each row of its tables (``benchmarks/bench_cycle.py`` times it).
+    ``name``/``arg`` are an entry of :func:`parse_agents`, ``loaded`` :func:`load_models`'s result.
+    """
+    recs = run_episodes(env_id, lambda p: make_agent(name, arg, p, loaded), episodes, seed, env_kwargs)
+    return recs, [r.summary() for r in recs]
 
 
 def aggregate(
@@ -361,10 +387,7 @@ def evaluate(
     for set_name, name, arg in jobs:
         kwargs, n = sets[set_name]
         label = name if arg is None else f"ppo ({Path(arg).name})"
-        set_kwargs = {**(env_kwargs or {}), **kwargs}
-        factory = lambda p, name=name, arg=arg: make_agent(name, arg, p, loaded)  # noqa: E731
-        recs = run_episodes(env_id, factory, n, seed, set_kwargs)
-        summaries = [r.summary() for r in recs]
+        recs, summaries = run_agent(env_id, name, arg, n, seed, {**(env_kwargs or {}), **kwargs}, loaded)
         entry = results["sets"].setdefault(set_name, {"episodes": n, "agents": {}})
         entry["agents"][label] = {"summary": aggregate(summaries, keys), "episodes": summaries}
         if set_name != "randomized":

@@ -69,21 +69,49 @@ CYCLE_SUMMARY_KEYS = (
 
 @dataclass
 class EpisodeRecorder:
-    """Per-step info of one episode (the reset info first, if available)."""
+    """Per-step info of one episode (the reset info first, if available).
+
+    Filled step by step (:meth:`add`: one info dict per step, as a callback sees them) or at once
+    (:meth:`from_arrays`: one array per quantity, as :func:`agents.evaluate.run_episodes` records).
+    """
 
     rows: list[dict[str, float]] = field(default_factory=list)
+    arrays: dict[str, np.ndarray] = field(default_factory=dict)
+    """The episode as one array per quantity (:meth:`from_arrays`); :attr:`rows` is empty then."""
+
+    @classmethod
+    def from_arrays(cls, arrays: dict[str, np.ndarray]) -> EpisodeRecorder:
+        """An episode as one array per info key, one entry per step (keys beyond TRACE_KEYS dropped)."""
+        kept = {k: np.array(v, dtype=np.float64) for k, v in arrays.items() if k in TRACE_KEYS}
+        if len({v.shape for v in kept.values()}) > 1 or any(v.ndim != 1 for v in kept.values()):
+            raise ValueError(
+                f"arrays must be 1-D and of one length, got shapes {[v.shape for v in kept.values()]}"
+            )
+        return cls(arrays=kept)
 
     def add(self, info: dict[str, Any]) -> None:
         """Append one step's info (a scalar env's dict, or one sub-env's slice)."""
+        if self.arrays:
+            raise ValueError("add() on an episode recorded with from_arrays(); start a new EpisodeRecorder")
         self.rows.append({k: float(info[k]) for k in TRACE_KEYS if k in info})
 
+    @property
+    def n_steps(self) -> int:
+        """Number of recorded steps (the reset included)."""
+        return len(next(iter(self.arrays.values()))) if self.arrays else len(self.rows)
+
     def trace(self) -> dict[str, np.ndarray]:
-        """The recorded quantities as arrays, one entry per recorded step."""
+        """The recorded quantities as arrays, one entry per recorded step (NaN where a key is missing)."""
+        if self.arrays:
+            n = self.n_steps
+            return {k: self.arrays[k].copy() if k in self.arrays else np.full(n, np.nan) for k in TRACE_KEYS}
         return {k: np.array([r.get(k, np.nan) for r in self.rows]) for k in TRACE_KEYS}
 
     @property
     def is_cycle(self) -> bool:
         """True if the episode is a drive cycle (its info carries the cycle metrics)."""
+        if self.arrays:
+            return self.n_steps > 0 and "outside_band_frac" in self.arrays
         return bool(self.rows) and "outside_band_frac" in self.rows[-1]
 
     def summary(self) -> dict[str, float]:

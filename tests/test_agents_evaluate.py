@@ -35,3 +35,50 @@ def test_evaluate_cli_tiny(tmp_path, capsys):
 def test_evaluate_rejects_unknown_agent(capsys):
     assert main(["evaluate", "--env", "cvpst_gym/Accel-v0", "--agents", "bogus", "--no-progress"]) == 2
     assert "agent must be one of" in capsys.readouterr().err
+
+
+def test_run_episodes_records_what_stepping_by_hand_records():
+    """Episodes of different lengths in one vector env: the rows of EpisodeRecorder.add per step."""
+    import gymnasium as gym
+    import numpy as np
+
+    from agents.evaluate import RANDOMIZE, make_agent, run_episodes
+    from agents.metrics import TRACE_KEYS, EpisodeRecorder
+
+    env_id, kwargs, n = "cvpst_gym/Accel-v0", {"randomize": RANDOMIZE}, 3
+    recs = run_episodes(env_id, lambda p: make_agent("redline", None, p), n, 5, kwargs)
+    venv = gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point", **kwargs)
+    agent = make_agent("redline", None, venv.unwrapped.params)
+    obs, info = venv.reset(seed=5)
+    hand = [EpisodeRecorder() for _ in range(n)]
+    for i, r in enumerate(hand):
+        r.add({k: v[i] for k, v in info.items()})
+    done = np.zeros(n, dtype=bool)
+    while not done.all():
+        action, _ = agent.predict(obs, deterministic=True)
+        obs, _, term, trunc, info = venv.step(action)
+        for i in np.flatnonzero(~done):
+            hand[i].add({k: v[i] for k, v in info.items()})
+        done |= term | trunc
+    assert len({r.n_steps for r in hand}) == n  # three different lengths
+    for got, want in zip(recs, hand, strict=True):
+        assert got.n_steps == want.n_steps
+        g, w = got.trace(), want.trace()
+        for k in TRACE_KEYS:
+            np.testing.assert_array_equal(g[k], w[k], err_msg=k)
+        np.testing.assert_equal(got.summary(), want.summary())
+
+
+def test_episode_recorder_from_arrays_checks_its_input():
+    import numpy as np
+
+    from agents.metrics import EpisodeRecorder
+
+    rec = EpisodeRecorder.from_arrays(
+        {"time_s": np.arange(3.0), "speed_kmh": np.ones(3), "other": np.ones(5)}
+    )
+    assert rec.n_steps == 3 and "other" not in rec.arrays and np.isnan(rec.trace()["fuel_g"]).all()
+    with pytest.raises(ValueError, match="one length"):
+        EpisodeRecorder.from_arrays({"time_s": np.arange(3.0), "speed_kmh": np.ones(4)})
+    with pytest.raises(ValueError, match="from_arrays"):
+        rec.add({"time_s": 4.0})
