@@ -1,0 +1,143 @@
+"""A whole UDDS with the baseline controller against FASTSim's own UDDS run, timed in one process.
+
+Ours is the UDDS job of ``cvpst evaluate --env cvpst_gym/Cycle-v0 --agents cycle-tracker --cycles
+udds``: :func:`agents.evaluate.run_agent`, the function ``evaluate`` calls per table row (make the
+vector env, build the agent, 13,690 steps of 0.1 s with ``predict`` and ``step``, the per-step
+record, the episode's metrics), without the output files and plots. One warm-up run first, so
+Numba's compilation (or cache load) is not timed; then the median of the repeats.
+
+FASTSim 3.x (PyPI ``fastsim``, NREL's simulator, the one powertrain engineers would reach for) runs
+``Cycle.from_resource("udds.csv")`` (1,370 steps of 1 s) with a conventional car built from its
+``2012_Ford_Fusion.yaml`` resource carrying this car's data (``--fastsim-vehicle ours``: mass, drag
+coefficient, frontal area, rolling coefficient, wheel radius, peak engine power, peak engine
+efficiency scaled to 0.3375, no accessory load; ``/work/shared/notes/physics-fidelity.md``'s
+recipe) or the resource as shipped (``--fastsim-vehicle fusion``). Timed: building the
+``SimDrive`` and ``run()``, per run; the repeats interleave with ours. The target (issue 9) is ours
+≤ 2 × FASTSim's.
+
+    pip install -e '.[bench]'   # fastsim, only for this benchmark
+    .venv/bin/python benchmarks/bench_cycle.py [--repeats 7] [--fastsim-vehicle ours|fusion]
+"""
+
+from __future__ import annotations
+
+import argparse
+import platform
+import statistics
+import sys
+import time
+from typing import Any
+
+import numpy as np
+
+from agents import evaluate as ev
+
+ENV_ID = "cvpst_gym/Cycle-v0"
+TARGET = 2.0
+"""Largest ratio ours / FASTSim that meets issue 9's target."""
+INSTALL_HINT = "pip install -e '.[bench]'  (or: pip install 'fastsim>=3.1')"
+
+
+def ours_once() -> tuple[float, dict[str, float]]:
+    """Seconds of one UDDS job as ``cvpst evaluate`` runs it, and its metrics."""
+    t0 = time.perf_counter()
+    recs, summaries = ev.run_agent(ENV_ID, "cycle-tracker", None, 1, 0, {"cycle": "udds"})
+    elapsed = time.perf_counter() - t0
+    assert recs[0].n_steps == 13_691, recs[0].n_steps  # the reset and 13,690 steps: the whole cycle
+    return elapsed, summaries[0]
+
+
+def fastsim_vehicle(fsim: Any, which: str) -> Any:
+    """FASTSim's conventional car: the 2012 Fusion resource, with this car's data if ``which == "ours"``."""
+    if which == "fusion":
+        return fsim.Vehicle.from_resource("2012_Ford_Fusion.yaml")
+    from cvpst_gym.envs.params import default_powertrain
+    from cvpst_gym.physics import engine as eng
+
+    pt = default_powertrain()
+    v = pt.vehicle
+    d = fsim.Vehicle.from_resource("2012_Ford_Fusion.yaml").to_dict()
+    d["mass_kilograms"] = v.total_mass
+    ch = d["chassis"]
+    ch.update(drag_coef=v.drag_coefficient, frontal_area_square_meters=v.frontal_area,
+              wheel_rr_coef=0.01, wheel_radius_meters=v.wheel_radius)  # fmt: skip
+    ch["glider_mass_kilograms"] = ch["cargo_mass_kilograms"] = ch["mass_kilograms"] = (
+        None  # the mass is whole
+    )
+    fc = d["pt_type"]["Conv"]["fc"]
+    fc["pwr_out_max_watts"] = eng.max_power(pt.engine)[0]
+    eff = fc["eff_interp_from_pwr_out"]["data"]["values"]["data"]
+    fc["eff_interp_from_pwr_out"]["data"]["values"]["data"] = [e * 0.3375 / max(eff) for e in eff]
+    d["pwr_aux_base_watts"] = 0.0
+    return fsim.Vehicle.from_dict(d)
+
+
+def fastsim_once(fsim: Any, veh: Any, cyc: Any) -> tuple[float, Any]:
+    """Seconds of one FASTSim UDDS run (SimDrive built and run), and the finished SimDrive."""
+    t0 = time.perf_counter()
+    sd = fsim.SimDrive(veh, cyc)
+    sd.run()
+    return time.perf_counter() - t0, sd
+
+
+def fastsim_l_per_100km(sd: Any) -> float:
+    """FASTSim's fuel economy of a finished run, L/100 km (its fuel energy, 43.2 MJ/kg, 745 g/L)."""
+    veh = sd.to_dict()["veh"]
+    conv = veh["pt_type"]["Conv"]
+    fuel_kg = conv["fc"]["state"]["energy_fuel_joules"] / conv["fs"]["specific_energy_joules_per_kilogram"]
+    return fuel_kg / 0.745 / (veh["state"]["dist_meters"] / 1e5)
+
+
+def main() -> int:
+    """Time both runs and print the table; exit 1 (with the install hint) if fastsim is missing."""
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeats", type=int, default=7, help="timed runs of ours (median reported)")
+    ap.add_argument("--fastsim-runs", type=int, default=10, help="FASTSim runs after each of ours")
+    ap.add_argument("--fastsim-vehicle", choices=("ours", "fusion"), default="ours")
+    args = ap.parse_args()
+    try:
+        import fastsim as fsim
+    except ImportError:
+        fsim = None
+    ours_once()  # warm-up: Numba compiles (or loads its cache), first imports
+    veh = cyc = None
+    if fsim is not None:
+        veh = fastsim_vehicle(fsim, args.fastsim_vehicle)
+        cyc = fsim.Cycle.from_resource("udds.csv")
+        fastsim_once(fsim, veh, cyc)
+    ours, theirs, sd = [], [], None
+    metrics: dict[str, float] = {}
+    for _ in range(args.repeats):
+        t, metrics = ours_once()
+        ours.append(t)
+        for _ in range(args.fastsim_runs if fsim is not None else 0):
+            t, sd = fastsim_once(fsim, veh, cyc)
+            theirs.append(t)
+    t_ours = statistics.median(ours)
+    print(
+        f"Machine: {platform.processor() or platform.machine()}, Python {platform.python_version()}, "
+        f"NumPy {np.__version__}" + (f", fastsim {fsim.__version__}" if fsim is not None else "")
+    )
+    print(
+        f"ours UDDS, cycle-tracker, 13,690 steps of 0.1 s: median {t_ours * 1e3:9.1f} ms of {len(ours)} "
+        f"(min {min(ours) * 1e3:.1f}, max {max(ours) * 1e3:.1f}), {t_ours / 13_690 * 1e6:.1f} µs/step; "
+        f"{metrics['fuel_l_per_100km']:.2f} L/100 km, tracking RMS {metrics['tracking_rms_kmh']:.3f} km/h, "
+        f"{metrics['shift_count']:.0f} shifts"
+    )
+    if fsim is None:
+        print(f"FASTSim not installed: {INSTALL_HINT}", file=sys.stderr)
+        return 1
+    t_fs = statistics.median(theirs)
+    print(
+        f"FASTSim UDDS, {args.fastsim_vehicle} vehicle, 1,370 steps of 1 s: median {t_fs * 1e3:9.1f} ms of "
+        f"{len(theirs)} (min {min(theirs) * 1e3:.1f}, max {max(theirs) * 1e3:.1f}); "
+        f"{fastsim_l_per_100km(sd):.2f} L/100 km (timing only, not a fidelity check)"
+    )
+    ratio = t_ours / t_fs
+    verdict = "met" if ratio <= TARGET else "missed"
+    print(f"ratio ours / FASTSim: {ratio:.1f}×  (target ≤ {TARGET:g}×: {verdict})")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
