@@ -180,6 +180,17 @@ def test_wot_torque_eq_6_1():
     assert eng.engine_torque(2000 * RPM, 0.0) == pytest.approx(-eng.friction_torque(2000 * RPM), rel=1e-14)
 
 
+@pytest.mark.parametrize("table", [None, ((100.0, 200.0, 366.0), (120.0, 150.0, 140.0))])
+def test_wot_torque_on_a_grid_is_the_kernel_per_point(table):
+    """The compiled grid loop (arrays over 64 points) gives each point's scalar value, bit for bit."""
+    e = eng.EngineParams(torque_table=table)
+    w = np.linspace(-10.0, 450.0, 3 * 70).reshape(3, 70)
+    got = eng.wot_torque(w, e)
+    assert got.shape == w.shape
+    assert np.array_equal(got, [[eng.wot_torque(float(x), e) for x in row] for row in w])
+    assert np.array_equal(eng.wot_torque(w[0, :10], e), got[0, :10])  # the small-array path agrees
+
+
 def test_wot_power_rises_to_the_redline():
     p_max, w_at = eng.max_power()
     assert w_at == pytest.approx(3500 * RPM)
@@ -249,6 +260,7 @@ def test_gillespie_identity_with_default_inertias(rtf):
 # ---------------------------------------------------------------------------------------------
 
 
+@settings(deadline=None)  # the first example compiles the fuel kernels when the Numba cache is cold
 @given(w=engine_speed, load=st.floats(min_value=1e-6, max_value=1.0, **finite))
 def test_bsfc_finite_and_positive_wherever_the_engine_delivers_power(w, load):
     t = load * eng.wot_torque(w)

@@ -320,6 +320,12 @@ def _fuel_grid_k(p: np.ndarray, speed: np.ndarray, torque: np.ndarray, out: np.n
         out[i] = fuel_rate_k(p, speed[i], torque[i], np.nan)
 
 
+@njit
+def _wot_grid_k(p: np.ndarray, speed: np.ndarray, out: np.ndarray) -> None:
+    for i in range(speed.size):
+        out[i] = wot_torque_k(p, speed[i])
+
+
 # ---------------------------------------------------------------------------------------------
 # Front-ends for Python callers (floats or arrays; the kernels above do the work)
 # ---------------------------------------------------------------------------------------------
@@ -331,6 +337,11 @@ def wot_torque(speed, params: EngineParams = EngineParams()):
     Below idle the quadratic is extrapolated, as the thesis's program does for its rigid launch;
     the table, if given, is held at its end values.
     """
+    if np.size(speed) > 64:  # grids (the best-efficiency line, maps): one compiled loop
+        w = np.ascontiguousarray(speed, dtype=np.float64)
+        out = np.empty(w.size)
+        _wot_grid_k(pack(params), w.reshape(-1), out)
+        return out.reshape(w.shape)
     return call(wot_torque_k, pack(params), speed)
 
 
