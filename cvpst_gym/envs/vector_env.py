@@ -71,6 +71,7 @@ class CVPSTVectorEnv(VectorEnv):
         self._steps = np.zeros(num_envs, dtype=np.int64)
         self._autoreset = np.zeros(num_envs, dtype=bool)
         self._mask = np.ones(num_envs, dtype=bool)
+        self._masks = {f"_{k}": self._mask for k in self.params.kernel.info_keys}
         self._last_obs = np.zeros(self.observation_space.shape, dtype=np.float32)
         self._dashboards: list[Any] = []
 
@@ -150,8 +151,7 @@ class CVPSTVectorEnv(VectorEnv):
 
     def _vector_info(self, rows: np.ndarray) -> dict[str, Any]:
         info: dict[str, Any] = obs_mod.info_views(self.params.kernel.info_keys, rows)
-        for k in self.params.kernel.info_keys:
-            info[f"_{k}"] = self._mask
+        info.update(self._masks)  # the "_key" masks, built once (52 f-strings a step cost ~7 µs)
         return info
 
     def render(self) -> tuple[np.ndarray, ...] | None:
