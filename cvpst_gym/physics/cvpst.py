@@ -19,10 +19,11 @@ from dataclasses import dataclass
 from functools import lru_cache, partial
 
 import numpy as np
+import numpy.typing as npt
 
 from cvpst_gym.physics.jit import njit_inline
 from cvpst_gym.physics.layout import C0, Tail, assemble
-from cvpst_gym.physics.vectorize import call
+from cvpst_gym.physics.vectorize import FloatOrArray, call
 
 
 @dataclass(frozen=True, slots=True)
@@ -64,53 +65,57 @@ class CVPSTParams:
     of hydraulic pulley actuation in production metal-belt CVTs (assumed, documented in docs)."""
 
 
-def cvpst_ratio(rc, rg, rcg):
+def cvpst_ratio(rc: FloatOrArray, rg: FloatOrArray, rcg: FloatOrArray) -> FloatOrArray:
     """CVPST speed ratio ``rt = ω_in / ω_out = rc (1 + rg) / (rc rg + rcg)`` (eq. 4-4)."""
     return rc * (1.0 + rg) / (rc * rg + rcg)
 
 
-def cvpst_ratio_derivative(rc, rg, rcg):
+def cvpst_ratio_derivative(rc: FloatOrArray, rg: FloatOrArray, rcg: FloatOrArray) -> FloatOrArray:
     """``d rt / d rc = (1 + rg) rcg / (rc rg + rcg)^2`` (from eq. 4-4); always positive."""
     den = rc * rg + rcg
     return (1.0 + rg) * rcg / (den * den)
 
 
-def variator_ratio_for(rt, rg, rcg):
+def variator_ratio_for(rt: FloatOrArray, rg: FloatOrArray, rcg: FloatOrArray) -> FloatOrArray:
     """Variator ratio that gives CVPST ratio ``rt``: ``rc = rcg rt / (1 + rg − rg rt)`` (inverse of 4-4)."""
     return rcg * rt / (1.0 + rg * (1.0 - rt))
 
 
-def circulating_power_ratio(rc, rg, rcg):
+def circulating_power_ratio(rc: FloatOrArray, rg: FloatOrArray, rcg: FloatOrArray) -> FloatOrArray:
     """Circulating power ratio ``γ = −rcg / (rc rg + rcg)`` (eq. 4-8); negative: power splits."""
     return -rcg / (rc * rg + rcg)
 
 
-def belt_power_share(rc, rg, rcg):
+def belt_power_share(rc: FloatOrArray, rg: FloatOrArray, rcg: FloatOrArray) -> FloatOrArray:
     """Fraction of input power (and torque) through the belt, ``P_CVT/P_in = rcg/(rc rg + rcg)`` (4-9)."""
     return rcg / (rc * rg + rcg)
 
 
-def gear_power_share(rc, rg, rcg):
+def gear_power_share(rc: FloatOrArray, rg: FloatOrArray, rcg: FloatOrArray) -> FloatOrArray:
     """Fraction of input power through the gears, ``P_PGT/P_in = rc rg/(rc rg + rcg)`` (4-10)."""
     return rc * rg / (rc * rg + rcg)
 
 
-def belt_torque(input_torque, rc, rg, rcg):
+def belt_torque(
+    input_torque: FloatOrArray, rc: FloatOrArray, rg: FloatOrArray, rcg: FloatOrArray
+) -> FloatOrArray:
     """Torque on the primary pulley ``T_CVT = T_in rcg / (rc rg + rcg)`` (eq. 4-11), N·m."""
     return input_torque * belt_power_share(rc, rg, rcg)
 
 
-def output_torque(input_torque, rc, rg, rcg):
+def output_torque(
+    input_torque: FloatOrArray, rc: FloatOrArray, rg: FloatOrArray, rcg: FloatOrArray
+) -> FloatOrArray:
     """Loss-free output torque ``T_out = T_in · rt`` (eq. 4-12, 4-13), N·m."""
     return input_torque * cvpst_ratio(rc, rg, rcg)
 
 
-def belt_tension(belt_torque_nm, primary_radius):
+def belt_tension(belt_torque_nm: FloatOrArray, primary_radius: FloatOrArray) -> FloatOrArray:
     """Belt tension ``F_belt = T_CVT / rps`` (eq. 4-17), N, for primary pitch radius ``rps`` (m)."""
     return belt_torque_nm / primary_radius
 
 
-def crossover_variator_ratio(c0, rc_max, rc_min):
+def crossover_variator_ratio(c0: FloatOrArray, rc_max: FloatOrArray, rc_min: FloatOrArray) -> FloatOrArray:
     """Crossover variator ratio ``rcm = c0 (rcmax − rcmin) + rcmin`` (eq. 4-20)."""
     return c0 * (rc_max - rc_min) + rc_min
 
@@ -159,7 +164,7 @@ def cvpst_efficiency_k(p: np.ndarray, rc: float) -> float:
     return min(max(eta * 0.01, 0.05), 1.0)
 
 
-def cvpst_efficiency(rc, params: CVPSTParams = CVPSTParams()):
+def cvpst_efficiency(rc: npt.ArrayLike, params: CVPSTParams = CVPSTParams()) -> FloatOrArray:
     """CVPST efficiency (fraction) vs variator ratio, the two quadratics of eq. 5-17.
 
     The fit covers 0.5 ≤ rc ≤ 2.0 (fig. 5-2). Outside it the quadratics are extrapolated

@@ -38,10 +38,11 @@ from functools import lru_cache, partial
 from pathlib import Path
 
 import numpy as np
+import numpy.typing as npt
 
 from cvpst_gym.physics.jit import njit, njit_inline
 from cvpst_gym.physics.layout import E0, Tail, assemble
-from cvpst_gym.physics.vectorize import call
+from cvpst_gym.physics.vectorize import FloatArray, FloatOrArray, call
 from cvpst_gym.units import RAD_S_PER_RPM
 
 _RPM = RAD_S_PER_RPM
@@ -94,7 +95,7 @@ class FuelMapTable:
         if not np.all(np.isfinite(f)) or np.any(f < 0):
             raise ValueError(f"{where}: fuel_rate must be finite and >= 0")
 
-    def __call__(self, speed, torque):
+    def __call__(self, speed: npt.ArrayLike, torque: npt.ArrayLike) -> FloatOrArray:
         """Fuel rate (kg/s) at engine speed (rad/s) and brake torque (N·m), clamped to the grid."""
         return call(_table_fuel_k, _pack_table(self), speed, torque)
 
@@ -325,7 +326,7 @@ def _fuel_grid_k(p: np.ndarray, speed: np.ndarray, torque: np.ndarray, out: np.n
 # ---------------------------------------------------------------------------------------------
 
 
-def wot_torque(speed, params: EngineParams = EngineParams()):
+def wot_torque(speed: npt.ArrayLike, params: EngineParams = EngineParams()) -> FloatOrArray:
     """Wide-open-throttle torque (N·m) at engine speed ``speed`` (rad/s); eq. 3-4 / 6-1.
 
     Below idle the quadratic is extrapolated, as the thesis's program does for its rigid launch;
@@ -334,12 +335,14 @@ def wot_torque(speed, params: EngineParams = EngineParams()):
     return call(wot_torque_k, pack(params), speed)
 
 
-def friction_torque(speed, params: EngineParams = EngineParams()):
+def friction_torque(speed: npt.ArrayLike, params: EngineParams = EngineParams()) -> FloatOrArray:
     """Friction (motoring) torque Tf ≥ 0, N·m, from the Barnes-Moss fmep (Heywood eq. 13.15)."""
     return call(friction_torque_k, pack(params), speed)
 
 
-def engine_torque(speed, throttle, params: EngineParams = EngineParams()):
+def engine_torque(
+    speed: npt.ArrayLike, throttle: npt.ArrayLike, params: EngineParams = EngineParams()
+) -> FloatOrArray:
     """Brake torque (N·m) at ``speed`` (rad/s) and ``throttle`` in [0, 1].
 
     ``Te = −Tf + u (T_wot + Tf)``: the motoring torque at closed throttle, WOT at full throttle.
@@ -348,12 +351,17 @@ def engine_torque(speed, throttle, params: EngineParams = EngineParams()):
     return call(engine_torque_k, pack(params), speed, throttle)
 
 
-def willans_efficiency(speed, params: EngineParams = EngineParams()):
+def willans_efficiency(speed: npt.ArrayLike, params: EngineParams = EngineParams()) -> FloatOrArray:
     """Willans (indicated) efficiency e(ω), quadratic in speed about its best point."""
     return call(willans_efficiency_k, pack(params), speed)
 
 
-def fuel_rate(speed, torque, throttle=None, params: EngineParams = EngineParams()):
+def fuel_rate(
+    speed: npt.ArrayLike,
+    torque: npt.ArrayLike,
+    throttle: npt.ArrayLike | None = None,
+    params: EngineParams = EngineParams(),
+) -> FloatOrArray:
     """Fuel mass flow (kg/s) at engine speed (rad/s) and brake torque (N·m).
 
     Args:
@@ -372,7 +380,7 @@ def fuel_rate(speed, torque, throttle=None, params: EngineParams = EngineParams(
     return call(fuel_rate_k, p, speed, torque, np.nan if throttle is None else throttle)
 
 
-def bsfc(speed, torque, params: EngineParams = EngineParams()):
+def bsfc(speed: npt.ArrayLike, torque: npt.ArrayLike, params: EngineParams = EngineParams()) -> FloatArray:
     """Brake specific fuel consumption, g/kWh, where the engine delivers power (else ``inf``)."""
     speed = np.asarray(speed, dtype=float)
     torque = np.asarray(torque, dtype=float)
@@ -399,16 +407,16 @@ class OperatingLine:
     speed: np.ndarray
     torque: np.ndarray
 
-    def speed_for(self, power):
+    def speed_for(self, power: FloatOrArray) -> FloatOrArray:
         """Best engine speed (rad/s) for the requested brake power (W), clipped to the line."""
         return np.interp(power, self.power, self.speed)
 
-    def torque_for(self, power):
+    def torque_for(self, power: FloatOrArray) -> FloatOrArray:
         """Best brake torque (N·m) for the requested power (W), clipped to the line."""
         return np.interp(power, self.power, self.torque)
 
 
-def max_power(params: EngineParams = EngineParams(), n: int = 501):
+def max_power(params: EngineParams = EngineParams(), n: int = 501) -> tuple[float, float]:
     """Largest WOT power (W) between idle and redline, and the speed (rad/s) where it occurs."""
     w = np.linspace(params.idle_speed, params.max_speed, n)
     p = w * wot_torque(w, params)

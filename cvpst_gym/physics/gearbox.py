@@ -5,8 +5,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import numpy.typing as npt
 
 from cvpst_gym.physics.layout import G0, Tail
+from cvpst_gym.physics.vectorize import FloatArray, FloatOrArray
+
+GearIndex = int | np.integer | npt.NDArray[np.integer]
+"""A gear (0 = first), or an integer array of them."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -32,26 +37,30 @@ def fill(params: StepGearboxParams, head: np.ndarray, tail: Tail) -> None:
     head[G_EFFICIENCIES_AT] = tail.add(params.efficiencies)
 
 
-def gear_ratio(gear_index, params: StepGearboxParams = StepGearboxParams()):
+def gear_ratio(gear_index: GearIndex, params: StepGearboxParams = StepGearboxParams()) -> FloatOrArray:
     """Ratio of gear ``gear_index`` (0 = first), arrays allowed."""
     if isinstance(gear_index, int | np.integer):
         return params.ratios[int(gear_index)]
     return np.asarray(params.ratios)[gear_index]
 
 
-def gear_efficiency(gear_index, params: StepGearboxParams = StepGearboxParams()):
+def gear_efficiency(gear_index: GearIndex, params: StepGearboxParams = StepGearboxParams()) -> FloatOrArray:
     """Efficiency of gear ``gear_index`` (0 = first), arrays allowed."""
     if isinstance(gear_index, int | np.integer):
         return params.efficiencies[int(gear_index)]
     return np.asarray(params.efficiencies)[gear_index]
 
 
-def engine_speed_factor(ratio, final_drive_ratio, wheel_radius):
+def engine_speed_factor(
+    ratio: FloatOrArray, final_drive_ratio: FloatOrArray, wheel_radius: FloatOrArray
+) -> FloatOrArray:
     """Engine rpm per km/h in a gear, ``2.6526 rtf / r`` (eq. 6-1; table 6-2)."""
     return ratio * final_drive_ratio / wheel_radius / 3.6 * 60.0 / (2.0 * np.pi)
 
 
-def shift_speeds(params: StepGearboxParams, final_drive_ratio, wheel_radius, engine_max_speed):
+def shift_speeds(
+    params: StepGearboxParams, final_drive_ratio: float, wheel_radius: float, engine_max_speed: float
+) -> FloatArray:
     """Vehicle speeds (m/s) at which each gear but the top reaches ``engine_max_speed`` (rad/s)."""
     ratios = np.asarray(params.ratios[:-1])
     return engine_max_speed * wheel_radius / (ratios * final_drive_ratio)

@@ -22,7 +22,7 @@ import shutil
 import tempfile
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import Any, TypeVar, cast
 
 import numba
 
@@ -75,7 +75,8 @@ def _configure_cache() -> None:
     user = os.environ.get("NUMBA_CACHE_DIR")
     candidates = [Path(user)] if user else [PACKAGE / "__pycache__" / "numba"]
     candidates.append(Path.home() / ".cache" / "cvpst_gym" / "numba")
-    numba.config.CACHE_DIR = str(choose_cache_dir(candidates, source_tag()))
+    # CACHE_DIR is set at run time from the environment, so numba's stubs do not declare it.
+    numba.config.CACHE_DIR = str(choose_cache_dir(candidates, source_tag()))  # type: ignore[attr-defined]
 
 
 if not DISABLED:
@@ -83,8 +84,12 @@ if not DISABLED:
 
 
 def njit(fn: F) -> F:
-    """Compile ``fn`` with ``numba.njit(cache=True)`` (no fast-math, bounds as in Python)."""
-    return numba.njit(cache=True, nogil=True, error_model="numpy")(fn)  # type: ignore[no-any-return]
+    """Compile ``fn`` with ``numba.njit(cache=True)`` (no fast-math, bounds as in Python).
+
+    Typed as returning ``fn``'s own type: the dispatcher is called like the function it
+    compiles, so callers are checked against the kernel's annotated signature.
+    """
+    return cast(F, numba.njit(cache=True, nogil=True, error_model="numpy")(fn))
 
 
 def njit_inline(fn: F) -> F:
@@ -93,9 +98,9 @@ def njit_inline(fn: F) -> F:
     No call, and no reference counting of array arguments, at each use: for the small kernels
     that the per-car step calls many times.
     """
-    return numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")(fn)  # type: ignore[no-any-return]
+    return cast(F, numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")(fn))
 
 
 def njit_parallel(fn: F) -> F:
     """Compile ``fn`` with ``prange`` loops run on Numba's thread pool (``numba.set_num_threads``)."""
-    return numba.njit(cache=True, nogil=True, parallel=True, error_model="numpy")(fn)  # type: ignore[no-any-return]
+    return cast(F, numba.njit(cache=True, nogil=True, parallel=True, error_model="numpy")(fn))

@@ -24,6 +24,7 @@ from __future__ import annotations
 from collections.abc import Callable
 
 import numpy as np
+import numpy.typing as npt
 
 V0, E0, C0, G0, P0, TAIL = 0, 16, 37, 53, 56, 60
 
@@ -38,7 +39,7 @@ class Tail:
         self.parts: list[np.ndarray] = []
         self.size = 0
 
-    def add(self, values) -> int:
+    def add(self, values: npt.ArrayLike) -> int:
         """Append ``values``; their offset in the assembled vector."""
         a = np.asarray(values, dtype=float).reshape(-1)
         at = TAIL + self.size

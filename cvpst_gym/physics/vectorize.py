@@ -9,16 +9,22 @@ physics; it only moves numbers in and out.
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Any
+from typing import Any, TypeAlias
 
 import numpy as np
+import numpy.typing as npt
+
+FloatArray: TypeAlias = npt.NDArray[np.float64]
+"""A float64 array, one value per car or grid point."""
+FloatOrArray: TypeAlias = float | FloatArray
+"""What the array front-ends return: a float for scalar arguments, else a float64 array."""
 
 
 def _is_number(x: Any) -> bool:
     return isinstance(x, float | int | np.floating | np.integer) and not isinstance(x, bool)
 
 
-def call(kernel: Callable[..., float], params: np.ndarray | None, *args: Any) -> Any:
+def call(kernel: Callable[..., float], params: np.ndarray | None, *args: Any) -> FloatOrArray:
     """``kernel(params, *args)`` for floats; element-wise over the broadcast arrays otherwise.
 
     Args:

@@ -40,10 +40,11 @@ from dataclasses import dataclass
 from functools import lru_cache, partial
 
 import numpy as np
+import numpy.typing as npt
 
 from cvpst_gym.physics.jit import njit_inline
 from cvpst_gym.physics.layout import V0, Tail, assemble
-from cvpst_gym.physics.vectorize import call
+from cvpst_gym.physics.vectorize import FloatOrArray, call
 from cvpst_gym.units import G
 
 
@@ -141,7 +142,7 @@ def pack(params: VehicleParams) -> np.ndarray:
     return assemble(partial(fill, params))
 
 
-def air_density(pressure, temperature_c):
+def air_density(pressure: float, temperature_c: float) -> float:
     """``ρ = 1.225 (P / 101.325 kPa)(288.16 / (273.16 + T))`` (eq. 3-11), kg/m³."""
     return 1.225 * (pressure / 101325.0) * (288.16 / (273.16 + temperature_c))
 
@@ -258,21 +259,23 @@ def longitudinal_acceleration_k(
 # ---------------------------------------------------------------------------------------------
 
 
-def _nan(x):
+def _nan(x: npt.ArrayLike | None) -> npt.ArrayLike:
     return np.nan if x is None else x
 
 
-def aerodynamic_drag(speed, params: VehicleParams, wind=None):
+def aerodynamic_drag(
+    speed: npt.ArrayLike, params: VehicleParams, wind: npt.ArrayLike | None = None
+) -> FloatOrArray:
     """Aerodynamic drag ``DA = ½ ρ CD A (V + Vw)²`` (eq. 3-9, 3-12), N, signed (a tailwind pushes)."""
     return call(aerodynamic_drag_k, pack(params), speed, _nan(wind))
 
 
-def rolling_coefficient(speed, params: VehicleParams):
+def rolling_coefficient(speed: npt.ArrayLike, params: VehicleParams) -> FloatOrArray:
     """Rolling resistance coefficient fr (table 3-1, eq. 3-15, eq. 3-16) at speed (m/s)."""
     return call(rolling_coefficient_k, pack(params), speed)
 
 
-def grade_angle(grade_percent):
+def grade_angle(grade_percent: FloatOrArray) -> FloatOrArray:
     """Road angle θ = atan(grade/100), rad."""
     return (
         np.arctan(grade_percent / 100.0)
@@ -281,7 +284,13 @@ def grade_angle(grade_percent):
     )
 
 
-def road_load(speed, params: VehicleParams, grade_percent=None, wind=None, mass=None):
+def road_load(
+    speed: npt.ArrayLike,
+    params: VehicleParams,
+    grade_percent: npt.ArrayLike | None = None,
+    wind: npt.ArrayLike | None = None,
+    mass: npt.ArrayLike | None = None,
+) -> FloatOrArray:
     """Total resistance ``Rx + DA + Rhx + W sin θ`` (eq. 3-17), N, at speed (m/s).
 
     ``grade_percent``, ``wind`` and ``mass`` override the parameters per car (arrays allowed).
@@ -289,29 +298,35 @@ def road_load(speed, params: VehicleParams, grade_percent=None, wind=None, mass=
     return call(road_load_k, pack(params), speed, _nan(grade_percent), _nan(wind), _nan(mass))
 
 
-def mass_factor(total_ratio):
+def mass_factor(total_ratio: npt.ArrayLike) -> FloatOrArray:
     """Gillespie's mass factor ``k = 1 + 0.04 + 0.0025 rtf²`` (eq. 3-20)."""
     return call(mass_factor_k, None, total_ratio)
 
 
-def effective_mass(total_ratio, efficiency, input_inertia, params: VehicleParams, mass=None):
+def effective_mass(
+    total_ratio: npt.ArrayLike,
+    efficiency: npt.ArrayLike,
+    input_inertia: npt.ArrayLike,
+    params: VehicleParams,
+    mass: npt.ArrayLike | None = None,
+) -> FloatOrArray:
     """Mass the tractive force accelerates, kg, for the chosen inertia model (module docstring)."""
     return call(effective_mass_k, pack(params), total_ratio, efficiency, input_inertia, _nan(mass))
 
 
 def longitudinal_acceleration(
-    input_torque,
-    total_ratio,
-    efficiency,
-    total_ratio_rate,
-    input_inertia,
-    speed,
+    input_torque: npt.ArrayLike,
+    total_ratio: npt.ArrayLike,
+    efficiency: npt.ArrayLike,
+    total_ratio_rate: npt.ArrayLike,
+    input_inertia: npt.ArrayLike,
+    speed: npt.ArrayLike,
     params: VehicleParams,
-    grade_percent=None,
-    wind=None,
-    mass=None,
-    load=None,
-):
+    grade_percent: npt.ArrayLike | None = None,
+    wind: npt.ArrayLike | None = None,
+    mass: npt.ArrayLike | None = None,
+    load: npt.ArrayLike | None = None,
+) -> FloatOrArray:
     """Vehicle acceleration (m/s²) from the input torque (:func:`longitudinal_acceleration_k`)."""
     if load is None:
         load = road_load(speed, params, grade_percent, wind, mass)
@@ -321,6 +336,6 @@ def longitudinal_acceleration(
     )  # fmt: skip
 
 
-def directional_efficiency(input_torque, efficiency):
+def directional_efficiency(input_torque: npt.ArrayLike, efficiency: npt.ArrayLike) -> FloatOrArray:
     """η when the engine drives the wheels, 1/η when the wheels drive the engine (overrun)."""
     return call(directional_efficiency_k, None, input_torque, efficiency)
