@@ -31,9 +31,11 @@ from typing import NamedTuple
 
 import numba
 import numpy as np
+import numpy.typing as npt
 
 from cvpst_gym.physics.cvpst import C_RC_MAX, C_RC_MIN
 from cvpst_gym.physics.engine import friction_torque_k, wot_torque_k
+from cvpst_gym.physics.gearbox import GearIndex
 from cvpst_gym.physics.jit import njit, njit_inline, njit_parallel
 from cvpst_gym.powertrain import (
     CLUTCH_LOCKED,
@@ -147,7 +149,7 @@ def line_torque_k(c: float, top: float, top_rpm: float, engine_speed: float) -> 
 
 
 @njit_inline
-def engine_speed_k(P, y: np.ndarray, gear: int) -> float:
+def engine_speed_k(P: np.ndarray, y: np.ndarray, gear: int) -> float:
     """Kinematic engine speed of state ``y``: the input shaft's, or the clutch's held speed if higher."""
     w = input_speed_k(P, y[SPEED], y[VARIATOR_RATIO], gear)
     if P[P_RIGID] == 0.0:
@@ -156,14 +158,25 @@ def engine_speed_k(P, y: np.ndarray, gear: int) -> float:
 
 
 @njit_inline
-def line_throttle_k(P, y: np.ndarray, gear: int, c: float, top: float, top_rpm: float) -> float:
+def line_throttle_k(P: np.ndarray, y: np.ndarray, gear: int, c: float, top: float, top_rpm: float) -> float:
     """Throttle that puts the engine of state ``y`` on a straight torque line (:func:`line_torque_k`)."""
     w = engine_speed_k(P, y, gear)
     return throttle_for_torque_k(P, w, line_torque_k(c, top, top_rpm, w))
 
 
 @njit
-def derivatives_k(P, y, gear, u, grade, wind, mass, clutch_mode, dy, out) -> None:
+def derivatives_k(
+    P: np.ndarray,
+    y: np.ndarray,
+    gear: int,
+    u: np.ndarray,
+    grade: float,
+    wind: float,
+    mass: float,
+    clutch_mode: int,
+    dy: np.ndarray,
+    out: np.ndarray,
+) -> None:
     """Time derivative of the state ``y`` of one car into ``dy``; powertrain outputs into ``out``."""
     speed = max(y[SPEED], 0.0)
     throttle = u[U_THROTTLE]
@@ -187,7 +200,19 @@ def derivatives_k(P, y, gear, u, grade, wind, mass, clutch_mode, dy, out) -> Non
 
 
 @njit
-def rk4_k(P, y, gear, h, u, grade, wind, mass, clutch_mode, y_out, work) -> None:
+def rk4_k(
+    P: np.ndarray,
+    y: np.ndarray,
+    gear: int,
+    h: float,
+    u: np.ndarray,
+    grade: float,
+    wind: float,
+    mass: float,
+    clutch_mode: int,
+    y_out: np.ndarray,
+    work: np.ndarray,
+) -> None:
     """One classical RK4 step of length ``h`` from ``y`` into ``y_out`` (``work``: a :func:`work_buffer`).
 
     The four stages are one loop around one :func:`derivatives_k`, so the powertrain is compiled
@@ -223,7 +248,20 @@ def work_buffer() -> np.ndarray:
 
 @njit
 def locate_lockup_k(
-    P, y, gear, h, u, grade, wind, mass, mode, y_lock, y_try, work, tol=1e-8, max_iter=12
+    P: np.ndarray,
+    y: np.ndarray,
+    gear: int,
+    h: float,
+    u: np.ndarray,
+    grade: float,
+    wind: float,
+    mass: float,
+    mode: int,
+    y_lock: np.ndarray,
+    y_try: np.ndarray,
+    work: np.ndarray,
+    tol: float = 1e-8,
+    max_iter: int = 12,
 ) -> float:
     """The time in (0, h] at which the input shaft reaches the clutch speed (Illinois), and the state there.
 
@@ -263,7 +301,7 @@ def locate_lockup_k(
 
 
 @njit_inline
-def shift_k(P, y, gear: int, new_gear: int) -> None:
+def shift_k(P: np.ndarray, y: np.ndarray, gear: int, new_gear: int) -> None:
     """Shift the step-up gearbox keeping the total ratio (eq. 5-13): the variator ratio is reset."""
     rc_min, rc_max = P[C_RC_MIN], P[C_RC_MAX]
     total = transmission_ratio_k(P, gear, y[VARIATOR_RATIO]) * P[V_RF]
@@ -272,8 +310,21 @@ def shift_k(P, y, gear: int, new_gear: int) -> None:
 
 @njit
 def advance_car_k(
-    P, y, gear, clock, rc_rate, throttle, brake, grade, wind, mass, dt, n_substeps, min_dwell, work
-):
+    P: np.ndarray,
+    y: np.ndarray,
+    gear: int,
+    clock: np.ndarray,
+    rc_rate: float,
+    throttle: float,
+    brake: float,
+    grade: float,
+    wind: float,
+    mass: float,
+    dt: float,
+    n_substeps: int,
+    min_dwell: float,
+    work: np.ndarray,
+) -> int:
     """Advance one car by ``dt`` under constant ratio rate, throttle and brake (see :func:`advance`).
 
     ``y`` (N_STATE) is updated in place; ``clock`` holds ``[time, since_shift, clutch_locked]`` and is
@@ -362,25 +413,25 @@ def _first_non_finite_k(y: np.ndarray) -> int:
 
 @njit
 def _advance_range_k(
-    P,
-    y,
-    gear,
-    time,
-    since_shift,
-    locked,
-    rc_rate,
-    throttle,
-    brake,
-    grade,
-    wind,
-    mass,
-    dt,
-    n_substeps,
-    min_dwell,
-    bad,
-    start,
-    stop,
-):
+    P: np.ndarray,
+    y: np.ndarray,
+    gear: np.ndarray,
+    time: np.ndarray,
+    since_shift: np.ndarray,
+    locked: np.ndarray,
+    rc_rate: np.ndarray,
+    throttle: np.ndarray,
+    brake: np.ndarray,
+    grade: np.ndarray,
+    wind: np.ndarray,
+    mass: np.ndarray,
+    dt: float,
+    n_substeps: int,
+    min_dwell: float,
+    bad: np.ndarray,
+    start: int,
+    stop: int,
+) -> None:
     work = np.zeros((W_ROWS, W_COLS))
     yi = np.empty(N_STATE)
     clock = np.empty(3)
@@ -404,23 +455,23 @@ def _advance_range_k(
 
 @njit
 def advance_k(
-    P,
-    y,
-    gear,
-    time,
-    since_shift,
-    locked,
-    rc_rate,
-    throttle,
-    brake,
-    grade,
-    wind,
-    mass,
-    dt,
-    n_substeps,
-    min_dwell,
-    bad,
-):
+    P: np.ndarray,
+    y: np.ndarray,
+    gear: np.ndarray,
+    time: np.ndarray,
+    since_shift: np.ndarray,
+    locked: np.ndarray,
+    rc_rate: np.ndarray,
+    throttle: np.ndarray,
+    brake: np.ndarray,
+    grade: np.ndarray,
+    wind: np.ndarray,
+    mass: np.ndarray,
+    dt: float,
+    n_substeps: int,
+    min_dwell: float,
+    bad: np.ndarray,
+) -> None:
     """Advance N cars (state ``y`` of shape ``(N_STATE, N)``), each with its own events; in place.
 
     ``bad[i]`` is set to the first non-finite state row of car ``i`` after the step (else -1).
@@ -453,23 +504,23 @@ CHUNK = 64
 
 @njit_parallel
 def advance_parallel_k(
-    P,
-    y,
-    gear,
-    time,
-    since_shift,
-    locked,
-    rc_rate,
-    throttle,
-    brake,
-    grade,
-    wind,
-    mass,
-    dt,
-    n_substeps,
-    min_dwell,
-    bad,
-):
+    P: np.ndarray,
+    y: np.ndarray,
+    gear: np.ndarray,
+    time: np.ndarray,
+    since_shift: np.ndarray,
+    locked: np.ndarray,
+    rc_rate: np.ndarray,
+    throttle: np.ndarray,
+    brake: np.ndarray,
+    grade: np.ndarray,
+    wind: np.ndarray,
+    mass: np.ndarray,
+    dt: float,
+    n_substeps: int,
+    min_dwell: float,
+    bad: np.ndarray,
+) -> None:
     """:func:`advance_k` with the cars split over Numba's threads (the result does not depend on it)."""
     n = gear.size
     n_chunks = (n + CHUNK - 1) // CHUNK
@@ -497,7 +548,18 @@ def advance_parallel_k(
 
 
 @njit
-def _derivatives_batch_k(P, y, gear, u, grade, wind, mass, clutch, dy, rows) -> None:
+def _derivatives_batch_k(
+    P: np.ndarray,
+    y: np.ndarray,
+    gear: np.ndarray,
+    u: np.ndarray,
+    grade: np.ndarray,
+    wind: np.ndarray,
+    mass: np.ndarray,
+    clutch: np.ndarray,
+    dy: np.ndarray,
+    rows: np.ndarray,
+) -> None:
     yi = np.empty(N_STATE)
     di = np.empty(N_STATE)
     for i in range(gear.size):
@@ -509,7 +571,18 @@ def _derivatives_batch_k(P, y, gear, u, grade, wind, mass, clutch, dy, rows) -> 
 
 
 @njit
-def _rk4_batch_k(P, y, gear, h, u, grade, wind, mass, clutch, y_out) -> None:
+def _rk4_batch_k(
+    P: np.ndarray,
+    y: np.ndarray,
+    gear: np.ndarray,
+    h: np.ndarray,
+    u: np.ndarray,
+    grade: np.ndarray,
+    wind: np.ndarray,
+    mass: np.ndarray,
+    clutch: np.ndarray,
+    y_out: np.ndarray,
+) -> None:
     work = np.zeros((W_ROWS, W_COLS))
     yi = np.empty(N_STATE)
     yo = np.empty(N_STATE)
@@ -526,7 +599,7 @@ def _rk4_batch_k(P, y, gear, h, u, grade, wind, mass, clutch, y_out) -> None:
 # ---------------------------------------------------------------------------------------------
 
 
-def _gears(gear, n: int) -> np.ndarray:
+def _gears(gear: npt.ArrayLike, n: int) -> np.ndarray:
     g = np.empty(n, dtype=np.int64)
     g[:] = gear
     return g
@@ -597,7 +670,14 @@ class DriveState:
     clutch_locked: np.ndarray
 
     @classmethod
-    def initial(cls, pt: Powertrain, n: int, speed=0.0, rc=None, gear=0) -> DriveState:
+    def initial(
+        cls,
+        pt: Powertrain,
+        n: int,
+        speed: npt.ArrayLike = 0.0,
+        rc: npt.ArrayLike | None = None,
+        gear: npt.ArrayLike = 0,
+    ) -> DriveState:
         """Cars at ``speed`` (m/s) with variator ratio ``rc`` (default: its maximum) in ``gear``."""
         y = np.zeros((N_STATE, n))
         y[SPEED] = speed
@@ -627,7 +707,7 @@ class DriveState:
             self.clutch_locked = self.input_speed(pt) >= pt.clutch_speed
 
 
-def input_speed(pt: Powertrain, y: np.ndarray, gear) -> np.ndarray:
+def input_speed(pt: Powertrain, y: np.ndarray, gear: GearIndex) -> np.ndarray:
     """Kinematic speed of the transmission input shaft, ``rtf V / r`` (eq. 3-5), rad/s, per car."""
     rtf = pt.transmission_ratio(y[VARIATOR_RATIO], gear) * pt.vehicle.final_drive_ratio
     return rtf * np.maximum(y[SPEED], 0.0) / pt.vehicle.wheel_radius

@@ -32,11 +32,13 @@ the engine model (closed throttle above idle).
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import lru_cache, partial
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
+import numpy.typing as npt
 
 from cvpst_gym.physics import cvpst as cv
 from cvpst_gym.physics import engine as eng
@@ -56,9 +58,10 @@ from cvpst_gym.physics.cvpst import (
     variator_ratio_for_k,
 )  # fmt: skip
 from cvpst_gym.physics.engine import E_IDLE, E_INERTIA, engine_torque_k, fuel_rate_k
-from cvpst_gym.physics.gearbox import G_EFFICIENCIES_AT, G_RATIOS_AT
+from cvpst_gym.physics.gearbox import G_EFFICIENCIES_AT, G_RATIOS_AT, GearIndex
 from cvpst_gym.physics.jit import njit, njit_inline
 from cvpst_gym.physics.layout import P0, Tail, assemble
+from cvpst_gym.physics.vectorize import FloatOrArray
 from cvpst_gym.physics.vehicle import (
     V_ETA_F,
     V_INERTIA_MODEL,
@@ -115,19 +118,19 @@ class Powertrain:
         """The flat parameter vectors the kernels read (:func:`pack`)."""
         return pack(self)
 
-    def gear_ratio(self, gear):
+    def gear_ratio(self, gear: GearIndex) -> FloatOrArray:
         """Ratio of the discrete gear (step-up ratio rst for the CVPST; gear ratio otherwise)."""
         return _gear_call(gear_ratio_k, self, gear)
 
-    def transmission_ratio(self, rc, gear):
+    def transmission_ratio(self, rc: npt.ArrayLike, gear: GearIndex) -> FloatOrArray:
         """Transmission ratio engine→final-drive input (rt · rst for the CVPST)."""
         return _gear_call(transmission_ratio_k, self, gear, rc)
 
-    def transmission_efficiency(self, rc, gear):
+    def transmission_efficiency(self, rc: npt.ArrayLike, gear: GearIndex) -> FloatOrArray:
         """Efficiency of transmission and final drive."""
         return _gear_call(transmission_efficiency_k, self, gear, rc)
 
-    def variator_ratio_for_total(self, total_ratio, gear):
+    def variator_ratio_for_total(self, total_ratio: npt.ArrayLike, gear: GearIndex) -> FloatOrArray:
         """Variator ratio giving ``total_ratio`` (engine→wheel) in step-up gear ``gear``."""
         return _gear_call(variator_ratio_for_total_k, self, gear, total_ratio)
 
@@ -169,7 +172,9 @@ def _pack(pt: Powertrain) -> np.ndarray:
     )  # fmt: skip
 
 
-def _gear_call(kernel, pt: Powertrain, gear, x=None):
+def _gear_call(
+    kernel: Callable[..., float], pt: Powertrain, gear: GearIndex, x: npt.ArrayLike | None = None
+) -> FloatOrArray:
     """Element-wise ``kernel(P, gear, x)`` for Python callers (ints/floats or arrays)."""
     p = pack(pt)
     if x is None:
@@ -190,7 +195,7 @@ def _gear_call(kernel, pt: Powertrain, gear, x=None):
 
 
 @njit_inline
-def gear_ratio_k(P, gear: int) -> float:
+def gear_ratio_k(P: np.ndarray, gear: int) -> float:
     """Ratio of the discrete gear (step-up ratio rst for the CVPST; gear ratio otherwise)."""
     if P[P_STEP] == 0.0:
         return P[int(P[C_RATIOS_AT]) + gear]
@@ -198,7 +203,7 @@ def gear_ratio_k(P, gear: int) -> float:
 
 
 @njit_inline
-def transmission_ratio_k(P, gear: int, rc: float) -> float:
+def transmission_ratio_k(P: np.ndarray, gear: int, rc: float) -> float:
     """Transmission ratio engine→final-drive input (rt · rst for the CVPST, eq. 4-4, 4-27)."""
     if P[P_STEP] == 0.0:
         return cvpst_ratio_k(rc, P[C_RG], P[C_RCG]) * gear_ratio_k(P, gear)
@@ -206,7 +211,7 @@ def transmission_ratio_k(P, gear: int, rc: float) -> float:
 
 
 @njit_inline
-def transmission_efficiency_k(P, gear: int, rc: float) -> float:
+def transmission_efficiency_k(P: np.ndarray, gear: int, rc: float) -> float:
     """Efficiency of transmission and final drive."""
     if P[P_STEP] == 0.0:
         eta = cvpst_efficiency_k(P, rc) * P[C_ETA_STEP]
@@ -216,14 +221,14 @@ def transmission_efficiency_k(P, gear: int, rc: float) -> float:
 
 
 @njit_inline
-def variator_ratio_for_total_k(P, gear: int, total_ratio: float) -> float:
+def variator_ratio_for_total_k(P: np.ndarray, gear: int, total_ratio: float) -> float:
     """Variator ratio giving ``total_ratio`` (engine→wheel) in step-up gear ``gear``."""
     rt = total_ratio / (P[V_RF] * gear_ratio_k(P, gear))
     return variator_ratio_for_k(rt, P[C_RG], P[C_RCG])
 
 
 @njit_inline
-def input_speed_k(P, speed: float, rc: float, gear: int) -> float:
+def input_speed_k(P: np.ndarray, speed: float, rc: float, gear: int) -> float:
     """Kinematic speed of the transmission input shaft, ``rtf V / r`` (eq. 3-5), rad/s."""
     rtf = transmission_ratio_k(P, gear, rc) * P[V_RF]
     return rtf * max(speed, 0.0) / P[V_RADIUS]
@@ -243,7 +248,7 @@ CLUTCH_FROM_SPEEDS, CLUTCH_SLIPPING, CLUTCH_LOCKED = -1, 0, 1
 
 @njit
 def evaluate_k(
-    P,
+    P: np.ndarray,
     speed: float,
     rc: float,
     gear: int,
@@ -372,7 +377,20 @@ def evaluate_k(
 
 @njit
 def _evaluate_batch_k(
-    P, speed, rc, gear, rc_rate, throttle, hold, grade, wind, mass, disengaged, clutch, brake, out
+    P: np.ndarray,
+    speed: np.ndarray,
+    rc: np.ndarray,
+    gear: np.ndarray,
+    rc_rate: np.ndarray,
+    throttle: np.ndarray,
+    hold: np.ndarray,
+    grade: np.ndarray,
+    wind: np.ndarray,
+    mass: np.ndarray,
+    disengaged: np.ndarray,
+    clutch: np.ndarray,
+    brake: np.ndarray,
+    out: np.ndarray,
 ) -> None:
     for i in range(speed.size):
         evaluate_k(
@@ -419,7 +437,7 @@ class Outputs(NamedTuple):
     def from_rows(cls, rows: np.ndarray, scalar: bool = False) -> Outputs:
         """Outputs from kernel rows ``(n, N_OUT)`` (layout ``O_*``); floats for one scalar car."""
         if scalar:
-            v = [float(x) for x in rows[0]]
+            v: list[Any] = [float(x) for x in rows[0]]  # floats (one bool), not the arrays declared
             v[O_SLIPPING] = bool(v[O_SLIPPING])
             return cls(*v)
         cols = [rows[:, k] for k in range(N_OUT)]
@@ -429,16 +447,16 @@ class Outputs(NamedTuple):
 
 def evaluate(
     pt: Powertrain,
-    speed,
-    rc,
-    gear,
-    rc_rate,
-    throttle,
-    hold_speed=None,
+    speed: npt.ArrayLike,
+    rc: npt.ArrayLike,
+    gear: npt.ArrayLike,
+    rc_rate: npt.ArrayLike,
+    throttle: npt.ArrayLike,
+    hold_speed: npt.ArrayLike | None = None,
     road: Road | None = None,
-    disengaged=None,
-    clutch_locked=None,
-    brake_force=None,
+    disengaged: npt.ArrayLike | None = None,
+    clutch_locked: npt.ArrayLike | None = None,
+    brake_force: npt.ArrayLike | None = None,
 ) -> Outputs:
     """Evaluate the powertrain at one instant (the front-end of :func:`evaluate_k`).
 

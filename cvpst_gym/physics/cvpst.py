@@ -15,8 +15,10 @@ and the same source is compiled for the per-car kernels (``cvpst_ratio_k = njit_
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from functools import lru_cache, partial
+from typing import cast
 
 import numpy as np
 import numpy.typing as npt
@@ -146,10 +148,12 @@ def pack(params: CVPSTParams) -> np.ndarray:
     return assemble(partial(fill, params))
 
 
-cvpst_ratio_k = njit_inline(cvpst_ratio)
-cvpst_ratio_derivative_k = njit_inline(cvpst_ratio_derivative)
-variator_ratio_for_k = njit_inline(variator_ratio_for)
-belt_power_share_k = njit_inline(belt_power_share)
+# The functions of three ratios above, compiled; the kernels call them on floats only.
+_Of3Floats = Callable[[float, float, float], float]
+cvpst_ratio_k = cast(_Of3Floats, njit_inline(cvpst_ratio))
+cvpst_ratio_derivative_k = cast(_Of3Floats, njit_inline(cvpst_ratio_derivative))
+variator_ratio_for_k = cast(_Of3Floats, njit_inline(variator_ratio_for))
+belt_power_share_k = cast(_Of3Floats, njit_inline(belt_power_share))
 
 
 @njit_inline
