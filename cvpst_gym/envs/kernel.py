@@ -123,7 +123,16 @@ def speed_at_k(
 
 
 @njit_inline
-def target_k(E, S, G, i, times, speeds, lengths, ahead: float) -> float:
+def target_k(
+    E: np.ndarray,
+    S: np.ndarray,
+    G: np.ndarray,
+    i: int,
+    times: np.ndarray,
+    speeds: np.ndarray,
+    lengths: np.ndarray,
+    ahead: float,
+) -> float:
     """Car ``i``'s target speed ``ahead`` seconds after its current time, m/s."""
     if E[E_TASK] == TASK_CYCLE:
         return speed_at_k(
@@ -133,7 +142,9 @@ def target_k(E, S, G, i, times, speeds, lengths, ahead: float) -> float:
 
 
 @njit_inline
-def kinetic_energy_k(P, mass: float, speed: float, input_speed: float, engine_speed: float) -> float:
+def kinetic_energy_k(
+    P: np.ndarray, mass: float, speed: float, input_speed: float, engine_speed: float
+) -> float:
     """``½ M V² + ½ I_w (V/r)² + ½ It ω_in² + ½ Ie ωe²``, J (physics/vehicle.py docstring)."""
     pv = P
     v = max(speed, 0.0)
@@ -144,7 +155,16 @@ def kinetic_energy_k(P, mass: float, speed: float, input_speed: float, engine_sp
 
 
 @njit_inline
-def measure_k(P, S, G, i, rc_rate: float, throttle: float, brake: float, work) -> float:
+def measure_k(
+    P: np.ndarray,
+    S: np.ndarray,
+    G: np.ndarray,
+    i: int,
+    rc_rate: float,
+    throttle: float,
+    brake: float,
+    work: np.ndarray,
+) -> float:
     """Powertrain outputs of car ``i`` at its state under the held controls (into ``work[5]``); returns a."""
     c = P
     rc = S[itg.VARIATOR_RATIO, i]
@@ -168,7 +188,20 @@ def measure_k(P, S, G, i, rc_rate: float, throttle: float, brake: float, work) -
 
 
 @njit_inline
-def observe_k(P, E, S, G, i, times, speeds, lengths, accel: float, out, target: float, obs_row) -> bool:
+def observe_k(
+    P: np.ndarray,
+    E: np.ndarray,
+    S: np.ndarray,
+    G: np.ndarray,
+    i: int,
+    times: np.ndarray,
+    speeds: np.ndarray,
+    lengths: np.ndarray,
+    accel: float,
+    out: np.ndarray,
+    target: float,
+    obs_row: np.ndarray,
+) -> bool:
     """Car ``i``'s observation into ``obs_row`` (float32, scaled, clipped); False if one is not finite."""
     n_preview = int(E[E_N_PREVIEW])
     n_obs = int(E[E_N_OBS])
@@ -203,7 +236,7 @@ def observe_k(P, E, S, G, i, times, speeds, lengths, accel: float, out, target: 
 
 
 @njit_inline
-def brake_fraction_k(E, brake: float, mass: float) -> float:
+def brake_fraction_k(E: np.ndarray, brake: float, mass: float) -> float:
     """Brake force as a fraction of the full-pedal force (0 when the brake is disabled)."""
     full = E[E_BRAKE_DECEL] * mass
     return brake / full if full > 0.0 else 0.0
@@ -211,7 +244,21 @@ def brake_fraction_k(E, brake: float, mass: float) -> float:
 
 @njit_inline
 def info_k(
-    P, E, S, G, i, times, speeds, lengths, accel, out, deg, terms, reached: bool, target: float, info
+    P: np.ndarray,
+    E: np.ndarray,
+    S: np.ndarray,
+    G: np.ndarray,
+    i: int,
+    times: np.ndarray,
+    speeds: np.ndarray,
+    lengths: np.ndarray,
+    accel: float,
+    out: np.ndarray,
+    deg: np.ndarray,
+    terms: np.ndarray,
+    reached: bool,
+    target: float,
+    info: np.ndarray,
 ) -> None:
     """Car ``i``'s info into column ``i`` of ``info`` (rows in the order of the info keys)."""
     y = S
@@ -270,7 +317,9 @@ def info_k(
 
 
 @njit_inline
-def degrees_of_k(P, E, out, gear: int, ratio_action: float, deg) -> None:
+def degrees_of_k(
+    P: np.ndarray, E: np.ndarray, out: np.ndarray, gear: int, ratio_action: float, deg: np.ndarray
+) -> None:
     """The constraint degrees of a car from its outputs (:func:`~cvpst_gym.envs.constraints.degrees_k`)."""
     c = P
     degrees_k(
@@ -281,7 +330,22 @@ def degrees_of_k(P, E, out, gear: int, ratio_action: float, deg) -> None:
 
 
 @njit_inline
-def step_car_k(P, E, S, G, i, actions, times, speeds, lengths, obs, reward, ends, info, work) -> int:
+def step_car_k(
+    P: np.ndarray,
+    E: np.ndarray,
+    S: np.ndarray,
+    G: np.ndarray,
+    i: int,
+    actions: np.ndarray,
+    times: np.ndarray,
+    speeds: np.ndarray,
+    lengths: np.ndarray,
+    obs: np.ndarray,
+    reward: np.ndarray,
+    ends: np.ndarray,
+    info: np.ndarray,
+    work: np.ndarray,
+) -> int:
     """One env step of car ``i`` under ``actions[i]``; returns -1, or the code of a non-finite value.
 
     Codes: a state row (0 … N_STATE-1), ``N_STATE`` the observation, ``N_STATE + 1`` the reward.
@@ -365,7 +429,19 @@ def step_car_k(P, E, S, G, i, actions, times, speeds, lengths, obs, reward, ends
 
 
 @njit_inline
-def start_car_k(P, E, S, G, i, times, speeds, lengths, obs, info, work) -> int:
+def start_car_k(
+    P: np.ndarray,
+    E: np.ndarray,
+    S: np.ndarray,
+    G: np.ndarray,
+    i: int,
+    times: np.ndarray,
+    speeds: np.ndarray,
+    lengths: np.ndarray,
+    obs: np.ndarray,
+    info: np.ndarray,
+    work: np.ndarray,
+) -> int:
     """Observation and info of car ``i`` just reset (controls zero, no reward); sets its kinetic energy."""
     accel = measure_k(P, S, G, i, 0.0, 0.0, 0.0, work)
     out = work[5, :N_OUT]
@@ -380,7 +456,7 @@ def start_car_k(P, E, S, G, i, times, speeds, lengths, obs, info, work) -> int:
 
 
 @njit
-def initial_ratio_k(P, speed: float) -> tuple[float, int]:
+def initial_ratio_k(P: np.ndarray, speed: float) -> tuple[float, int]:
     """Variator ratio and step-up gear at reset (:func:`cvpst_gym.envs.state.initial_ratio`)."""
     c = P
     rc_min, rc_max = c[C_RC_MIN], c[C_RC_MAX]
@@ -400,7 +476,7 @@ def initial_ratio_k(P, speed: float) -> tuple[float, int]:
 
 
 @njit
-def place_k(P, S, G, idx) -> None:
+def place_k(P: np.ndarray, S: np.ndarray, G: np.ndarray, idx: np.ndarray) -> None:
     """Put the cars ``idx`` (speeds set) at their initial ratio and gear, the clutch locked if it can be."""
     for i in idx:
         rc, gear = initial_ratio_k(P, S[itg.SPEED, i])
@@ -417,14 +493,44 @@ def work_buffer() -> np.ndarray:
 
 
 @njit
-def _step_range_k(P, E, S, G, actions, times, speeds, lengths, obs, reward, ends, info, bad, start, stop):
+def _step_range_k(
+    P: np.ndarray,
+    E: np.ndarray,
+    S: np.ndarray,
+    G: np.ndarray,
+    actions: np.ndarray,
+    times: np.ndarray,
+    speeds: np.ndarray,
+    lengths: np.ndarray,
+    obs: np.ndarray,
+    reward: np.ndarray,
+    ends: np.ndarray,
+    info: np.ndarray,
+    bad: np.ndarray,
+    start: int,
+    stop: int,
+) -> None:
     work = np.zeros((W_ROWS, itg.W_COLS))
     for i in range(start, stop):
         bad[i] = step_car_k(P, E, S, G, i, actions, times, speeds, lengths, obs, reward, ends, info, work)
 
 
 @njit
-def step_k(P, E, S, G, actions, times, speeds, lengths, obs, reward, ends, info, bad) -> None:
+def step_k(
+    P: np.ndarray,
+    E: np.ndarray,
+    S: np.ndarray,
+    G: np.ndarray,
+    actions: np.ndarray,
+    times: np.ndarray,
+    speeds: np.ndarray,
+    lengths: np.ndarray,
+    obs: np.ndarray,
+    reward: np.ndarray,
+    ends: np.ndarray,
+    info: np.ndarray,
+    bad: np.ndarray,
+) -> None:
     """Step every car (module docstring); ``bad[i]`` ≥ 0 names a non-finite value of car ``i``."""
     n = G.shape[1]
     for k in range((n + CHUNK - 1) // CHUNK):
@@ -439,7 +545,21 @@ CHUNK = 64
 
 
 @njit_parallel
-def step_parallel_k(P, E, S, G, actions, times, speeds, lengths, obs, reward, ends, info, bad) -> None:
+def step_parallel_k(
+    P: np.ndarray,
+    E: np.ndarray,
+    S: np.ndarray,
+    G: np.ndarray,
+    actions: np.ndarray,
+    times: np.ndarray,
+    speeds: np.ndarray,
+    lengths: np.ndarray,
+    obs: np.ndarray,
+    reward: np.ndarray,
+    ends: np.ndarray,
+    info: np.ndarray,
+    bad: np.ndarray,
+) -> None:
     """:func:`step_k` with the cars split over Numba's threads (results do not depend on the split)."""
     n = G.shape[1]
     for k in numba.prange((n + CHUNK - 1) // CHUNK):
@@ -450,7 +570,19 @@ def step_parallel_k(P, E, S, G, actions, times, speeds, lengths, obs, reward, en
 
 
 @njit
-def start_k(P, E, S, G, idx, times, speeds, lengths, obs, info, bad) -> None:
+def start_k(
+    P: np.ndarray,
+    E: np.ndarray,
+    S: np.ndarray,
+    G: np.ndarray,
+    idx: np.ndarray,
+    times: np.ndarray,
+    speeds: np.ndarray,
+    lengths: np.ndarray,
+    obs: np.ndarray,
+    info: np.ndarray,
+    bad: np.ndarray,
+) -> None:
     """Observation and info of the cars ``idx`` after a reset (their rows of ``obs`` and ``info``)."""
     work = np.zeros((W_ROWS, itg.W_COLS))
     for i in idx:

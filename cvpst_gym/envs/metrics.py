@@ -26,6 +26,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import numpy.typing as npt
 
 from cvpst_gym.physics.jit import njit_inline
 from cvpst_gym.units import KMH_PER_MS
@@ -73,13 +74,13 @@ def cycle_metrics_k(
 
 
 def cycle_metrics(
-    fuel_kg,
-    distance_m,
-    time_s,
-    sq_error,
-    outside_band_s,
-    engine_work_j,
-    shifts,
+    fuel_kg: npt.ArrayLike,
+    distance_m: npt.ArrayLike,
+    time_s: npt.ArrayLike,
+    sq_error: npt.ArrayLike,
+    outside_band_s: npt.ArrayLike,
+    engine_work_j: npt.ArrayLike,
+    shifts: npt.ArrayLike,
     lower_heating_value: float = 42.5e6,
 ) -> dict[str, np.ndarray]:
     """Episode metrics from accumulated quantities (scalars or one value per car).
@@ -98,8 +99,11 @@ def cycle_metrics(
         *(np.asarray(x, dtype=float) for x in (fuel_kg, distance_m, time_s, sq_error, outside_band_s,
                                                engine_work_j, shifts))
     )  # fmt: skip
-    flat = [c.reshape(-1) for c in cols]
-    out = np.empty((flat[0].size, len(METRIC_KEYS)))
-    for i in range(flat[0].size):
-        cycle_metrics_k(*(float(c[i]) for c in flat), float(lower_heating_value), out[i])
+    fuel, dist, t, sq, outside, work, n_shifts = (c.reshape(-1) for c in cols)
+    out = np.empty((fuel.size, len(METRIC_KEYS)))
+    for i in range(fuel.size):
+        cycle_metrics_k(
+            float(fuel[i]), float(dist[i]), float(t[i]), float(sq[i]), float(outside[i]), float(work[i]),
+            float(n_shifts[i]), float(lower_heating_value), out[i],
+        )  # fmt: skip
     return {k: out[:, j].reshape(cols[0].shape) for j, k in enumerate(METRIC_KEYS)}

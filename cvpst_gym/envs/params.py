@@ -131,7 +131,8 @@ def observation_bounds(params: EnvParams) -> tuple[np.ndarray, np.ndarray]:
 class KernelInputs(NamedTuple):
     """What :mod:`cvpst_gym.envs.kernel` reads besides the state: parameters and the task's traces."""
 
-    powertrain: tuple[np.ndarray, ...]
+    powertrain: np.ndarray
+    """The car's flat parameter vector (:func:`cvpst_gym.powertrain.pack`)."""
     env: np.ndarray
     times: np.ndarray
     speeds: np.ndarray

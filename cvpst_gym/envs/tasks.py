@@ -27,6 +27,7 @@ from dataclasses import dataclass, field
 from typing import Any, ClassVar, Protocol
 
 import numpy as np
+import numpy.typing as npt
 
 from cvpst_gym.cycles import DriveCycle
 from cvpst_gym.envs.kernel import TASK_CYCLE, TASK_REACH, speed_at_k
@@ -267,7 +268,7 @@ class FollowCycle:
         """The stacked, row-shifted traces (see the class docstring) as the kernel reads them."""
         return self._time, self._speed, self._length, self._shift
 
-    def speed_at(self, index, t) -> np.ndarray:
+    def speed_at(self, index: npt.ArrayLike, t: npt.ArrayLike) -> np.ndarray:
         """Trace speed (m/s) of cycle ``index[i]`` at cycle time ``t[i]`` (s), held beyond its ends."""
         k, tt = np.broadcast_arrays(np.asarray(index, dtype=np.int64), np.asarray(t, dtype=float))
         out = np.array(
