@@ -3,7 +3,7 @@
     .venv/bin/python benchmarks/bench_simulator.py
 
 Prints the median and best of repeated runs for each thesis schedule, with the number of recorded
-points and events, and the issue's target (< 50 ms) beside it. No assertion: a benchmark reports.
+points and events, and the target (≤ 2 ms, issue 9) beside it. No assertion: a benchmark reports.
 """
 
 from __future__ import annotations
@@ -16,7 +16,8 @@ from cvpst_gym.powertrain import Powertrain
 from cvpst_gym.reproduce import thesis_car
 from cvpst_gym.simulator import simulate
 
-TARGET_MS = 50.0
+TARGET_MS = 2.0
+"""Issue 9: a 0–120 km/h run in at most 2 ms after warm-up (it was < 50 ms before the compiled core)."""
 
 
 def bench(pt: Powertrain, schedule_factory, repeats: int = 15) -> tuple[float, float, int]:
