@@ -509,10 +509,24 @@ def _step_range_k(
     bad: np.ndarray,
     start: int,
     stop: int,
-) -> None:
+) -> int:
     work = np.zeros((W_ROWS, itg.W_COLS))
+    n_bad = 0
     for i in range(start, stop):
         bad[i] = step_car_k(P, E, S, G, i, actions, times, speeds, lengths, obs, reward, ends, info, work)
+        if bad[i] >= 0:
+            n_bad += 1
+    return n_bad
+
+
+@njit_inline
+def actions_finite_k(actions: np.ndarray) -> bool:
+    """True if every action is a finite number (checked before any car is stepped)."""
+    for i in range(actions.shape[0]):
+        for j in range(actions.shape[1]):
+            if not math.isfinite(actions[i, j]):
+                return False
+    return True
 
 
 @njit
@@ -530,14 +544,22 @@ def step_k(
     ends: np.ndarray,
     info: np.ndarray,
     bad: np.ndarray,
-) -> None:
-    """Step every car (module docstring); ``bad[i]`` ≥ 0 names a non-finite value of car ``i``."""
+) -> int:
+    """Step every car (module docstring); returns the number of cars with a non-finite value.
+
+    ``bad[i]`` ≥ 0 names car ``i``'s non-finite value. With a non-finite action nothing is stepped
+    and -1 is returned.
+    """
+    if not actions_finite_k(actions):
+        return -1
     n = G.shape[1]
+    n_bad = 0
     for k in range((n + CHUNK - 1) // CHUNK):
-        _step_range_k(
+        n_bad += _step_range_k(
             P, E, S, G, actions, times, speeds, lengths, obs, reward, ends, info, bad, k * CHUNK,
             min((k + 1) * CHUNK, n),
         )  # fmt: skip
+    return n_bad
 
 
 CHUNK = 64
@@ -559,14 +581,18 @@ def step_parallel_k(
     ends: np.ndarray,
     info: np.ndarray,
     bad: np.ndarray,
-) -> None:
+) -> int:
     """:func:`step_k` with the cars split over Numba's threads (results do not depend on the split)."""
+    if not actions_finite_k(actions):
+        return -1
     n = G.shape[1]
+    n_bad = 0
     for k in numba.prange((n + CHUNK - 1) // CHUNK):
-        _step_range_k(
+        n_bad += _step_range_k(
             P, E, S, G, actions, times, speeds, lengths, obs, reward, ends, info, bad, k * CHUNK,
             min((k + 1) * CHUNK, n),
         )  # fmt: skip
+    return n_bad
 
 
 @njit

@@ -153,7 +153,8 @@ def info_views(keys: tuple[str, ...], rows: np.ndarray) -> dict[str, np.ndarray]
 
 def info_scalars(keys: tuple[str, ...], rows: np.ndarray) -> dict[str, float | int | bool]:
     """``info`` of car 0 as Python scalars (flags bools, indices ints)."""
-    info: dict[str, float | int | bool] = dict(zip(keys, rows[:, 0].tolist(), strict=True))
+    column = rows.ravel() if rows.shape[1] == 1 else rows[:, 0]
+    info: dict[str, float | int | bool] = dict(zip(keys, column.tolist(), strict=True))
     for k in BOOL_KEYS:
         info[k] = info[k] != 0.0
     for k in INT_KEYS:

@@ -173,14 +173,15 @@ def reset_batch(
 
 
 def check_actions(actions: Any, n: int) -> np.ndarray:
-    """Actions as a float64 ``(n, 2)`` array (clipped by the step); ``ValueError`` if not finite."""
+    """Actions as a float64 ``(n, 2)`` array (the step clips them, and refuses non-finite ones)."""
     a = np.asarray(actions, dtype=np.float64)
     if a.size != 2 * n:
         raise ValueError(f"actions must have shape ({n}, 2), got shape {a.shape}")
-    a = a.reshape(n, 2)
-    if not np.isfinite(a).all():
-        raise ValueError(f"actions must be finite, got {a[~np.isfinite(a).all(axis=1)][:3].tolist()}")
-    return a
+    return a.reshape(n, 2)
+
+
+def _raise_non_finite_actions(a: np.ndarray) -> None:
+    raise ValueError(f"actions must be finite, got {a[~np.isfinite(a).all(axis=1)][:3].tolist()}")
 
 
 def step_batch(
@@ -203,6 +204,11 @@ def step_batch(
     info = np.empty((len(k.info_keys), n))
     bad = np.empty(n, dtype=np.int64)
     step = kn.step_parallel_k if n >= PARALLEL_MIN_CARS else kn.step_k
-    step(k.powertrain, k.env, state.S, state.G, a, k.times, k.speeds, k.lengths, obs, reward, ends, info, bad)
-    _raise_non_finite(bad)
+    n_bad = step(
+        k.powertrain, k.env, state.S, state.G, a, k.times, k.speeds, k.lengths, obs, reward, ends, info, bad
+    )
+    if n_bad < 0:
+        _raise_non_finite_actions(a)  # nothing was stepped
+    if n_bad > 0:
+        _raise_non_finite(bad)
     return state, obs, reward, ends[0], ends[1], info
