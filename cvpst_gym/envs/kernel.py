@@ -562,8 +562,8 @@ def step_k(
     return n_bad
 
 
-CHUNK = 64
-"""Cars per task of :func:`step_parallel_k`."""
+CHUNK = 16
+"""Cars per task of :func:`step_parallel_k` (small, so that 2 threads share a batch of 32 already)."""
 
 
 @njit_parallel

@@ -29,9 +29,11 @@ from cvpst_gym.envs.params import EnvParams
 from cvpst_gym.powertrain import Powertrain
 from cvpst_gym.units import KMH_PER_MS
 
-PARALLEL_MIN_CARS = 2048
+PARALLEL_MIN_CARS = 16
 """Batches at least this large are stepped on Numba's thread pool (``NUMBA_NUM_THREADS`` or
-``numba.set_num_threads`` set its size; results do not depend on it)."""
+``numba.set_num_threads`` set its size; results do not depend on it). Measured here: the threaded
+kernel also runs faster per thread (1.2 against 1.8 µs per car-step), so it pays from 16 cars on;
+below that the thread pool's start-up costs more than it saves."""
 
 
 @dataclass(slots=True)
