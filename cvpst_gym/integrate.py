@@ -1,10 +1,11 @@
 """Time integration of the powertrain: classical Runge-Kutta with exactly located ratio events.
 
 One integrator for everything: the simulator (the thesis's schedules, event location by secant
-iteration) and the environments (zero-order-hold actions, :func:`advance`). Both run the compiled
-per-car kernels of this module (:func:`rk4_k`, :func:`advance_car_k`), which call
-:func:`cvpst_gym.powertrain.evaluate_k`. :func:`advance_k` steps N cars, each with its own events
-and its own convergence test, so a car's trajectory does not depend on the batch it is in.
+iteration) and the environments (zero-order-hold actions, :func:`advance_car_k`, which the env
+step of :mod:`cvpst_gym.envs.kernel` calls per car). Both run the compiled per-car kernels of
+this module (:func:`rk4_k`, :func:`advance_car_k`), which call :func:`cvpst_gym.powertrain.evaluate_k`.
+Each car has its own events and its own convergence test, so a car's trajectory does not depend
+on the batch it is in.
 
 The integrated state is a ``(N_STATE, n_cars)`` float64 array with rows :data:`SPEED`,
 :data:`DISTANCE`, :data:`VARIATOR_RATIO`, :data:`FUEL` and five energy accumulators (engine work,
@@ -14,7 +15,7 @@ The discrete gear (step-up gear or step-box gear) is a separate int array.
 
 Accuracy: RK4's error is O(h⁴) wherever the dynamics are smooth. Under a zero-order-hold action
 the variator ratio moves linearly in time, so the instant it reaches a stop is known in closed
-form: :func:`advance` splits the sub-step there, applies the step-up shift (the ratio reset so
+form: :func:`advance_car_k` splits the sub-step there, applies the step-up shift (the ratio reset so
 that the total ratio is continuous, thesis eq. 5-13) and integrates the rest. What remains
 unresolved inside a sub-step is the kink of the redline fuel cut.
 
@@ -29,14 +30,13 @@ import math
 from dataclasses import dataclass
 from typing import NamedTuple
 
-import numba
 import numpy as np
 import numpy.typing as npt
 
 from cvpst_gym.physics.cvpst import C_RC_MAX, C_RC_MIN
 from cvpst_gym.physics.engine import friction_torque_k, wot_torque_k
 from cvpst_gym.physics.gearbox import GearIndex
-from cvpst_gym.physics.jit import njit, njit_inline, njit_parallel
+from cvpst_gym.physics.jit import njit, njit_inline
 from cvpst_gym.powertrain import (
     CLUTCH_LOCKED,
     CLUTCH_SLIPPING,
@@ -64,7 +64,7 @@ from cvpst_gym.powertrain import (
 )  # fmt: skip
 from cvpst_gym.units import RAD_S_PER_RPM
 
-__all__ = ["Controls", "DriveState", "Outputs", "advance", "derivatives", "rk4", "step_up_shift"]
+__all__ = ["Controls", "DriveState", "Outputs", "advance_car_k", "derivatives", "rk4", "step_up_shift"]
 
 SPEED, DISTANCE, VARIATOR_RATIO, FUEL, ENGINE_WORK, ROAD_WORK, TRANSMISSION_LOSS, CLUTCH_LOSS = range(8)
 BRAKE_WORK = 8
@@ -213,7 +213,7 @@ def rk4_k(
     y_out: np.ndarray,
     work: np.ndarray,
 ) -> None:
-    """One classical RK4 step of length ``h`` from ``y`` into ``y_out`` (``work``: a :func:`work_buffer`).
+    """One classical RK4 step of length ``h`` from ``y`` into ``y_out`` (``work``: scratch space).
 
     The four stages are one loop around one :func:`derivatives_k`, so the powertrain is compiled
     into this function once.
@@ -237,13 +237,8 @@ def rk4_k(
 
 
 W_ROWS, W_COLS = 9, max(N_STATE, N_OUT, N_U)
-"""Scratch space of one car's step (:func:`work_buffer`): rows 0–3 the RK4 slopes, 4 a stage state,
+"""Scratch space of one car's step (``work``, ``W_ROWS × W_COLS``): rows 0–3 the RK4 slopes, 4 a stage state,
 5 the outputs, 6 and 7 trial states, 8 the control row."""
-
-
-def work_buffer() -> np.ndarray:
-    """Scratch space for :func:`rk4_k` and the event location around it (one per thread)."""
-    return np.zeros((W_ROWS, W_COLS))
 
 
 @njit
@@ -301,6 +296,14 @@ def locate_lockup_k(
 
 
 @njit_inline
+def held_rate_k(P: np.ndarray, rc: float, rc_rate: float) -> float:
+    """The ratio rate the variator follows: 0 while it sits at a stop and is pushed into it."""
+    at_min = rc <= P[C_RC_MIN] + 1e-12 and rc_rate < 0.0
+    at_max = rc >= P[C_RC_MAX] - 1e-12 and rc_rate > 0.0
+    return 0.0 if (at_min or at_max) else rc_rate
+
+
+@njit_inline
 def shift_k(P: np.ndarray, y: np.ndarray, gear: int, new_gear: int) -> None:
     """Shift the step-up gearbox keeping the total ratio (eq. 5-13): the variator ratio is reset."""
     rc_min, rc_max = P[C_RC_MIN], P[C_RC_MAX]
@@ -325,10 +328,22 @@ def advance_car_k(
     min_dwell: float,
     work: np.ndarray,
 ) -> int:
-    """Advance one car by ``dt`` under constant ratio rate, throttle and brake (see :func:`advance`).
+    """Advance one car by ``dt`` under constant (zero-order-hold) ratio rate, throttle and brake.
+
+    Inside each RK4 sub-step two kinds of event are located, so that no step straddles a
+    discontinuity:
+
+    * the variator meeting a stop: ``rc`` moves linearly under a constant rate, so the instant is
+      computed in closed form. At ``rc_min`` with the ratio still falling, the CVPST's step-up
+      gearbox shifts up (first → second) and the ratio is reset so that the total ratio is
+      unchanged (eq. 5-13); at ``rc_max`` with the ratio rising it shifts down, provided
+      ``min_dwell`` seconds have passed since the last shift (hysteresis against hunting).
+      Otherwise the ratio stays at its stop (:func:`held_rate_k`);
+    * the launch clutch locking up: the instant the input shaft reaches the clutch speed is found
+      by Illinois iteration on the RK4 step length (:func:`locate_lockup_k`).
 
     ``y`` (N_STATE) is updated in place; ``clock`` holds ``[time, since_shift, clutch_locked]`` and is
-    updated too; ``work`` is a :func:`work_buffer`. Returns the new gear.
+    updated too; ``work`` is scratch of ``W_ROWS × W_COLS``. Returns the new gear.
     """
     pp = P
     cvpst = pp[P_STEP] == 0.0
@@ -355,9 +370,7 @@ def advance_car_k(
                 break
             if cvpst:
                 rc = y[VARIATOR_RATIO]
-                at_min = rc <= rc_min + 1e-12 and rc_rate < 0.0
-                at_max = rc >= rc_max - 1e-12 and rc_rate > 0.0
-                rate = 0.0 if (at_min or at_max) else rc_rate
+                rate = held_rate_k(P, rc, rc_rate)
                 if rate < 0.0:
                     t_stop = (rc_min - rc) / rate
                 elif rate > 0.0:
@@ -400,151 +413,6 @@ def advance_car_k(
                 if not input_speed_k(P, y[SPEED], y[VARIATOR_RATIO], gear) >= w_l * (1 - 1e-9):
                     clock[2] = 0.0
     return gear
-
-
-@njit_inline
-def _first_non_finite_k(y: np.ndarray) -> int:
-    """Index of the first non-finite entry of ``y``, or -1."""
-    for j in range(y.size):
-        if not math.isfinite(y[j]):
-            return j
-    return -1
-
-
-@njit
-def _advance_range_k(
-    P: np.ndarray,
-    y: np.ndarray,
-    gear: np.ndarray,
-    time: np.ndarray,
-    since_shift: np.ndarray,
-    locked: np.ndarray,
-    rc_rate: np.ndarray,
-    throttle: np.ndarray,
-    brake: np.ndarray,
-    grade: np.ndarray,
-    wind: np.ndarray,
-    mass: np.ndarray,
-    dt: float,
-    n_substeps: int,
-    min_dwell: float,
-    bad: np.ndarray,
-    start: int,
-    stop: int,
-) -> None:
-    work = np.zeros((W_ROWS, W_COLS))
-    yi = np.empty(N_STATE)
-    clock = np.empty(3)
-    for i in range(start, stop):
-        for j in range(N_STATE):
-            yi[j] = y[j, i]
-        clock[0] = time[i]
-        clock[1] = since_shift[i]
-        clock[2] = 1.0 if locked[i] else 0.0
-        gear[i] = advance_car_k(
-            P, yi, gear[i], clock, rc_rate[i], throttle[i], brake[i], grade[i], wind[i], mass[i],
-            dt, n_substeps, min_dwell, work,
-        )  # fmt: skip
-        for j in range(N_STATE):
-            y[j, i] = yi[j]
-        time[i] = clock[0]
-        since_shift[i] = clock[1]
-        locked[i] = clock[2] != 0.0
-        bad[i] = _first_non_finite_k(yi)
-
-
-@njit
-def advance_k(
-    P: np.ndarray,
-    y: np.ndarray,
-    gear: np.ndarray,
-    time: np.ndarray,
-    since_shift: np.ndarray,
-    locked: np.ndarray,
-    rc_rate: np.ndarray,
-    throttle: np.ndarray,
-    brake: np.ndarray,
-    grade: np.ndarray,
-    wind: np.ndarray,
-    mass: np.ndarray,
-    dt: float,
-    n_substeps: int,
-    min_dwell: float,
-    bad: np.ndarray,
-) -> None:
-    """Advance N cars (state ``y`` of shape ``(N_STATE, N)``), each with its own events; in place.
-
-    ``bad[i]`` is set to the first non-finite state row of car ``i`` after the step (else -1).
-    """
-    _advance_range_k(
-        P,
-        y,
-        gear,
-        time,
-        since_shift,
-        locked,
-        rc_rate,
-        throttle,
-        brake,
-        grade,
-        wind,
-        mass,
-        dt,
-        n_substeps,
-        min_dwell,
-        bad,
-        0,
-        gear.size,
-    )
-
-
-CHUNK = 64
-"""Cars per task of the parallel kernel (each task has its own scratch space)."""
-
-
-@njit_parallel
-def advance_parallel_k(
-    P: np.ndarray,
-    y: np.ndarray,
-    gear: np.ndarray,
-    time: np.ndarray,
-    since_shift: np.ndarray,
-    locked: np.ndarray,
-    rc_rate: np.ndarray,
-    throttle: np.ndarray,
-    brake: np.ndarray,
-    grade: np.ndarray,
-    wind: np.ndarray,
-    mass: np.ndarray,
-    dt: float,
-    n_substeps: int,
-    min_dwell: float,
-    bad: np.ndarray,
-) -> None:
-    """:func:`advance_k` with the cars split over Numba's threads (the result does not depend on it)."""
-    n = gear.size
-    n_chunks = (n + CHUNK - 1) // CHUNK
-    for k in numba.prange(n_chunks):
-        _advance_range_k(
-            P,
-            y,
-            gear,
-            time,
-            since_shift,
-            locked,
-            rc_rate,
-            throttle,
-            brake,
-            grade,
-            wind,
-            mass,
-            dt,
-            n_substeps,
-            min_dwell,
-            bad,
-            k * CHUNK,
-            min((k + 1) * CHUNK, n),
-        )
 
 
 @njit
@@ -723,77 +591,3 @@ def step_up_shift(pt: Powertrain, state: DriveState, mask: np.ndarray, new_gear:
         state.y[:, i] = yi
         state.gear[i] = new_gear[i]
         state.since_shift[i] = 0.0
-
-
-PARALLEL_MIN_CARS = 2048
-"""Batches at least this large run on Numba's thread pool (``NUMBA_NUM_THREADS`` or
-``numba.set_num_threads`` set its size); smaller ones run on the calling thread."""
-
-
-def advance(
-    pt: Powertrain,
-    state: DriveState,
-    rc_rate: np.ndarray,
-    throttle: np.ndarray,
-    dt: float,
-    n_substeps: int = 1,
-    road: Road | None = None,
-    min_dwell: float = 0.5,
-    brake_force: np.ndarray | None = None,
-) -> DriveState:
-    """Advance every car by ``dt`` under constant (zero-order-hold) ratio rate, throttle and brake.
-
-    Inside each RK4 sub-step two kinds of event are located, so that no step straddles a
-    discontinuity:
-
-    * the variator meeting a stop: ``rc`` moves linearly under a constant rate, so the instant is
-      computed in closed form. At ``rc_min`` with the ratio still falling, the CVPST's step-up
-      gearbox shifts up (first → second) and the ratio is reset so that the total ratio is
-      unchanged (eq. 5-13); at ``rc_max`` with the ratio rising it shifts down, provided
-      ``min_dwell`` seconds have passed since the last shift (hysteresis against hunting).
-      Otherwise the ratio stays at its stop;
-    * the launch clutch locking up: the instant the input shaft reaches the clutch speed is found
-      by Illinois iteration on the RK4 step length, per car.
-
-    Args:
-        pt: Powertrain.
-        state: Current state (modified in place and returned).
-        rc_rate: Commanded variator ratio rate, 1/s, per car.
-        throttle: Throttle in [0, 1], per car.
-        dt: Step length, s.
-        n_substeps: RK4 sub-steps per step.
-        road: Per-car road conditions.
-        min_dwell: Least time between two step-up shifts, s.
-        brake_force: Friction brake force per car, N (≥ 0); None = no brake.
-
-    Raises:
-        ValueError: If a car's state stops being finite, naming the quantity and the car.
-    """
-    n = state.gear.shape[0]
-    grade, wind, mass = _road_rows(road, n)
-    rate = np.empty(n)
-    rate[:] = rc_rate
-    u = np.empty(n)
-    u[:] = throttle
-    brake = np.zeros(n)
-    if brake_force is not None:
-        brake[:] = brake_force
-    bad = np.empty(n, dtype=np.int64)
-    kernel = advance_parallel_k if n >= PARALLEL_MIN_CARS else advance_k
-    kernel(
-        pack(pt), state.y, state.gear, state.time, state.since_shift, state.clutch_locked, rate, u, brake,
-        grade, wind, mass, float(dt), int(n_substeps), float(min_dwell), bad,
-    )  # fmt: skip
-    check_finite(bad)
-    return state
-
-
-def check_finite(bad: np.ndarray) -> None:
-    """Raise ``ValueError`` naming the first car whose state row ``bad[i] >= 0`` is not finite."""
-    cars = np.flatnonzero(bad >= 0)
-    if cars.size:
-        i = int(cars[0])
-        raise ValueError(
-            f"state must stay finite, got a non-finite {STATE_NAMES[int(bad[i])]} for car {i} "
-            f"({cars.size} car(s) affected)"
-        )

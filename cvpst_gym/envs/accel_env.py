@@ -21,7 +21,7 @@ class CVPSTAccelEnv(gym.Env[np.ndarray, np.ndarray]):
     The car of Zhijian Lu's 1998 thesis (800 kg, 1.6 L SI engine, 1000–3500 rpm) drives through a
     slipping launch clutch, a CVPST (V-belt variator + planetary gear, power split) and a two-ratio
     step-up gearbox. The agent sets the variator ratio *rate* and the throttle every 0.1 s; the
-    physics (:func:`cvpst_gym.powertrain.evaluate`, integrated by :func:`cvpst_gym.integrate.advance`
+    physics (:func:`cvpst_gym.powertrain.evaluate`, integrated by :func:`cvpst_gym.integrate.advance_car_k`
     with RK4 and exact ratio-stop and shift events) is the simulator's. The step-up gearbox shifts by
     itself as in the thesis: up when the variator reaches ``rc_min`` and a lower ratio is asked for
     (the variator ratio is reset so that the total ratio is continuous, eq. 5-13), down at ``rc_max``

@@ -89,14 +89,8 @@ N_INFO_BASE = 39
 N_INFO_CYCLE = 13
 
 # Work rows of one car: the physics' work buffer, then the env's scratch.
-W_DY, W_DEG, W_TERMS, W_METRICS, W_CLOCK = (
-    itg.W_ROWS,
-    itg.W_ROWS + 1,
-    itg.W_ROWS + 2,
-    itg.W_ROWS + 3,
-    itg.W_ROWS + 4,
-)
-W_ROWS = itg.W_ROWS + 5
+W_DY, W_DEG, W_TERMS, W_CLOCK = range(itg.W_ROWS, itg.W_ROWS + 4)
+W_ROWS = itg.W_ROWS + 4
 
 
 @njit_inline
@@ -166,11 +160,8 @@ def measure_k(
     work: np.ndarray,
 ) -> float:
     """Powertrain outputs of car ``i`` at its state under the held controls (into ``work[5]``); returns a."""
-    c = P
-    rc = S[itg.VARIATOR_RATIO, i]
-    at_stop = (rc <= c[C_RC_MIN] + 1e-12 and rc_rate < 0.0) or (rc >= c[C_RC_MAX] - 1e-12 and rc_rate > 0.0)
     u = work[8, : itg.N_U]
-    u[itg.U_RATE] = 0.0 if at_stop else rc_rate
+    u[itg.U_RATE] = itg.held_rate_k(P, S[itg.VARIATOR_RATIO, i], rc_rate)
     u[itg.U_THROTTLE] = throttle
     u[itg.U_HOLD] = np.nan
     u[itg.U_DISENGAGED] = 0.0
@@ -485,11 +476,6 @@ def place_k(P: np.ndarray, S: np.ndarray, G: np.ndarray, idx: np.ndarray) -> Non
         S[S_SINCE_SHIFT, i] = np.inf
         w_in = input_speed_k(P, S[itg.SPEED, i], rc, gear)
         G[G_LOCKED, i] = 1 if (P[P_RIGID] != 0.0 or w_in >= P[P_CLUTCH_SPEED]) else 0
-
-
-def work_buffer() -> np.ndarray:
-    """Scratch space of one car's env step (one per thread)."""
-    return np.zeros((W_ROWS, itg.W_COLS))
 
 
 @njit

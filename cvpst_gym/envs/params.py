@@ -34,7 +34,7 @@ DEFAULT_SUBSTEPS = 1
 action sequence (:class:`~cvpst_gym.envs.baselines.EngineSpeedTracker`), the 0–100 km/h time with
 one sub-step differs from a 400-sub-step run by 1e-7 (3450 rpm, full throttle: 8.231460 vs
 8.231459 s; 2600 rpm, 80 % throttle: 15.763953 vs 15.763954 s). One is enough because
-:func:`cvpst_gym.integrate.advance` locates the events inside a step (ratio stops in closed form,
+:func:`cvpst_gym.integrate.advance_car_k` locates the events inside a step (ratio stops in closed form,
 clutch lock-up by iteration); before it located the lock-up, 4 sub-steps were needed for 0.09 %."""
 
 

@@ -285,11 +285,6 @@ class FollowCycle:
         )  # fmt: skip
         return out.reshape(k.shape)
 
-    def brake_fraction(self, brake: np.ndarray, mass: np.ndarray) -> np.ndarray:
-        """Brake force as a fraction of the full-pedal force (0 when the brake is disabled)."""
-        full = self.max_brake_decel * mass
-        return np.where(full > 0, brake / np.where(full > 0, full, 1.0), 0.0)
-
     def validate_options(self, options: Mapping[str, Any] | None) -> dict[str, Any]:
         """Check ``reset`` options: road keys as for every task, ``cycle`` (a name) and ``offset_s``."""
         out = _validate(options, CYCLE_OPTION_KEYS)
