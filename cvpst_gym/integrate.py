@@ -296,6 +296,12 @@ def locate_lockup_k(
 
 
 @njit_inline
+def clutch_locks_k(P: np.ndarray, speed: float, rc: float, gear: int) -> bool:
+    """Whether the launch clutch is locked: always for a rigid launch, else from the launch speed on."""
+    return P[P_RIGID] != 0.0 or input_speed_k(P, speed, rc, gear) >= P[P_CLUTCH_SPEED]
+
+
+@njit_inline
 def held_rate_k(P: np.ndarray, rc: float, rc_rate: float) -> float:
     """The ratio rate the variator follows: 0 while it sits at a stop and is pushed into it."""
     at_min = rc <= P[C_RC_MIN] + 1e-12 and rc_rate < 0.0
@@ -569,10 +575,12 @@ class DriveState:
 
     def update_clutch(self, pt: Powertrain) -> None:
         """Lock the launch clutch where the input shaft has reached the launch speed, open it below."""
-        if pt.launch == "rigid":
-            self.clutch_locked = np.ones_like(self.clutch_locked)
-        else:
-            self.clutch_locked = self.input_speed(pt) >= pt.clutch_speed
+        p = pack(pt)
+        y, gear = self.y, self.gear
+        self.clutch_locked = np.array(
+            [clutch_locks_k(p, y[SPEED, i], y[VARIATOR_RATIO, i], int(gear[i])) for i in range(gear.size)],
+            dtype=bool,
+        )
 
 
 def input_speed(pt: Powertrain, y: np.ndarray, gear: GearIndex) -> np.ndarray:

@@ -53,11 +53,8 @@ from cvpst_gym.powertrain import (
     O_SLIPPING,
     O_TOTAL_RATIO,
     O_VARIATOR_RATIO,
-    P_CLUTCH_SPEED,
     P_N_GEARS,
-    P_RIGID,
     gear_ratio_k,
-    input_speed_k,
     transmission_ratio_k,
     variator_ratio_for_total_k,
 )  # fmt: skip
@@ -474,8 +471,7 @@ def place_k(P: np.ndarray, S: np.ndarray, G: np.ndarray, idx: np.ndarray) -> Non
         S[itg.VARIATOR_RATIO, i] = rc
         G[G_GEAR, i] = gear
         S[S_SINCE_SHIFT, i] = np.inf
-        w_in = input_speed_k(P, S[itg.SPEED, i], rc, gear)
-        G[G_LOCKED, i] = 1 if (P[P_RIGID] != 0.0 or w_in >= P[P_CLUTCH_SPEED]) else 0
+        G[G_LOCKED, i] = 1 if itg.clutch_locks_k(P, S[itg.SPEED, i], rc, gear) else 0
 
 
 @njit
