@@ -26,6 +26,7 @@ from cvpst_gym import schedules
 from cvpst_gym.powertrain import Powertrain
 from cvpst_gym.simulator import THRESHOLDS_KMH, simulate
 from cvpst_gym.thesis_data import TABLE_6_4
+from cvpst_gym.variants import apply_variant
 
 ROLLING_FORMS = ("linear", "pressure", "constant")
 
@@ -52,10 +53,8 @@ class CalibrationResult:
 
 
 def thesis_program(pt: Powertrain) -> Powertrain:
-    """The powertrain run as the thesis's program runs it: rigid launch, Gillespie mass factor."""
-    return dataclasses.replace(
-        pt, launch="rigid", vehicle=dataclasses.replace(pt.vehicle, inertia_model="mass_factor")
-    )
+    """The powertrain run as the thesis's program runs it (the ``thesis`` variant)."""
+    return apply_variant(pt, "thesis")
 
 
 def with_unknowns(pt: Powertrain, area: float, eta: float, rolling: str) -> Powertrain:

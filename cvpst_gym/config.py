@@ -228,6 +228,9 @@ _RULES: dict[type, dict[str, _Rule]] = {
         "inertia_model": _choice("mass_factor", "inertias"),
         "transmission_inertia": _f(_NONNEG),
         "wheel_side_inertia": _f(_NONNEG),
+        "tyre_friction": _Rule("optional_float", _POS),
+        "front_weight_share": _f(_Range(lo=0.0, hi=1.0, lo_incl=True, hi_incl=True), "fraction"),
+        "cg_height_ratio": _f(_NONNEG),
     },
     eng.EngineParams: {
         "idle_speed": _f(_POS, "angular_speed"),
@@ -246,6 +249,7 @@ _RULES: dict[type, dict[str, _Rule]] = {
         "fuel_map": _Rule("fuel_map"),
         "inertia": _f(_NONNEG),
         "rev_limit_margin": _f(_Range(lo=0.0, hi=1.0, lo_incl=True), "fraction"),
+        "accessory_power": _f(_NONNEG),
     },
     cv.CVPSTParams: {
         "rg": _f(_POS),

@@ -27,11 +27,11 @@ import dataclasses
 from dataclasses import dataclass
 
 from cvpst_gym import schedules
-from cvpst_gym.calibration import thesis_program
 from cvpst_gym.config import configs_dir, load_powertrain
 from cvpst_gym.powertrain import Powertrain
 from cvpst_gym.simulator import THRESHOLDS_KMH, Trajectory, simulate
 from cvpst_gym.thesis_data import TABLE_6_4, TABLE_6_4_LABELS
+from cvpst_gym.variants import apply_variant
 
 ROWS: dict[str, tuple[str, type]] = {
     "manual5_tla": ("step", schedules.StepTorqueLimited),
@@ -43,6 +43,7 @@ ROWS: dict[str, tuple[str, type]] = {
 """Row key → (transmission, schedule class)."""
 
 VARIANTS = ("thesis", "consistent")
+"""The variants table 6-4 is run in, the thesis's first."""
 
 
 def thesis_car(path=None) -> Powertrain:
@@ -50,15 +51,8 @@ def thesis_car(path=None) -> Powertrain:
     return load_powertrain(path or configs_dir() / "thesis_vehicle.yml")
 
 
-def variant(pt: Powertrain, name: str) -> Powertrain:
-    """The powertrain in model variant ``name`` ("thesis" or "consistent")."""
-    if name == "thesis":
-        return thesis_program(pt)
-    if name == "consistent":
-        return dataclasses.replace(
-            pt, launch="clutch", vehicle=dataclasses.replace(pt.vehicle, inertia_model="inertias")
-        )
-    raise ValueError(f"variant must be one of {VARIANTS}, got variant={name!r}")
+variant = apply_variant
+"""The powertrain in a model variant (:func:`cvpst_gym.variants.apply_variant`)."""
 
 
 def schedule_for_row(row: str):

@@ -19,3 +19,4 @@ idle_fuel_rate: 0.00015        # kg/s (0.15 g/s ≈ 0.75 L/h at idle, typical of
 fuel_map_csv: null             # optional CSV (rpm × N·m → g/s, relative to this file); null = Willans model
 inertia: 0.12                  # Ie, kg·m², engine + flywheel; assumed (Gillespie split, vehicle.yml)
 rev_limit_margin: 0.02         # rev limiter cuts fuel 2 % (70 rpm) above max_speed; assumed, as production limiters
+accessory_power: 300.0         # W taken by alternator and pumps at every speed; assumed 1990s compact base load; thesis: none

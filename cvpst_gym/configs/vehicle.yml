@@ -23,3 +23,6 @@ final_drive_efficiency: 0.9912 # eitaf; thesis: not given; fitted: sqrt of the f
 inertia_model: inertias        # "mass_factor" (eq. 3-19…3-21, the thesis program) or "inertias" (eq. 3-3 + ratio-change term)
 transmission_inertia: 0.0357   # It, kg·m²; with Ie 0.12 meets Gillespie (Ie + It) = 0.0025 M r² (eq. 3-20), assumed split
 wheel_side_inertia: 2.491      # Id rf² + Iw, kg·m²; Gillespie 0.04 M r² (eq. 3-20)
+tyre_friction: 0.9             # peak μ of the driven front tyres, dry asphalt; Wong 2001 table 1.3 (0.8–0.9); null = no grip limit (thesis)
+front_weight_share: 0.61       # static share of the weight on the front (driven) axle; assumed, typical FWD compact (0.60–0.63)
+cg_height_ratio: 0.19          # CG height / wheelbase h/L for load transfer; assumed, h ≈ 0.5 m, L ≈ 2.6 m

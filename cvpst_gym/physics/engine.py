@@ -141,6 +141,10 @@ class EngineParams:
     """The rev limiter cuts fuel above ``max_speed · (1 + rev_limit_margin)`` (70 rpm above the
     3500 rpm redline by default, as production limiters do; assumed). Between the redline and the
     cut the engine still delivers its torque; the environments penalise it from the redline on."""
+    accessory_power: float = 300.0
+    """Mechanical power the accessories (alternator, pumps) take from the crankshaft, W; the engine
+    supplies it at every speed, engaged or not. 300 W: assumed electrical base load of a 1990s
+    compact (lights and fan off); the thesis has none (its variant sets 0)."""
 
     @property
     def fuel_cut_speed(self) -> float:
@@ -153,6 +157,7 @@ class EngineParams:
 E_A, E_B, E_C, E_IDLE, E_MAX, E_K0, E_K1, E_K2 = range(E0, E0 + 8)
 E_DISPLACEMENT, E_WILLANS, E_WILLANS_SPEED, E_WILLANS_DROP, E_LHV, E_ONSET, E_ENRICH = range(E0 + 8, E0 + 15)
 E_IDLE_FUEL, E_INERTIA, E_CUT, E_N_TORQUE, E_TORQUE_AT, E_MAP_AT = range(E0 + 15, E0 + 21)
+E_ACCESSORY = E0 + 21
 
 
 def _pack_table(table: FuelMapTable) -> np.ndarray:
@@ -177,6 +182,7 @@ def fill(params: EngineParams, head: np.ndarray, tail: Tail) -> None:
     head[E_IDLE_FUEL] = params.idle_fuel_rate
     head[E_INERTIA] = params.inertia
     head[E_CUT] = params.fuel_cut_speed
+    head[E_ACCESSORY] = params.accessory_power
     if params.torque_table is not None:
         ws, ts = params.torque_table
         head[E_N_TORQUE] = len(ws)

@@ -11,11 +11,11 @@ measured), so the kernels pass one.
 block    offset  what
 =======  ======  ===================================================
 vehicle  0       ``V_*`` (:mod:`cvpst_gym.physics.vehicle`)
-engine   16      ``E_*`` (:mod:`cvpst_gym.physics.engine`)
-cvpst    37      ``C_*`` (:mod:`cvpst_gym.physics.cvpst`)
-gearbox  53      ``G_*`` (:mod:`cvpst_gym.physics.gearbox`)
-car      56      ``P_*`` (:mod:`cvpst_gym.powertrain`): transmission, launch
-tables   60      the tables, in the order they were appended
+engine   24      ``E_*`` (:mod:`cvpst_gym.physics.engine`)
+cvpst    48      ``C_*`` (:mod:`cvpst_gym.physics.cvpst`)
+gearbox  64      ``G_*`` (:mod:`cvpst_gym.physics.gearbox`)
+car      68      ``P_*`` (:mod:`cvpst_gym.powertrain`): transmission, launch
+tables   76      the tables, in the order they were appended
 =======  ======  ===================================================
 """
 
@@ -26,7 +26,7 @@ from collections.abc import Callable
 import numpy as np
 import numpy.typing as npt
 
-V0, E0, C0, G0, P0, TAIL = 0, 16, 37, 53, 56, 60
+V0, E0, C0, G0, P0, TAIL = 0, 24, 48, 64, 68, 76
 
 Filler = Callable[[np.ndarray, "Tail"], None]
 

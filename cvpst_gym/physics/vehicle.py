@@ -94,6 +94,16 @@ class VehicleParams:
     ``(Ie + It) = 0.0025 M r²`` for the thesis car (assumed split)."""
     wheel_side_inertia: float = 2.491
     """``Id rf² + Iw``, kg·m² at the wheels; ``0.04 M r²`` for the thesis car (Gillespie)."""
+    tyre_friction: float | None = 0.9
+    """Peak tyre-road friction coefficient μ of the driven (front) wheels; None = no grip limit
+    (the thesis's model). 0.9: dry asphalt, upper end of the 0.8–0.9 peak values of Wong,
+    *Theory of Ground Vehicles* (2001), table 1.3."""
+    front_weight_share: float = 0.61
+    """Static share of the weight on the driven front axle (assumed: typical of a front-engine,
+    front-drive compact, 0.60–0.63)."""
+    cg_height_ratio: float = 0.19
+    """Centre-of-gravity height over wheelbase h/L, for the load transfer off the front axle when
+    accelerating (assumed: h ≈ 0.5 m, L ≈ 2.6 m for a compact)."""
 
     @property
     def total_mass(self) -> float:
@@ -111,6 +121,8 @@ class VehicleParams:
 # The vehicle block of the parameter vector (:mod:`cvpst_gym.physics.layout`, offset V0 = 0).
 V_MASS, V_PAYLOAD, V_AERO, V_WIND, V_ROLLING_MODEL, V_FR, V_FO, V_FS = range(V0, V0 + 8)
 V_GRADE, V_HITCH, V_RADIUS, V_RF, V_ETA_F, V_INERTIA_MODEL, V_IT, V_IW = range(V0 + 8, V0 + 16)
+V_MU, V_FRONT_SHARE, V_CG_RATIO = range(V0 + 16, V0 + 19)
+"""Grip: μ (``inf`` = no limit), static front weight share, h/L."""
 ROLLING_MODELS = ("constant", "linear", "pressure")
 INERTIA_MODELS = ("mass_factor", "inertias")
 
@@ -134,6 +146,9 @@ def fill(params: VehicleParams, head: np.ndarray, tail: Tail) -> None:
     p[V_INERTIA_MODEL] = INERTIA_MODELS.index(params.inertia_model)
     p[V_IT] = params.transmission_inertia
     p[V_IW] = params.wheel_side_inertia
+    p[V_MU] = math.inf if params.tyre_friction is None else params.tyre_friction
+    p[V_FRONT_SHARE] = params.front_weight_share
+    p[V_CG_RATIO] = params.cg_height_ratio
 
 
 @lru_cache(maxsize=64)
