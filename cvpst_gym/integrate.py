@@ -34,13 +34,15 @@ import numpy as np
 import numpy.typing as npt
 
 from cvpst_gym.physics.cvpst import C_RC_MAX, C_RC_MIN
-from cvpst_gym.physics.engine import friction_torque_k, wot_torque_k
+from cvpst_gym.physics.engine import E_INERTIA, friction_torque_k, wot_torque_k
 from cvpst_gym.physics.gearbox import GearIndex
 from cvpst_gym.physics.jit import njit, njit_inline
+from cvpst_gym.physics.vehicle import V_IT, V_IW, V_RADIUS, total_mass_k
 from cvpst_gym.powertrain import (
     CLUTCH_LOCKED,
     CLUTCH_SLIPPING,
     N_OUT,
+    O_ACCESSORY_POWER,
     O_BRAKE_POWER,
     O_CLUTCH_LOSS,
     O_ENGINE_POWER,
@@ -69,10 +71,12 @@ __all__ = ["Controls", "DriveState", "Outputs", "advance_car_k", "derivatives", 
 SPEED, DISTANCE, VARIATOR_RATIO, FUEL, ENGINE_WORK, ROAD_WORK, TRANSMISSION_LOSS, CLUTCH_LOSS = range(8)
 BRAKE_WORK = 8
 """Row of the work dissipated by the friction brakes, J."""
-N_STATE = 9
+SHIFT_LOSS, ACCESSORY_WORK = 9, 10
+"""Rows of the energy lost at gear shifts and taken by the accessories, J."""
+N_STATE = 11
 STATE_NAMES = (
     "speed", "distance", "variator_ratio", "fuel", "engine_work", "road_work", "transmission_loss",
-    "clutch_loss", "brake_work",
+    "clutch_loss", "brake_work", "shift_loss", "accessory_work",
 )  # fmt: skip
 """Names of the state rows, for error messages."""
 
@@ -149,9 +153,15 @@ def line_torque_k(c: float, top: float, top_rpm: float, engine_speed: float) -> 
 
 
 @njit_inline
+def shaft_speed_k(P: np.ndarray, y: np.ndarray, gear: int) -> float:
+    """Kinematic speed of the transmission input shaft of state ``y``, ``rtf V / r``, rad/s."""
+    return input_speed_k(P, y[SPEED], y[VARIATOR_RATIO], gear)
+
+
+@njit_inline
 def engine_speed_k(P: np.ndarray, y: np.ndarray, gear: int) -> float:
     """Kinematic engine speed of state ``y``: the input shaft's, or the clutch's held speed if higher."""
-    w = input_speed_k(P, y[SPEED], y[VARIATOR_RATIO], gear)
+    w = shaft_speed_k(P, y, gear)
     if P[P_RIGID] == 0.0:
         w = max(w, P[P_CLUTCH_SPEED])
     return w
@@ -197,6 +207,8 @@ def derivatives_k(
     dy[TRANSMISSION_LOSS] = out[O_TRANSMISSION_LOSS]
     dy[CLUTCH_LOSS] = out[O_CLUTCH_LOSS]
     dy[BRAKE_WORK] = out[O_BRAKE_POWER]
+    dy[SHIFT_LOSS] = 0.0
+    dy[ACCESSORY_WORK] = out[O_ACCESSORY_POWER]
 
 
 @njit
@@ -268,9 +280,9 @@ def locate_lockup_k(
     w_l = P[P_CLUTCH_SPEED]
     a = 0.0
     b = h
-    ga = input_speed_k(P, y[SPEED], y[VARIATOR_RATIO], gear) - w_l
+    ga = shaft_speed_k(P, y, gear) - w_l
     rk4_k(P, y, gear, b, u, grade, wind, mass, mode, y_lock, work)
-    gb = input_speed_k(P, y_lock[SPEED], y_lock[VARIATOR_RATIO], gear) - w_l
+    gb = shaft_speed_k(P, y_lock, gear) - w_l
     side = 0
     for _ in range(max_iter):
         den = gb - ga
@@ -278,7 +290,7 @@ def locate_lockup_k(
         if not (math.isfinite(c) and a < c < b):
             c = 0.5 * (a + b)
         rk4_k(P, y, gear, c, u, grade, wind, mass, mode, y_try, work)
-        gc = input_speed_k(P, y_try[SPEED], y_try[VARIATOR_RATIO], gear) - w_l
+        gc = shaft_speed_k(P, y_try, gear) - w_l
         if gc >= 0.0:
             if side == 1:
                 ga = 0.5 * ga
@@ -293,6 +305,23 @@ def locate_lockup_k(
         if b - a < tol:
             break
     return b
+
+
+@njit_inline
+def kinetic_energy_k(
+    P: np.ndarray, mass: float, speed: float, input_speed: float, engine_speed: float
+) -> float:
+    """``½ M V² + ½ I_w (V/r)² + ½ It ω_in² + ½ Ie ωe²``, J (``mass`` NaN = the vehicle's).
+
+    The kinetic energy the ledger books (:mod:`cvpst_gym.ledger`); exact for the ``inertias``
+    model, whose equation of motion it is the energy of (physics/vehicle.py docstring).
+    """
+    v = max(speed, 0.0)
+    w_wheel = v / P[V_RADIUS]
+    m = total_mass_k(P, mass)
+    return 0.5 * (
+        m * v * v + P[V_IW] * w_wheel**2 + P[V_IT] * input_speed**2 + P[E_INERTIA] * engine_speed**2
+    )
 
 
 @njit_inline
@@ -394,7 +423,7 @@ def advance_car_k(
                 mode = CLUTCH_LOCKED if locked else CLUTCH_SLIPPING
                 rk4_k(P, y, gear, run, u, grade, wind, mass, mode, y_new, work)
                 if clutch and not locked:
-                    if input_speed_k(P, y_new[SPEED], y_new[VARIATOR_RATIO], gear) >= w_l:
+                    if shaft_speed_k(P, y_new, gear) >= w_l:
                         run = locate_lockup_k(P, y, gear, run, u, grade, wind, mass, mode, y_new, y_try, work)
                         stop_hit = False
                         clock[2] = 1.0
@@ -416,7 +445,7 @@ def advance_car_k(
                     gear -= 1
                     clock[1] = 0.0
             if clutch and clock[2] != 0.0:  # the clutch opens where the wheels pulled the shaft below
-                if not input_speed_k(P, y[SPEED], y[VARIATOR_RATIO], gear) >= w_l * (1 - 1e-9):
+                if not shaft_speed_k(P, y, gear) >= w_l * (1 - 1e-9):
                     clock[2] = 0.0
     return gear
 

@@ -57,16 +57,20 @@ from cvpst_gym.physics.cvpst import (
     cvpst_ratio_k,
     variator_ratio_for_k,
 )  # fmt: skip
-from cvpst_gym.physics.engine import E_IDLE, E_INERTIA, engine_torque_k, fuel_rate_k
+from cvpst_gym.physics.engine import E_ACCESSORY, E_IDLE, E_INERTIA, engine_torque_k, fuel_rate_k
 from cvpst_gym.physics.gearbox import G_EFFICIENCIES_AT, G_RATIOS_AT, GearIndex
 from cvpst_gym.physics.jit import njit, njit_inline
 from cvpst_gym.physics.layout import P0, Tail, assemble
 from cvpst_gym.physics.vectorize import FloatOrArray
 from cvpst_gym.physics.vehicle import (
+    V_CG_RATIO,
     V_ETA_F,
+    V_FRONT_SHARE,
+    V_GRADE,
     V_INERTIA_MODEL,
     V_IT,
     V_IW,
+    V_MU,
     V_RADIUS,
     V_RF,
     directional_efficiency_k,
@@ -75,6 +79,7 @@ from cvpst_gym.physics.vehicle import (
     road_load_k,
     total_mass_k,
 )  # fmt: skip
+from cvpst_gym.units import G
 
 
 @dataclass(frozen=True, slots=True)
@@ -239,11 +244,33 @@ def input_speed_k(P: np.ndarray, speed: float, rc: float, gear: int) -> float:
     O_ACCELERATION, O_ENGINE_SPEED, O_ENGINE_TORQUE, O_INPUT_SPEED, O_INPUT_TORQUE, O_THROTTLE,
     O_VARIATOR_RATIO, O_VARIATOR_RATIO_RATE, O_TOTAL_RATIO, O_TOTAL_RATIO_RATE, O_EFFICIENCY,
     O_BELT_TORQUE, O_BELT_POWER_SHARE, O_FUEL_RATE, O_SLIPPING, O_ROAD_LOAD, O_ENGINE_POWER,
-    O_TRANSMISSION_LOSS, O_CLUTCH_LOSS, O_BRAKE_POWER,
-) = range(20)  # fmt: skip
-N_OUT = 20
+    O_TRANSMISSION_LOSS, O_CLUTCH_LOSS, O_BRAKE_POWER, O_TYRE_FORCE, O_GRIP_FORCE, O_TRACTION_CUT,
+    O_ACCESSORY_POWER,
+) = range(24)  # fmt: skip
+N_OUT = 24
 CLUTCH_FROM_SPEEDS, CLUTCH_SLIPPING, CLUTCH_LOCKED = -1, 0, 1
 """Launch clutch modes of :func:`evaluate_k`: decide from the speeds, or held slipping or locked."""
+
+
+@njit_inline
+def normal_load_k(pv: np.ndarray, m: float, accel: float, grade: float) -> float:
+    """Normal load on the driven front axle, N: static share less the transfer ``(h/L) m (a + g sin θ)``."""
+    g = pv[V_GRADE] if math.isnan(grade) else grade
+    if g == 0.0:
+        cos_t, sin_t = 1.0, 0.0
+    else:
+        theta = math.atan(g / 100.0)
+        cos_t, sin_t = math.cos(theta), math.sin(theta)
+    hl = pv[V_CG_RATIO]
+    return max(m * (G * (pv[V_FRONT_SHARE] * cos_t - hl * sin_t) - hl * accel), 0.0)
+
+
+@njit_inline
+def grip_acceleration_k(pv: np.ndarray, m: float, sign: float, resist: float, grade: float) -> float:
+    """Acceleration at the grip limit, ``m a = σ μ N(a) − R`` solved for a (m/s²; σ = ±1 drive/brake)."""
+    mu = pv[V_MU]
+    static = normal_load_k(pv, m, 0.0, grade)  # N(a) = N(0) − (h/L) m a
+    return (sign * mu * static - resist) / (m * (1.0 + sign * mu * pv[V_CG_RATIO]))
 
 
 @njit
@@ -273,10 +300,13 @@ def evaluate_k(
     rf = pv[V_RF]
     throttle = min(max(throttle, 0.0), 1.0)
     is_cvpst = pp[P_STEP] == 0.0
+    inertias = pv[V_INERTIA_MODEL] != 0.0
+    grip_limited = inertias and math.isfinite(pv[V_MU])
+    wheel = speed
 
     holding = False
-    if is_cvpst and math.isfinite(hold_speed) and speed > 0.0:
-        want = hold_speed * r / max(speed, 1e-9)
+    if is_cvpst and math.isfinite(hold_speed) and wheel > 0.0:
+        want = hold_speed * r / max(wheel, 1e-9)
         rc_hold = variator_ratio_for_total_k(P, gear, want)
         rc_min, rc_max = pc[C_RC_MIN], pc[C_RC_MAX]
         # A held ratio beyond a stop is not held: that car stays in rate mode at the stop.
@@ -292,11 +322,10 @@ def evaluate_k(
         rtf_per_rc = 0.0
         rc_rate = 0.0
 
-    input_speed = rtf * speed / r
+    input_speed = rtf * wheel / r
     if pp[P_RIGID] == 1.0:
         slipping = False
         engine_speed = input_speed
-        engine_torque = engine_torque_k(pe, engine_speed, throttle)
     else:
         w_launch = pp[P_CLUTCH_SPEED]
         if clutch_mode == CLUTCH_FROM_SPEEDS:
@@ -304,52 +333,98 @@ def evaluate_k(
         else:
             slipping = clutch_mode == CLUTCH_SLIPPING
         engine_speed = w_launch if slipping else input_speed
-        engine_torque = engine_torque_k(pe, engine_speed, throttle)
-        if slipping:
-            engine_torque = max(engine_torque, 0.0)
     if disengaged:
         slipping = True
         engine_speed = max(engine_speed, pe[E_IDLE])
-        engine_torque = 0.0
-    input_torque = engine_torque
+    # The accessories take their power from the crankshaft at every speed (below idle, a rigid
+    # launch's crawl, their torque is that at idle).
+    accessory_torque = pe[E_ACCESSORY] / max(engine_speed, pe[E_IDLE])
+    if disengaged:
+        engine_torque = accessory_torque  # the idle governor carries the accessories
+        input_torque = 0.0
+    else:
+        engine_torque = engine_torque_k(pe, engine_speed, throttle)
+        input_torque = engine_torque - accessory_torque
+        if slipping and input_torque < 0.0:  # a slipping clutch passes no negative torque
+            input_torque = 0.0
+            engine_torque = accessory_torque
     i_t = pv[V_IT]
     input_inertia = i_t if slipping else pe[E_INERTIA] + i_t
 
+    m = total_mass_k(pv, mass)
     load = road_load_k(pv, speed, grade, wind, mass)
     moving = speed > 0.0
     brake = max(brake_force, 0.0)
     resist = load + brake if moving else load
     rtf_rate = rtf_per_rc * rc_rate
+    # The direction power flows through the transmission decides whether it loses η or 1/η: the
+    # sign of the torque it passes, T − I_in ω̇_in, which (solving the equation of motion for it)
+    # is the sign of ``(T − I_in V ṙtf / r) M0 + I_in (rtf / r) R`` whatever the efficiency used.
+    if inertias:
+        m0 = m + pv[V_IW] / (r * r)
+        q = input_torque - input_inertia * wheel * rtf_rate / r
+        eta_dir = eta if q * m0 + input_inertia * (rtf / r) * resist >= 0.0 else 1.0 / eta
+    else:
+        eta_dir = directional_efficiency_k(input_torque, eta)
     accel = longitudinal_acceleration_k(
-        pv, input_torque, rtf, eta, rtf_rate, input_inertia, speed, resist, mass
-    )
+        pv, input_torque, rtf, eta_dir, rtf_rate, input_inertia, wheel, resist, mass
+    )  # fmt: skip
+    static_hold = False
     if brake > 0.0 and not moving and accel > 0.0:
         # At standstill the brakes are static friction: they cancel a forward net force up to
         # ``brake`` and leave a backward one alone (the integrators stop a car rolling back).
-        eta_dir = directional_efficiency_k(input_torque, eta)
         m_eff = effective_mass_k(pv, rtf, eta_dir, input_inertia, mass)
         accel = max(accel - brake / m_eff, 0.0)
+        static_hold = True
     if holding:
         # Engine speed held: rtf a + ṙtf V = 0, so the input inertia drops out (module docstring).
-        drive = input_torque * rtf * directional_efficiency_k(input_torque, eta) / r
-        if pv[V_INERTIA_MODEL] == 0.0:
+        eta_dir = directional_efficiency_k(input_torque, eta)
+        drive = input_torque * rtf * eta_dir / r
+        if not inertias:
             m_eff = effective_mass_k(pv, rtf, eta, input_inertia, mass)
         else:
-            m_eff = total_mass_k(pv, mass) + pv[V_IW] / (r * r)
+            m_eff = m + pv[V_IW] / (r * r)
         accel = (drive - resist) / m_eff  # holding needs speed > 0: the brake acts in full
-        rtf_rate = -rtf * accel / max(speed, 1e-9)
+
+    # Tyre grip at the driven wheels (module docstring): the force they must carry, against μ
+    # times the normal load the load transfer leaves on them. Beyond it traction control takes
+    # engine torque away (or, braking, gives it back) until the tyres carry exactly μ N.
+    tyre_force = m * accel + resist
+    grip_force = math.inf
+    traction_cut = 0.0
+    if grip_limited and not static_hold:
+        grip_force = pv[V_MU] * normal_load_k(pv, m, accel, grade)
+        if abs(tyre_force) > grip_force:
+            sign = 1.0 if tyre_force > 0.0 else -1.0
+            accel = grip_acceleration_k(pv, m, sign, resist, grade)
+            grip_force = pv[V_MU] * normal_load_k(pv, m, accel, grade)
+            tyre_force = sign * grip_force
+            # The input torque that gives exactly this acceleration (the equation of motion
+            # solved for the torque; the flow direction, and so η, keeps its sign).
+            if holding:
+                m_eff = m + pv[V_IW] / (r * r)
+                wanted = (m_eff * accel + resist) * r / (rtf * eta_dir)
+            else:
+                m_eff = effective_mass_k(pv, rtf, eta_dir, input_inertia, mass)
+                ratio_term = eta_dir * input_inertia * wheel * rtf_rate * rtf / (r * r)
+                wanted = (m_eff * accel + ratio_term + resist) * r / (rtf * eta_dir)
+            traction_cut = input_torque - wanted
+            input_torque = wanted
+            engine_torque = engine_torque - traction_cut
+    if holding:
+        rtf_rate = -rtf * accel / max(wheel, 1e-9)
         rc_rate = rtf_rate / rtf_per_rc
 
     if disengaged:
-        fuel = fuel_rate_k(pe, engine_speed, 0.0, 0.0)
+        fuel = fuel_rate_k(pe, engine_speed, engine_torque, 0.0)
     else:
         fuel = fuel_rate_k(pe, engine_speed, engine_torque, throttle)
     # Energy ledger: the torque that passes the transmission is the input torque less what the
-    # input-side inertia takes, d(ω_in)/dt = (rtf a + ṙtf V) / r.
-    if pv[V_INERTIA_MODEL] == 0.0:
+    # input-side inertia takes, d(ω_in)/dt = (rtf a_w + ṙtf V_w) / r.
+    if not inertias:
         net_input_power = input_torque * input_speed
     else:
-        input_accel = (rtf * accel + rtf_rate * speed) / r
+        input_accel = (rtf * accel + rtf_rate * wheel) / r
         net_input_power = (input_torque - input_inertia * input_accel) * input_speed
     out[O_ACCELERATION] = accel
     out[O_ENGINE_SPEED] = engine_speed
@@ -369,9 +444,13 @@ def evaluate_k(
     out[O_SLIPPING] = 1.0 if slipping else 0.0
     out[O_ROAD_LOAD] = load
     out[O_ENGINE_POWER] = engine_torque * engine_speed
-    out[O_TRANSMISSION_LOSS] = (1.0 - directional_efficiency_k(input_torque, eta)) * net_input_power
+    out[O_TRANSMISSION_LOSS] = (1.0 - eta_dir) * net_input_power
     out[O_CLUTCH_LOSS] = input_torque * (engine_speed - input_speed) if slipping else 0.0
     out[O_BRAKE_POWER] = brake * speed if moving else 0.0
+    out[O_TYRE_FORCE] = tyre_force
+    out[O_GRIP_FORCE] = grip_force
+    out[O_TRACTION_CUT] = traction_cut
+    out[O_ACCESSORY_POWER] = accessory_torque * engine_speed
     return accel
 
 
@@ -432,6 +511,14 @@ class Outputs(NamedTuple):
     clutch_loss_power: np.ndarray
     brake_power: np.ndarray
     """Power the friction brakes dissipate, W (≥ 0; 0 at standstill, where they only hold)."""
+    tyre_force: np.ndarray
+    """Longitudinal force the driven tyres carry, ``M a + R``, N (drive positive)."""
+    grip_force: np.ndarray
+    """Most force the driven tyres can carry, ``μ N``, N (``inf`` without a grip limit)."""
+    traction_cut: np.ndarray
+    """Input torque traction control takes away to keep the tyres at μ N, N·m (0 within grip)."""
+    accessory_power: np.ndarray
+    """Power the accessories take from the crankshaft, W."""
 
     @classmethod
     def from_rows(cls, rows: np.ndarray, scalar: bool = False) -> Outputs:

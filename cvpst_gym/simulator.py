@@ -22,6 +22,7 @@ from typing import Protocol
 import numpy as np
 
 from cvpst_gym import integrate as itg
+from cvpst_gym.ledger import energy_balance
 from cvpst_gym.powertrain import Powertrain, Road
 from cvpst_gym.units import KMH_PER_MS
 
@@ -77,9 +78,15 @@ class Trajectory:
     road_work: np.ndarray
     transmission_loss: np.ndarray
     clutch_loss: np.ndarray
+    brake_work: np.ndarray
+    shift_loss: np.ndarray
+    accessory_work: np.ndarray
+    kinetic_energy: np.ndarray
     slipping: np.ndarray
     events: list[tuple[float, str]] = field(default_factory=list)
     meta: dict = field(default_factory=dict)
+    lower_heating_value: float = float("nan")
+    """The fuel's lower heating value, J/kg (for the fuel energy of the ledger)."""
 
     COLUMNS = (
         ("time", "s", 1.0),
@@ -144,9 +151,24 @@ class Trajectory:
             "distance_m": float(self.distance[-1]),
             "fuel_g": float(self.fuel[-1] * 1000.0),
             "max_belt_power_share": float(share.max()) if share.size else None,
+            "energy_balance": self.energy_balance(),
             "events": [{"time_s": t, "event": e} for t, e in self.events],
             **self.meta,
         }
+
+    def energy_balance(self) -> dict:
+        """The energy ledger from start to end (:func:`cvpst_gym.ledger.energy_balance`)."""
+        return energy_balance(
+            self.fuel[-1] - self.fuel[0], self.lower_heating_value,
+            self.engine_work[-1] - self.engine_work[0],
+            kinetic_energy_j=self.kinetic_energy[-1] - self.kinetic_energy[0],
+            road_work_j=self.road_work[-1] - self.road_work[0],
+            brake_work_j=self.brake_work[-1] - self.brake_work[0],
+            transmission_loss_j=self.transmission_loss[-1] - self.transmission_loss[0],
+            clutch_loss_j=self.clutch_loss[-1] - self.clutch_loss[0],
+            shift_loss_j=self.shift_loss[-1] - self.shift_loss[0],
+            accessory_work_j=self.accessory_work[-1] - self.accessory_work[0],
+        )  # fmt: skip
 
     def to_csv(self, path: str | Path) -> None:
         """Write the trajectory as CSV with a unit in every column header."""
@@ -186,9 +208,20 @@ def _record(pt: Powertrain, law: itg.Controls, t, y, gear, road, locked) -> dict
         "road_work": y[itg.ROAD_WORK, 0],
         "transmission_loss": y[itg.TRANSMISSION_LOSS, 0],
         "clutch_loss": y[itg.CLUTCH_LOSS, 0],
+        "brake_work": y[itg.BRAKE_WORK, 0],
+        "shift_loss": y[itg.SHIFT_LOSS, 0],
+        "accessory_work": y[itg.ACCESSORY_WORK, 0],
+        "kinetic_energy": kinetic_energy(pt, y[itg.SPEED, 0], out, road),
         "slipping": out.slipping[0],
         "_rc_out": out.variator_ratio[0],
     }
+
+
+def kinetic_energy(pt: Powertrain, speed: float, out: itg.Outputs, road: Road | None) -> float:
+    """Kinetic energy of car and rotating parts at one recorded point, J."""
+    mass = np.nan if road is None or road.mass is None else float(road.mass)
+    p = pt.packed
+    return float(itg.kinetic_energy_k(p, mass, speed, float(out.input_speed[0]), float(out.engine_speed[0])))
 
 
 def _locate(pt, y, gear, t, h, law, road, locked, g_fun, k, tol=1e-9):
@@ -300,7 +333,14 @@ def simulate(
             events.append((t, "clutch locked"))
             locked = np.ones(1, dtype=bool)
             continue
+        ke_before = rows[-1]["kinetic_energy"]
         mode, g_new_gear, y = schedule.transition(pt, mode, k, t, y, int(gear[0]))
+        if g_new_gear != gear[0]:
+            # An instantaneous shift changes the engine speed at a fixed car speed: the clutch
+            # absorbs the rotational energy that changes (book it, so that the ledger closes).
+            _, out_new = itg.derivatives(pt, y, np.array([g_new_gear]), schedule.law(pt, mode), road, locked)
+            y = y.copy()
+            y[itg.SHIFT_LOSS, 0] += ke_before - kinetic_energy(pt, y[itg.SPEED, 0], out_new, road)
         events.append((t, f"{mode}" if g_new_gear == gear[0] else f"{mode} (gear {g_new_gear + 1})"))
         gear = np.array([g_new_gear], dtype=np.int64)
         law = schedule.law(pt, mode)
@@ -318,4 +358,5 @@ def simulate(
             "inertia_model": pt.vehicle.inertia_model,
             "dt_s": dt,
         },
+        lower_heating_value=pt.engine.lower_heating_value,
     )

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import json
+import math
 
 import pytest
 
@@ -11,6 +12,7 @@ from cvpst_gym import cli
 from cvpst_gym import reproduce as rp
 from cvpst_gym.cli.simulate import SCHEDULE_ROWS
 from cvpst_gym.config import configs_dir
+from cvpst_gym.ledger import ROWS as LEDGER_ROWS
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 SPEED_KEYS = ["20", "40", "60", "80", "100", "120"]
@@ -68,6 +70,24 @@ def test_defaults_come_from_the_vehicle_file(capsys):
     assert r["launch"] == "clutch" and r["inertia_model"] == "inertias"  # configs/thesis_vehicle.yml
 
 
+@pytest.mark.parametrize("transmission", ["manual5", "automatic5", "cvpst"])
+@pytest.mark.parametrize("schedule", ["tla", "bfea"])
+def test_json_carries_a_closed_energy_balance(capsys, transmission, schedule):
+    r = _json(capsys, "--transmission", transmission, "--schedule", schedule)
+    e = r["energy_balance"]
+    for key in ("fuel_energy_j", "engine_work_j", "residual_j", *LEDGER_ROWS):
+        assert math.isfinite(e[key]), key
+    assert abs(e["residual_j"]) <= 1e-3 * e["engine_work_j"]
+    assert e["engine_work_j"] > 1e5 and e["fuel_energy_j"] > e["engine_work_j"]
+
+
+def test_variant_thesis_is_the_thesis_program(capsys):
+    r = _json(capsys, "--transmission", "manual5", "--schedule", "tla", "--variant", "thesis")
+    assert r["launch"] == "rigid" and r["inertia_model"] == "mass_factor"
+    want = rp.run_row(rp.variant(rp.thesis_car(), "thesis"), "manual5_tla").times_to_speed()
+    assert r["times_to_speed_s"] == pytest.approx(want)
+
+
 def test_cli_runs_the_same_schedules_as_the_reproduction(capsys):
     """'automatic5 bfea' is table 6-4's automatic row, 'manual5 bfea' its 148 N·m five-speed row."""
     pt = rp.variant(rp.thesis_car(), "thesis")
@@ -80,10 +100,8 @@ def test_cli_runs_the_same_schedules_as_the_reproduction(capsys):
             transmission,
             "--schedule",
             schedule,
-            "--launch",
-            "rigid",
-            "--inertia-model",
-            "mass_factor",
+            "--variant",
+            "thesis",
         )
         want = rp.run_row(pt, row).times_to_speed()
         assert r["times_to_speed_s"] == pytest.approx(want)

@@ -488,7 +488,8 @@ def test_powertrain_evaluate_batch_equals_scalar(data, n, transmission, launch):
 def test_evaluate_constant_ratio_mass_factor_by_hand():
     """Step gearbox, first gear, mass-factor mode: a = (Te rtf η / r − R) / (k M) (eq. 3-21)."""
     vehicle = dataclasses.replace(VEHICLE, inertia_model="mass_factor")
-    pt = ptm.Powertrain(vehicle=vehicle, transmission="step", launch="rigid")
+    engine = eng.EngineParams(accessory_power=0.0)
+    pt = ptm.Powertrain(vehicle=vehicle, engine=engine, transmission="step", launch="rigid")
     v = 15.0 / 3.6  # 15 km/h in first: 2210 rpm
     out = ptm.evaluate(pt, v, 1.0, 0, 0.0, 1.0)
     rtf = 3.875 * 4.0
@@ -521,7 +522,9 @@ def test_evaluate_constant_ratio_mass_factor_by_hand():
     ],
 )
 def test_evaluate_power_balance_in_inertias_mode(transmission, speed, rc, gear, rc_rate, throttle):
-    """Engine power = wheel power + transmission loss + inertia power (clutch locked, driving)."""
+    """Engine power = wheel power + transmission loss + inertia power + accessories (clutch locked).
+
+    The first case is beyond grip: traction control cuts the torque, and the balance still holds."""
     pt = ptm.Powertrain(transmission=transmission, launch="clutch")
     out = ptm.evaluate(pt, speed, rc, gear, rc_rate, throttle)
     assert not bool(out.slipping) and float(out.engine_torque) > 0
@@ -536,8 +539,18 @@ def test_evaluate_power_balance_in_inertias_mode(transmission, speed, rc, gear, 
     engine_power = float(out.engine_torque) * float(out.engine_speed)
     assert float(out.engine_power) == pytest.approx(engine_power, rel=1e-12)
     total = wheel_power + float(out.transmission_loss_power) + inertia_power + float(out.clutch_loss_power)
+    total += float(out.accessory_power)
+    assert float(out.accessory_power) == pytest.approx(pt.engine.accessory_power, rel=1e-12)
     assert total == pytest.approx(engine_power, rel=1e-9)
+    tyre = v.total_mass * a + float(out.road_load)
+    assert float(out.tyre_force) == pytest.approx(tyre, rel=1e-12)
+    assert tyre <= float(out.grip_force) * (1 + 1e-12)
+    if float(out.traction_cut) > 0:  # at the limit exactly
+        assert tyre == pytest.approx(float(out.grip_force), rel=1e-12)
     assert float(out.transmission_loss_power) > 0
     if rc_rate < 0:  # the ratio-change term pushes the car: more acceleration than at fixed ratio
-        fixed = ptm.evaluate(pt, speed, rc, gear, 0.0, throttle)
-        assert a > float(fixed.acceleration)
+        free = dataclasses.replace(pt, vehicle=dataclasses.replace(v, tyre_friction=None))  # within grip
+        fixed = ptm.evaluate(free, speed, rc, gear, 0.0, throttle)
+        assert float(ptm.evaluate(free, speed, rc, gear, rc_rate, throttle).acceleration) > float(
+            fixed.acceleration
+        )

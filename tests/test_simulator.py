@@ -10,6 +10,7 @@ import pytest
 from cvpst_gym import closed_form as cf
 from cvpst_gym import integrate as itg
 from cvpst_gym import schedules
+from cvpst_gym.physics import engine as eng
 from cvpst_gym.physics.cvpst import CVPSTParams
 from cvpst_gym.physics.engine import EngineParams
 from cvpst_gym.physics.gearbox import StepGearboxParams
@@ -22,11 +23,12 @@ KMH = 1 / 3.6
 
 
 def _linear_engine(b_rpm=0.01, c=110.0) -> EngineParams:
-    return EngineParams(torque_coefficients_rpm=(0.0, b_rpm, c))
+    return EngineParams(torque_coefficients_rpm=(0.0, b_rpm, c), accessory_power=0.0)
 
 
 def _no_drag_vehicle(**kw) -> VehicleParams:
-    base = dict(drag_coefficient=0.0, rolling_model="constant", rolling_coefficient=0.012)
+    # The closed forms are the thesis's: no grip limit unless a test asks for one.
+    base = dict(drag_coefficient=0.0, rolling_model="constant", rolling_coefficient=0.012, tyre_friction=None)
     base.update(kw)
     return VehicleParams(**base)
 
@@ -79,10 +81,11 @@ class _HoldRedline:
         raise AssertionError
 
 
-def _constant_power_powertrain(rolling: float) -> Powertrain:
-    vehicle = _no_drag_vehicle(rolling_coefficient=rolling, final_drive_efficiency=1.0)
+def _constant_power_powertrain(rolling: float, accessory: float = 0.0, **vehicle_kw) -> Powertrain:
+    vehicle = _no_drag_vehicle(rolling_coefficient=rolling, final_drive_efficiency=1.0, **vehicle_kw)
     cvpst = CVPSTParams(efficiency_low=(0, 0, 90.0), efficiency_high=(0, 0, 90.0), step_up_efficiency=1.0)
-    return Powertrain(vehicle=vehicle, cvpst=cvpst, transmission="cvpst", launch="rigid")
+    engine = EngineParams(accessory_power=accessory)
+    return Powertrain(vehicle=vehicle, engine=engine, cvpst=cvpst, transmission="cvpst", launch="rigid")
 
 
 def _rc_at(pt: Powertrain, speed: float) -> float:
@@ -90,16 +93,17 @@ def _rc_at(pt: Powertrain, speed: float) -> float:
     return float(pt.variator_ratio_for_total(rtf, 0))
 
 
-def test_constant_power_matches_eq_5_23():
-    """Engine held at the redline (stage II): times to speed follow eq. 5-23."""
-    pt = _constant_power_powertrain(rolling=0.012)
+@pytest.mark.parametrize("accessory", [0.0, 300.0])
+def test_constant_power_matches_eq_5_23(accessory):
+    """Engine held at the redline (stage II): times to speed follow eq. 5-23 (less the accessories)."""
+    pt = _constant_power_powertrain(rolling=0.012, accessory=accessory)
     v0 = 30 * KMH
     traj = simulate(pt, _HoldRedline(_rc_at(pt, v0)), target_speed=78 * KMH, initial_speed=v0)
     v = pt.vehicle
     m_eff = v.mass + v.wheel_side_inertia / v.wheel_radius**2  # engine inertia drops out when held
     from cvpst_gym.physics.engine import wot_torque
 
-    power = float(wot_torque(pt.engine.max_speed, pt.engine)) * pt.engine.max_speed
+    power = float(wot_torque(pt.engine.max_speed, pt.engine)) * pt.engine.max_speed - accessory
     q = 0.9 * power / m_eff
     p = -v.rolling_coefficient * v.mass * G / m_eff
     for kmh in (40, 50, 60, 70, 78):
@@ -121,6 +125,23 @@ def test_power_limited_without_load_matches_eq_5_25():
     # The issue asks 0.1 %; RK4 at 0.1 s gives ~1e-6 here.
     np.testing.assert_allclose(traj.speed, cf.power_limited_speed(traj.time, v0, q), rtol=1e-5)
     np.testing.assert_allclose(traj.distance[1:], cf.power_limited_distance(traj.time, v0, q)[1:], rtol=1e-5)
+
+
+def test_grip_limited_acceleration_is_the_closed_form():
+    """Engine held at the redline at low speed, more force than the tyres carry: traction control
+    holds a = (μ ψ M g − R) / (M (1 + μ h/L)) until the power-limited force falls below it."""
+    pt = _constant_power_powertrain(
+        rolling=0.012, tyre_friction=0.8, front_weight_share=0.6, cg_height_ratio=0.2
+    )
+    v0 = 30 * KMH
+    traj = simulate(pt, _HoldRedline(_rc_at(pt, v0)), target_speed=45 * KMH, initial_speed=v0)
+    v = pt.vehicle
+    a_grip = (0.8 * 0.6 * v.mass * G - 0.012 * v.mass * G) / (v.mass * (1 + 0.8 * 0.2))
+    power = 0.9 * float(eng.wot_torque(pt.engine.max_speed, pt.engine)) * pt.engine.max_speed
+    assert power / (45 * KMH) > a_grip * v.mass + 0.012 * v.mass * G  # grip-limited all the way
+    np.testing.assert_allclose(traj.acceleration, a_grip, rtol=1e-9)
+    np.testing.assert_allclose(traj.speed, v0 + a_grip * traj.time, rtol=1e-9)
+    assert traj.engine_torque.max() < 0.99 * float(eng.wot_torque(pt.engine.max_speed, pt.engine))
 
 
 RUNS = [
@@ -189,7 +210,7 @@ def test_clutch_launch_keeps_the_engine_at_or_above_idle():
 
 
 def test_energy_balance_of_a_simulated_run():
-    """Engine work = kinetic energy (car + rotating parts) + road work + transmission + clutch losses."""
+    """Engine work = kinetic energy (car + rotating parts) + road work + losses + accessories, by hand."""
     pt = Powertrain(transmission="cvpst", launch="clutch")
     traj = simulate(pt, schedules.CVPSTTorqueLimited(), target_speed=100 * KMH, dt=0.02)
     v = pt.vehicle
@@ -199,7 +220,35 @@ def test_energy_balance_of_a_simulated_run():
     ke = 0.5 * v.total_mass * speed**2 + 0.5 * v.wheel_side_inertia * (speed / v.wheel_radius) ** 2
     ke += 0.5 * pt.engine.inertia * (w_e**2 - w_e0**2) + 0.5 * v.transmission_inertia * w_in**2
     spent = ke + traj.road_work[-1] + traj.transmission_loss[-1] + traj.clutch_loss[-1]
-    assert traj.engine_work[-1] == pytest.approx(spent, rel=1e-3)
+    spent += traj.accessory_work[-1]
+    assert traj.accessory_work[-1] > 0.9 * pt.engine.accessory_power * traj.time[-1]
+    assert traj.engine_work[-1] == pytest.approx(spent, rel=1e-4)
+
+
+@pytest.mark.parametrize("transmission,schedule", RUNS)
+@pytest.mark.parametrize("launch", ["rigid", "clutch"])
+def test_ledger_closes_on_every_run(transmission, schedule, launch):
+    """Every transmission × schedule × launch: |residual| ≤ 0.1 % of engine work, no negative row."""
+    pt = Powertrain(transmission=transmission, launch=launch)
+    ledger = simulate(pt, schedule(), target_speed=120 * KMH).energy_balance()
+    assert abs(ledger["residual_j"]) <= 1e-3 * ledger["engine_work_j"], ledger
+    assert all(ledger[k] >= 0.0 for k in ledger if k.endswith("_j") and k != "residual_j"), ledger
+    assert ledger["fuel_energy_j"] > 2 * ledger["engine_work_j"]  # the engine's own loss is real
+    if transmission == "step":  # the five upshifts' rotational energy, booked (23.8 kJ at 0-120)
+        assert ledger["shift_loss_j"] > 1e3
+
+
+def test_peak_acceleration_within_grip():
+    """The default (consistent) car never accelerates harder than μ g ψ / (1 + μ h/L) allows."""
+    pt = Powertrain()
+    v = pt.vehicle
+    a_max = v.tyre_friction * G * v.front_weight_share / (1 + v.tyre_friction * v.cg_height_ratio)
+    for transmission, schedule in RUNS:
+        traj = simulate(
+            dataclasses.replace(pt, transmission=transmission), schedule(), target_speed=120 * KMH
+        )
+        assert traj.acceleration.max() <= a_max * (1 + 1e-9)
+        assert traj.acceleration.max() > 0.9 * a_max  # the limit is reached: the test can fail
 
 
 def test_bad_simulate_input_names_the_field():

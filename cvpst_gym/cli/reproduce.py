@@ -23,8 +23,9 @@ from cvpst_gym.thesis_data import APPENDIX_B_CVPST_TLA, TABLE_6_4, TABLE_6_4_LAB
 
 MODEL_DESCRIPTIONS = {
     "thesis": "thesis model: rigid launch (engine tied to the wheels from standstill) + Gillespie mass "
-    "factor k = 1.04 + 0.0025 rtf², as the thesis's program",
-    "consistent": "consistent model: slipping launch clutch + explicit inertias with the ratio-change term",
+    "factor k = 1.04 + 0.0025 rtf², no grip limit, no accessories, as the thesis's program",
+    "consistent": "consistent model: slipping launch clutch + explicit inertias with the ratio-change term "
+    "+ tyre grip (traction control at μ N) + 300 W of accessories",
 }
 """One line per variant: which launch and inertia model it uses."""
 
@@ -59,7 +60,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
         "--variant",
         choices=("thesis", "consistent", "both"),
         default="both",
-        help="model variant(s): thesis = rigid launch + mass factor; consistent = clutch + inertias",
+        help="model variant(s): thesis = rigid launch + mass factor, no grip, no accessories; "
+        "consistent = clutch + inertias + tyre grip + accessories",
     )
     p.add_argument("--dpi", type=int, default=100, help="resolution of the PNGs")
     p.set_defaults(func=run)

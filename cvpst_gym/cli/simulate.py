@@ -21,8 +21,10 @@ from cvpst_gym import atomic, schedules, strict_json
 from cvpst_gym import reproduce as rp
 from cvpst_gym.cli import checks
 from cvpst_gym.config import load_powertrain
+from cvpst_gym.ledger import ROWS as LEDGER_ROWS
 from cvpst_gym.simulator import simulate
 from cvpst_gym.units import kmh_to_ms
+from cvpst_gym.variants import DEFAULT_VARIANT, VARIANTS, apply_variant
 
 SCHEDULE_ROWS: dict[tuple[str, str], str] = {
     ("manual5", "tla"): "manual5_tla",
@@ -44,24 +46,31 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
         help="simulate one acceleration run (five-speed or CVPST, TLA or BFEA)",
         description=(
             "Simulate one acceleration of the thesis car from standstill to --target-speed and "
-            "print the times to 20 … 120 km/h, the events, distance and fuel. Launch and inertia "
-            "model default to the vehicle file's."
+            "print the times to 20 … 120 km/h, the events, distance, fuel and the energy ledger. "
+            "--variant picks the model (default consistent); --launch and --inertia-model override it."
         ),
         formatter_class=argparse.ArgumentDefaultsHelpFormatter,
     )
     p.add_argument("--transmission", choices=("manual5", "automatic5", "cvpst"), required=True)
     p.add_argument("--schedule", choices=("tla", "bfea"), required=True)
     p.add_argument(
+        "--variant",
+        choices=VARIANTS,
+        default=DEFAULT_VARIANT,
+        help="model variant: consistent (clutch, inertias, grip, accessories) or thesis (the thesis's "
+        "program: rigid launch, mass factor, no grip, no accessories); --launch/--inertia-model override it",
+    )
+    p.add_argument(
         "--launch",
         choices=("rigid", "clutch"),
         default=None,
-        help="rigid (the thesis's program) or slipping clutch; default: the vehicle file's",
+        help="rigid (the thesis's program) or slipping clutch; default: the variant's",
     )
     p.add_argument(
         "--inertia-model",
         choices=("mass_factor", "inertias"),
         default=None,
-        help="Gillespie mass factor (thesis) or explicit inertias; default: the vehicle file's",
+        help="Gillespie mass factor (thesis) or explicit inertias; default: the variant's",
     )
     p.add_argument(
         "--vehicle",
@@ -109,6 +118,7 @@ def _powertrain(args: argparse.Namespace):
         pt = load_powertrain(vehicle, transmission="cvpst" if args.transmission == "cvpst" else "step")
     except ValueError as exc:
         raise ValueError(f"--vehicle={args.vehicle}: {exc}") from None
+    pt = apply_variant(pt, args.variant)
     if args.launch is not None:
         pt = dataclasses.replace(pt, launch=args.launch)
     if args.inertia_model is not None:
@@ -150,6 +160,13 @@ def _text(result: dict) -> str:
         f"distance {result['distance_m']:.1f} m",
         f"fuel {result['fuel_g']:.2f} g"
         + ("" if share is None else f", largest belt power share {100 * share:.1f} %"),
+    ]
+    ledger = result["energy_balance"]
+    lines += ["", f"energy ledger (kJ): fuel {ledger['fuel_energy_j'] / 1e3:.1f}, engine work "
+              f"{ledger['engine_work_j'] / 1e3:.1f} ="]  # fmt: skip
+    lines += [f"  {k[:-2].replace('_', ' '):<20} {ledger[k] / 1e3:9.2f}" for k in LEDGER_ROWS]
+    lines += [
+        f"  {'residual':<20} {ledger['residual_j'] / 1e3:9.3f} ({100 * ledger['residual_fraction']:.4f} %)"
     ]
     return "\n".join(lines)
 
