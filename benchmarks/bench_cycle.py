@@ -8,10 +8,10 @@ Numba's compilation (or cache load) is not timed; then the median of the repeats
 
 FASTSim 3.x (PyPI ``fastsim``, NREL's simulator, the one powertrain engineers would reach for) runs
 ``Cycle.from_resource("udds.csv")`` (1,370 steps of 1 s) with a conventional car built from its
-``2012_Ford_Fusion.yaml`` resource carrying this car's data (``--fastsim-vehicle ours``: mass, drag
-coefficient, frontal area, rolling coefficient, wheel radius, peak engine power, peak engine
-efficiency scaled to 0.3375, no accessory load; ``/work/shared/notes/physics-fidelity.md``'s
-recipe) or the resource as shipped (``--fastsim-vehicle fusion``). Timed: building the
+``2012_Ford_Fusion.yaml`` resource carrying this car's data (``--fastsim-vehicle ours``:
+``fastsim_car.vehicle``, the builder ``crosscheck_fastsim.py`` uses too, at the vehicle's mass and
+accessory power and UDDS's equivalent rolling coefficient) or the resource as shipped
+(``--fastsim-vehicle fusion``). Timed: building the
 ``SimDrive`` and ``run()``, per run; the repeats interleave with ours. The target (issue 9) is ours
 ≤ 2 × FASTSim's.
 
@@ -28,6 +28,7 @@ import sys
 import time
 from typing import Any
 
+import fastsim_car
 import numpy as np
 
 from agents import evaluate as ev
@@ -35,7 +36,6 @@ from agents import evaluate as ev
 ENV_ID = "cvpst_gym/Cycle-v0"
 TARGET = 2.0
 """Largest ratio ours / FASTSim that meets issue 9's target."""
-INSTALL_HINT = "pip install -e '.[bench]'  (or: pip install 'fastsim>=3.1')"
 
 
 def ours_once() -> tuple[float, dict[str, float]]:
@@ -50,26 +50,15 @@ def ours_once() -> tuple[float, dict[str, float]]:
 def fastsim_vehicle(fsim: Any, which: str) -> Any:
     """FASTSim's conventional car: the 2012 Fusion resource, with this car's data if ``which == "ours"``."""
     if which == "fusion":
-        return fsim.Vehicle.from_resource("2012_Ford_Fusion.yaml")
+        return fsim.Vehicle.from_resource(fastsim_car.BASE_RESOURCE)
     from cvpst_gym.envs.params import default_powertrain
-    from cvpst_gym.physics import engine as eng
 
     pt = default_powertrain()
-    v = pt.vehicle
-    d = fsim.Vehicle.from_resource("2012_Ford_Fusion.yaml").to_dict()
-    d["mass_kilograms"] = v.total_mass
-    ch = d["chassis"]
-    ch.update(drag_coef=v.drag_coefficient, frontal_area_square_meters=v.frontal_area,
-              wheel_rr_coef=0.01, wheel_radius_meters=v.wheel_radius)  # fmt: skip
-    ch["glider_mass_kilograms"] = ch["cargo_mass_kilograms"] = ch["mass_kilograms"] = (
-        None  # the mass is whole
+    c = fastsim_car.cycle(fsim, "udds").to_dict()
+    rr = fastsim_car.equivalent_rolling_coefficient(
+        pt.vehicle, c["time_seconds"], c["speed_meters_per_second"]
     )
-    fc = d["pt_type"]["Conv"]["fc"]
-    fc["pwr_out_max_watts"] = eng.max_power(pt.engine)[0]
-    eff = fc["eff_interp_from_pwr_out"]["data"]["values"]["data"]
-    fc["eff_interp_from_pwr_out"]["data"]["values"]["data"] = [e * 0.3375 / max(eff) for e in eff]
-    d["pwr_aux_base_watts"] = 0.0
-    return fsim.Vehicle.from_dict(d)
+    return fastsim_car.vehicle(fsim, pt, pt.vehicle.total_mass, pt.engine.accessory_power, rr)
 
 
 def fastsim_once(fsim: Any, veh: Any, cyc: Any) -> tuple[float, Any]:
@@ -78,14 +67,6 @@ def fastsim_once(fsim: Any, veh: Any, cyc: Any) -> tuple[float, Any]:
     sd = fsim.SimDrive(veh, cyc)
     sd.run()
     return time.perf_counter() - t0, sd
-
-
-def fastsim_l_per_100km(sd: Any) -> float:
-    """FASTSim's fuel economy of a finished run, L/100 km (its fuel energy, 43.2 MJ/kg, 745 g/L)."""
-    veh = sd.to_dict()["veh"]
-    conv = veh["pt_type"]["Conv"]
-    fuel_kg = conv["fc"]["state"]["energy_fuel_joules"] / conv["fs"]["specific_energy_joules_per_kilogram"]
-    return fuel_kg / 0.745 / (veh["state"]["dist_meters"] / 1e5)
 
 
 def main() -> int:
@@ -125,13 +106,13 @@ def main() -> int:
         f"{metrics['shift_count']:.0f} shifts"
     )
     if fsim is None:
-        print(f"FASTSim not installed: {INSTALL_HINT}", file=sys.stderr)
+        print(f"FASTSim not installed: {fastsim_car.INSTALL_HINT}", file=sys.stderr)
         return 1
     t_fs = statistics.median(theirs)
     print(
         f"FASTSim UDDS, {args.fastsim_vehicle} vehicle, 1,370 steps of 1 s: median {t_fs * 1e3:9.1f} ms of "
         f"{len(theirs)} (min {min(theirs) * 1e3:.1f}, max {max(theirs) * 1e3:.1f}); "
-        f"{fastsim_l_per_100km(sd):.2f} L/100 km (timing only, not a fidelity check)"
+        f"{fastsim_car.fuel_l_per_100km(sd):.2f} L/100 km (timing only, not a fidelity check)"
     )
     ratio = t_ours / t_fs
     verdict = "met" if ratio <= TARGET else "missed"
