@@ -165,7 +165,9 @@ def test_full_brake_decelerates_at_its_rating_stops_and_holds():
     assert 0.8 * 9.80665 < decel < 0.8 * 9.80665 + 1.5  # brake plus road load and engine braking
     assert v[-1] == 0.0 and np.all(v >= 0.0) and np.all(np.diff(v) <= 1e-12)  # stops, never backwards
     assert infos[10]["brake_power_kw"] > 0 and infos[-1]["brake_power_kw"] == 0.0  # holds at rest
-    assert infos[10]["pedal"] == -1.0 and infos[10]["brake_force_n"] == pytest.approx(0.8 * 9.80665 * 800)
+    mass = env.params.powertrain.vehicle.total_mass + env.params.payload  # EPA test mass, 800 + 136 kg
+    assert env.params.payload == 136.0 and env.params.wind == 0.0  # the cycles' EPA test conditions
+    assert infos[10]["pedal"] == -1.0 and infos[10]["brake_force_n"] == pytest.approx(0.8 * 9.80665 * mass)
     _, coast = _brake_run(0.0, 6)
     v_coast = coast[6]["speed_kmh"] / 3.6
     assert v[6] < v_coast - 3.0  # braking slows the car much more than coasting

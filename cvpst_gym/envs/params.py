@@ -26,6 +26,7 @@ from cvpst_gym.envs.reward import PRESETS, RewardWeights, weights_vector
 from cvpst_gym.envs.tasks import TASKS, FollowCycle, ReachSpeed
 from cvpst_gym.powertrain import Powertrain, pack
 from cvpst_gym.units import KMH_PER_MS
+from cvpst_gym.variants import DEFAULT_VARIANT, apply_variant, check_variant
 
 DEFAULT_DT = 0.1
 """Environment step, s (issue 4)."""
@@ -167,6 +168,11 @@ def _kernel_inputs(p: EnvParams) -> KernelInputs:
     return KernelInputs(pack(p.powertrain), env, times, speeds, lengths, len(table), p.info_keys())
 
 
+EPA_TEST_PAYLOAD_KG = 136.0
+"""EPA test weight = curb weight + 300 lb (136 kg) (40 CFR 86.129-94, "loaded vehicle weight"): the
+cycle tasks' default payload."""
+
+
 def make_params(
     task: str = "accel",
     powertrain: str | Mapping[str, Any] | None = None,
@@ -174,8 +180,8 @@ def make_params(
     initial_speed_kmh: float | None = None,
     time_limit_s: float | None = None,
     grade_percent: float = 0.0,
-    payload_kg: float = 0.0,
-    wind_kmh: float = 10.0,
+    payload_kg: float | None = None,
+    wind_kmh: float | None = None,
     reward: Mapping[str, float] | None = None,
     constraints: Mapping[str, float] | None = None,
     randomize: Mapping[str, Sequence[float]] | None = None,
@@ -188,6 +194,7 @@ def make_params(
     random_offset: bool = False,
     max_brake_decel_g: float = 0.8,
     tracking_band_kmh: float = 2.0,
+    variant: str = DEFAULT_VARIANT,
 ) -> EnvParams:
     """Build :class:`EnvParams` from the environments' JSON-able keyword arguments.
 
@@ -200,8 +207,10 @@ def make_params(
         initial_speed_kmh: Speed at reset, km/h (task default 0).
         time_limit_s: Time limit (Accel) or budget (EcoAccel), s (30 and 15).
         grade_percent: Road grade, %.
-        payload_kg: Payload added to the vehicle mass, kg.
-        wind_kmh: Headwind, km/h (negative: tailwind).
+        payload_kg: Payload added to the vehicle mass, kg. None = the task's test condition: 0 for
+            the Accel tasks (the thesis's 800 kg), :data:`EPA_TEST_PAYLOAD_KG` (136 kg) for cycles.
+        wind_kmh: Headwind, km/h (negative: tailwind). None = the task's test condition: the
+            thesis's 10 km/h for the Accel tasks, 0 for cycles (EPA tests run on a dynamometer).
         reward: Overrides of the task's reward weights (:class:`RewardWeights` fields).
         constraints: Overrides of :class:`ConstraintParams` fields.
         randomize: Option key → ``[low, high]`` drawn at every reset (keys of :data:`OPTION_KEYS`).
@@ -216,6 +225,7 @@ def make_params(
         random_offset: Start each episode at a random time of the cycle.
         max_brake_decel_g: Friction-brake force at full pedal, in g times the car's mass.
         tracking_band_kmh: Tracking tolerance band ±, km/h (metrics and penalty scale).
+        variant: Model variant, ``"consistent"`` (default) or ``"thesis"`` (:mod:`cvpst_gym.variants`).
     """
     if task not in (*TASKS, "cycle"):
         raise ValueError(f"task must be one of {sorted((*TASKS, 'cycle'))}, got task={task!r}")
@@ -235,12 +245,18 @@ def make_params(
                     f"{key} does not apply to task='cycle' (the trace sets the speeds and the episode "
                     f"length; use window_s), got {key}={value!r}"
                 )
+    check_variant(variant)
     if powertrain is None:
         pt = default_powertrain()
     else:
         from cvpst_gym.config import load_powertrain
 
         pt = load_powertrain(powertrain if isinstance(powertrain, str) else dict(powertrain))
+    pt = apply_variant(pt, variant)
+    if payload_kg is None:
+        payload_kg = EPA_TEST_PAYLOAD_KG if task == "cycle" else 0.0
+    if wind_kmh is None:
+        wind_kmh = 0.0 if task == "cycle" else 10.0
     task_params: ReachSpeed | FollowCycle
     if task == "cycle":
         task_params = make_cycle_task(cycle, window_s, random_offset, max_brake_decel_g, tracking_band_kmh)
