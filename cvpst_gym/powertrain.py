@@ -33,7 +33,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from functools import lru_cache, partial
 from typing import Any, NamedTuple
 
@@ -75,31 +75,31 @@ from cvpst_gym.physics.vehicle import (
     road_load_k,
     total_mass_k,
 )  # fmt: skip
+from cvpst_gym.rules import Names, check, choice, number, param, section
+from cvpst_gym.units import RAD_S_PER_RPM
 
 
 @dataclass(frozen=True, slots=True)
 class Powertrain:
     """The composed vehicle: which transmission, which launch, and every component's parameters."""
 
-    vehicle: veh.VehicleParams = field(default_factory=veh.VehicleParams)
-    engine: eng.EngineParams = field(default_factory=eng.EngineParams)
-    cvpst: cv.CVPSTParams = field(default_factory=cv.CVPSTParams)
-    gearbox: gb.StepGearboxParams = field(default_factory=gb.StepGearboxParams)
-    transmission: str = "cvpst"
+    vehicle: veh.VehicleParams = param(factory=veh.VehicleParams, rule=section(veh.VehicleParams))
+    engine: eng.EngineParams = param(factory=eng.EngineParams, rule=section(eng.EngineParams))
+    cvpst: cv.CVPSTParams = param(factory=cv.CVPSTParams, rule=section(cv.CVPSTParams))
+    gearbox: gb.StepGearboxParams = param(factory=gb.StepGearboxParams, rule=section(gb.StepGearboxParams))
+    transmission: str = param("cvpst", choice("cvpst", "step"))
     """"cvpst" (variator + step-up gearbox) or "step" (the five-speed gearbox)."""
-    launch: str = "clutch"
+    launch: str = param("clutch", choice("clutch", "rigid"))
     """"clutch" (slipping launch clutch, engine never below ``launch_speed``) or "rigid" (thesis)."""
-    launch_speed: float | None = None
+    launch_speed: float | None = param(None, number(0.0, unit="angular_speed", optional=True))
     """Engine speed held while the clutch slips, rad/s; None = the engine's idle speed."""
 
     def __post_init__(self) -> None:
-        """Validate the choices that are not numbers."""
-        if self.transmission not in ("cvpst", "step"):
-            raise ValueError(
-                f"transmission must be 'cvpst' or 'step', got transmission={self.transmission!r}"
-            )
-        if self.launch not in ("clutch", "rigid"):
-            raise ValueError(f"launch must be 'clutch' or 'rigid', got launch={self.launch!r}")
+        """Check every field against the rule it declares, then the launch speed below the redline.
+
+        The components checked themselves when they were built.
+        """
+        check(self, "", _cross_powertrain)
 
     @property
     def clutch_speed(self) -> float:
@@ -133,6 +133,14 @@ class Powertrain:
     def variator_ratio_for_total(self, total_ratio: npt.ArrayLike, gear: GearIndex) -> FloatOrArray:
         """Variator ratio giving ``total_ratio`` (engine→wheel) in step-up gear ``gear``."""
         return _gear_call(variator_ratio_for_total_k, self, gear, total_ratio)
+
+
+def _cross_powertrain(p: Powertrain, n: Names) -> None:
+    if p.launch_speed is not None and not p.launch_speed < p.engine.max_speed:
+        raise n.error(
+            f"{n.key('launch_speed')} must be below engine.max_speed "
+            f"({p.engine.max_speed / RAD_S_PER_RPM:.6g} rpm), got {n.value('launch_speed', p.launch_speed)}"
+        )
 
 
 # The car's own block of the parameter vector (:mod:`cvpst_gym.physics.layout`).

@@ -352,7 +352,7 @@ def test_engine_rules(data, message):
         ({"efficiency_outside": "hold"}, r"cvpst\.efficiency_outside must be one of 'extrapolate', 'clamp'"),
         (
             {"efficiency_high": [-40, 7.9, 89.5]},
-            r"cvpst\.efficiency_low/cvpst\.efficiency_high must give an efficiency in \(0, 100\] %",
+            r"cvpst\.efficiency_low/cvpst\.efficiency_high must give an efficiency in \(5, 100\) %",
         ),
     ],
 )
@@ -419,22 +419,91 @@ def test_validate_applies_the_same_rules_to_params_built_in_code():
     ):
         assert config.validate(default) is default
     with pytest.raises(ValueError) as err:
-        config.validate(dataclasses.replace(veh.VehicleParams(), mass=-5.0))
+        dataclasses.replace(veh.VehicleParams(), mass=-5.0)
     assert str(err.value) == "vehicle.mass must be > 0, got -5"
+    nan_mass = veh.VehicleParams()
+    object.__setattr__(nan_mass, "mass", float("nan"))  # altered behind the dataclass's back
     with pytest.raises(ValueError, match=r"^env kwargs: vehicle\.mass must be finite, got nan"):
-        config.validate(dataclasses.replace(veh.VehicleParams(), mass=float("nan")), where="env kwargs")
-    bad_engine = dataclasses.replace(eng.EngineParams(), idle_speed=400.0)
+        config.validate(Powertrain(vehicle=nan_mass), where="env kwargs")
     with pytest.raises(ValueError, match=r"engine\.idle_speed must be below engine\.max_speed, got "
                        r"engine\.idle_speed=400 rad/s \(3819\.72 rpm\)"):  # fmt: skip
-        config.validate(Powertrain(engine=bad_engine))
+        Powertrain(engine=dataclasses.replace(eng.EngineParams(), idle_speed=400.0))
     with pytest.raises(ValueError, match=r"cvpst\.rc_max must exceed"):
-        config.validate(Powertrain(cvpst=cv.CVPSTParams(rc_max=0.4)))
+        Powertrain(cvpst=cv.CVPSTParams(rc_max=0.4))
     with pytest.raises(ValueError, match=r"gearbox\.ratios must all be > 0"):
-        config.validate(gb.StepGearboxParams(ratios=(np.float64(2.0), -1.0), efficiencies=(1.0, 1.0)))
+        gb.StepGearboxParams(ratios=(np.float64(2.0), -1.0), efficiencies=(1.0, 1.0))
     # numpy numbers and lists (an env's JSON kwargs) are numbers and sequences too
     assert config.validate(gb.StepGearboxParams(ratios=[np.float64(2.0), 1], efficiencies=[1.0, 0.9]))
     with pytest.raises(TypeError):
         config.validate(object())
+
+
+def test_env_params_refuse_a_negative_mass_as_the_yaml_path_does():
+    """Issue 10 item 9: the dataclass path and the YAML path share one rule and one message."""
+    from cvpst_gym.envs.params import EnvParams
+
+    with pytest.raises(ValueError) as from_code:
+        EnvParams(powertrain=Powertrain(veh.VehicleParams(mass=-5)))
+    with pytest.raises(ValueError) as from_yaml:
+        config.load_powertrain({"vehicle": {"mass": -5}})
+    assert str(from_code.value) == "vehicle.mass must be > 0, got -5"
+    assert str(from_yaml.value) == f"config: {from_code.value}"
+
+
+def test_cvpst_refuses_rc_max_below_rc_min_naming_both_fields():
+    with pytest.raises(ValueError) as err:
+        cv.CVPSTParams(rc_max=0.4, rc_min=0.5)
+    assert str(err.value) == "cvpst.rc_max must exceed cvpst.rc_min, got rc_max=0.4, rc_min=0.5"
+    with pytest.raises(ValueError) as from_yaml:
+        config.load_cvpst({"rc_max": 0.4, "rc_min": 0.5})
+    assert str(from_yaml.value) == f"config: {err.value}"
+
+
+def test_every_dataclass_path_rule_matches_the_yaml_path():
+    """Field by field, a bad value built in code gets the message the YAML loader gives (SI keys)."""
+    bad = {"mass": 0, "payload": -1, "tyre_friction": 0, "front_weight_share": 1.5, "cg_height_ratio": -0.1}
+    for field, value in bad.items():
+        with pytest.raises(ValueError) as from_code:
+            veh.VehicleParams(**{field: value})
+        with pytest.raises(ValueError) as from_yaml:
+            config.load_vehicle({field: value})
+        assert str(from_yaml.value) == f"config: {from_code.value}", field
+    with pytest.raises(ValueError, match=r"^engine\.accessory_power must be >= 0, got -1$"):
+        eng.EngineParams(accessory_power=-1)
+
+
+PARAMETER_CLASSES = [veh.VehicleParams, eng.EngineParams, cv.CVPSTParams, gb.StepGearboxParams, Powertrain]
+
+
+@pytest.mark.parametrize("cls", [*PARAMETER_CLASSES, "EnvParams"], ids=lambda c: getattr(c, "__name__", c))
+def test_every_dataclass_field_declares_its_rule(cls):
+    """A field cannot be added unvalidated: each one carries a rule in its metadata."""
+    from cvpst_gym import rules
+    from cvpst_gym.envs.params import EnvParams
+
+    cls = EnvParams if cls == "EnvParams" else cls
+    missing = [f.name for f in dataclasses.fields(cls) if f.init and rules.declared_rule(f) is None]
+    assert not missing, f"{cls.__name__} fields without a rule: {missing}"
+
+
+def test_yaml_sections_are_the_powertrain_components():
+    assert config._COMPONENTS == {
+        "vehicle": veh.VehicleParams,
+        "engine": eng.EngineParams,
+        "cvpst": cv.CVPSTParams,
+        "gearbox": gb.StepGearboxParams,
+    }
+    for name, cls in config._COMPONENTS.items():  # each class words its fields in its own section
+        first = next(f for f in dataclasses.fields(cls) if rules_kind(f) in ("float", "floats"))
+        with pytest.raises(ValueError, match=rf"^{name}\.{first.name} must"):
+            cls(**{first.name: "x"})
+
+
+def rules_kind(f: dataclasses.Field) -> str:
+    from cvpst_gym import rules
+
+    rule = rules.declared_rule(f)
+    return rule.kind if rule else ""
 
 
 def test_failed_load_leaves_nothing_behind(tmp_path):
@@ -446,6 +515,6 @@ def test_failed_load_leaves_nothing_behind(tmp_path):
     assert config.load_vehicle(CONFIGS / "vehicle.yml") == good == veh.VehicleParams()
 
 
-def test_rules_table_names_exactly_the_dataclass_fields():
-    for cls, rules in config._RULES.items():
-        assert set(rules) == {f.name for f in dataclasses.fields(cls)}, cls.__name__
+def test_config_has_no_rule_table_of_its_own():
+    """The rules live in the dataclasses' field metadata only (issue 10 item 9)."""
+    assert not hasattr(config, "_RULES")

@@ -25,6 +25,7 @@ from cvpst_gym.envs.options import OPTION_KEYS, OPTION_RANGES, check_option
 from cvpst_gym.envs.reward import PRESETS, RewardWeights, weights_vector
 from cvpst_gym.envs.tasks import TASKS, FollowCycle, ReachSpeed
 from cvpst_gym.powertrain import Powertrain, pack
+from cvpst_gym.rules import NON_NEGATIVE, POSITIVE, Names, Rule, check, instance, integer, number, param
 from cvpst_gym.units import KMH_PER_MS
 
 DEFAULT_DT = 0.1
@@ -38,6 +39,12 @@ one sub-step differs from a 400-sub-step run by 1e-7 (3450 rpm, full throttle: 8
 clutch lock-up by iteration); before it located the lock-up, 4 sub-steps were needed for 0.09 %."""
 
 
+def _option_rule(key: str, unit: str = "") -> Rule:
+    """The rule of a road or load default: its reset option's range (:data:`OPTION_RANGES`), in SI."""
+    _, factor, lo, hi = OPTION_RANGES[key]
+    return number(lo * factor, hi * factor, lo_incl=True, hi_incl=True, unit=unit)
+
+
 def default_powertrain() -> Powertrain:
     """The environments' car: CVPST, slipping launch clutch, consistent inertia model (defaults)."""
     return Powertrain(transmission="cvpst", launch="clutch")
@@ -47,60 +54,39 @@ def default_powertrain() -> Powertrain:
 class EnvParams:
     """Everything that defines an environment; frozen, shared by the scalar and vector envs."""
 
-    powertrain: Powertrain = field(default_factory=default_powertrain)
+    powertrain: Powertrain = param(factory=default_powertrain, rule=instance(Powertrain))
     """The car (:class:`~cvpst_gym.powertrain.Powertrain`); must be a CVPST."""
-    task: ReachSpeed | FollowCycle = field(default_factory=lambda: TASKS["accel"])
+    task: ReachSpeed | FollowCycle = param(
+        factory=lambda: TASKS["accel"], rule=instance(ReachSpeed, FollowCycle)
+    )
     """Start state, target and termination (:mod:`cvpst_gym.envs.tasks`)."""
-    reward: RewardWeights = field(default_factory=RewardWeights)
+    reward: RewardWeights = param(factory=RewardWeights, rule=instance(RewardWeights))
     """Reward weights (:mod:`cvpst_gym.envs.reward`)."""
-    constraints: ConstraintParams = field(default_factory=ConstraintParams)
+    constraints: ConstraintParams = param(factory=ConstraintParams, rule=instance(ConstraintParams))
     """Constraint monitor settings (:mod:`cvpst_gym.envs.constraints`)."""
-    grade_percent: float = 0.0
+    grade_percent: float = param(0.0, _option_rule("grade_percent"))
     """Default road grade, % (thesis 6.1: level road)."""
-    payload: float = 0.0
+    payload: float = param(0.0, _option_rule("payload_kg"))
     """Default payload on top of the vehicle's mass, kg."""
-    wind: float = 10.0 / KMH_PER_MS
+    wind: float = param(10.0 / KMH_PER_MS, _option_rule("wind_kmh", unit="speed"))
     """Default headwind, m/s (thesis 6.1: 10 km/h)."""
-    randomize: tuple[tuple[str, float, float], ...] = ()
+    randomize: tuple[tuple[str, float, float], ...] = param((), instance(tuple))
     """Domain randomisation: (option key, low, high) drawn uniformly at each reset, option units."""
-    dt: float = DEFAULT_DT
+    dt: float = param(DEFAULT_DT, POSITIVE)
     """Step length, s."""
-    n_substeps: int = DEFAULT_SUBSTEPS
+    n_substeps: int = param(DEFAULT_SUBSTEPS, integer(1))
     """RK4 sub-steps per step."""
-    rc_rate_max: float = 4.0
+    rc_rate_max: float = param(4.0, POSITIVE)
     """|d rc/dt| at |a₀| = 1, 1/s. Default: the powertrain's ``cvpst.rc_rate_max`` (4 /s, the 2.5 → 0.5
     span in 0.5 s, fast hydraulic pulley actuation of production metal-belt CVTs)."""
-    min_dwell: float = 0.5
+    min_dwell: float = param(0.5, NON_NEGATIVE)
     """Least time between two step-up shifts, s (hysteresis against hunting)."""
     kernel: KernelInputs = field(init=False, repr=False, compare=False)
     """The parameters as the compiled step reads them (built once, in ``__post_init__``)."""
 
     def __post_init__(self) -> None:
-        """Check the choices and ranges."""
-        if self.powertrain.transmission != "cvpst":
-            raise ValueError(
-                "powertrain.transmission must be 'cvpst' for the CVPST envs, "
-                f"got {self.powertrain.transmission!r}"
-            )
-        if not (self.dt > 0 and math.isfinite(self.dt)):
-            raise ValueError(f"dt must be a positive finite number of seconds, got dt={self.dt}")
-        if not (isinstance(self.n_substeps, int) and self.n_substeps >= 1):
-            raise ValueError(f"n_substeps must be an integer >= 1, got n_substeps={self.n_substeps!r}")
-        if not (self.rc_rate_max > 0 and math.isfinite(self.rc_rate_max)):
-            raise ValueError(f"rc_rate_max must be a positive finite number (1/s), got {self.rc_rate_max}")
-        if not (self.min_dwell >= 0 and math.isfinite(self.min_dwell)):
-            raise ValueError(f"min_dwell must be a finite number >= 0 s, got {self.min_dwell}")
-        base = {"grade_percent": self.grade_percent, "payload_kg": self.payload, "wind_kmh": self.wind * 3.6}
-        for key, value in base.items():
-            check_option(key, value)
-        for key, lo, hi in self.randomize:
-            if key not in OPTION_RANGES:
-                raise ValueError(f"randomize key must be one of {OPTION_KEYS}, got {key!r}")
-            check_option(key, lo)
-            check_option(key, hi)
-            if not lo <= hi:
-                raise ValueError(f"randomize[{key!r}] must be [low, high] with low <= high, got [{lo}, {hi}]")
-        self.task.check_randomize({k: (lo, hi) for k, lo, hi in self.randomize})
+        """Check every field against the rule it declares, then a CVPST and the randomisation ranges."""
+        check(self, "", _cross_env)
         object.__setattr__(self, "kernel", _kernel_inputs(self))
 
     @property
@@ -115,6 +101,21 @@ class EnvParams:
     def info_keys(self) -> tuple[str, ...]:
         """The keys of ``info``: the base keys, then the task's."""
         return obs_mod.INFO_KEYS + self.task.info_keys()
+
+
+def _cross_env(p: EnvParams, n: Names) -> None:
+    if p.powertrain.transmission != "cvpst":
+        raise n.error(
+            f"powertrain.transmission must be 'cvpst' for the CVPST envs, got {p.powertrain.transmission!r}"
+        )
+    for key, lo, hi in p.randomize:
+        if key not in OPTION_RANGES:
+            raise n.error(f"randomize key must be one of {OPTION_KEYS}, got {key!r}")
+        check_option(key, lo)
+        check_option(key, hi)
+        if not lo <= hi:
+            raise n.error(f"randomize[{key!r}] must be [low, high] with low <= high, got [{lo}, {hi}]")
+    p.task.check_randomize({k: (lo, hi) for k, lo, hi in p.randomize})
 
 
 def observation_table(params: EnvParams) -> tuple[obs_mod.Entry, ...]:

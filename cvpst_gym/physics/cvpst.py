@@ -26,6 +26,18 @@ import numpy.typing as npt
 from cvpst_gym.physics.jit import njit_inline
 from cvpst_gym.physics.layout import C0, Tail, assemble
 from cvpst_gym.physics.vectorize import FloatOrArray, call
+from cvpst_gym.rules import (
+    EFFICIENCY,
+    FINITE,
+    POSITIVE,
+    Names,
+    check,
+    choice,
+    param,
+    python_kernel,
+    show,
+    tuple_of,
+)
 
 
 @dataclass(frozen=True, slots=True)
@@ -39,32 +51,36 @@ class CVPSTParams:
     is shipped as ``cvpst_gym/configs/cvpst_table63.yml``; see ``docs/thesis-differences.md``.
     """
 
-    rg: float = 0.19
+    rg: float = param(0.19, POSITIVE)
     """Sun/ring radius ratio rg (eq. 4-1); thesis 4.3.3 overdrive redesign."""
-    rcg: float = 0.71
+    rcg: float = param(0.71, POSITIVE)
     """Counter-shaft/control gear ratio rcg (eq. 4-1); thesis 4.3.3 overdrive redesign."""
-    rc_max: float = 2.5
+    rc_max: float = param(2.5, POSITIVE)
     """Largest variator ratio (thesis table 6-1)."""
-    rc_min: float = 0.5
+    rc_min: float = param(0.5, POSITIVE)
     """Smallest variator ratio (thesis 4.3.3, fig. 5-2)."""
-    step_up_ratios: tuple[float, float] = (1.55, 0.46)
+    step_up_ratios: tuple[float, float] = param((1.55, 0.46), tuple_of(POSITIVE, 2))
     """Step-up gearbox ratios rst1, rst2 (thesis table 6-1, eq. 4-28 and 4-32)."""
-    step_up_efficiency: float = 0.9912
+    step_up_efficiency: float = param(0.9912, EFFICIENCY)
     """Efficiency of the step-up gear mesh: the thesis's program uses its one gear efficiency
     ``eitagear`` here too, so it takes the value fitted on the five-speed (docs/calibration.md)."""
-    efficiency_low: tuple[float, float, float] = (-36.091, 69.84, 59.47)
+    efficiency_low: tuple[float, float, float] = param((-36.091, 69.84, 59.47), tuple_of(FINITE, 3))
     """Quadratic (percent) of CVPST efficiency for 0.5 <= rc <= 1.0 (eq. 5-17)."""
-    efficiency_high: tuple[float, float, float] = (-4.2592, 7.9364, 89.54)
+    efficiency_high: tuple[float, float, float] = param((-4.2592, 7.9364, 89.54), tuple_of(FINITE, 3))
     """Quadratic (percent) of CVPST efficiency for 1.0 <= rc <= 2.0 (eq. 5-17)."""
-    efficiency_outside: str = "extrapolate"
+    efficiency_outside: str = param("extrapolate", choice("extrapolate", "clamp"))
     """Outside the fitted 0.5 … 2.0: ``"extrapolate"`` the quadratics (what the thesis's program
     does up to rc = 2.5, giving 82.8 %) or ``"clamp"`` rc to the fitted range first."""
-    belt_torque_capacity: float = 150.0
+    belt_torque_capacity: float = param(150.0, POSITIVE)
     """Belt torque capacity at the primary pulley, N·m. The thesis designs with it but gives no
     number for the simulated car; 150 N·m is a small-car metal V-belt rating (assumed)."""
-    rc_rate_max: float = 4.0
+    rc_rate_max: float = param(4.0, POSITIVE)
     """Largest variator ratio rate |d rc/dt|, 1/s: the full 2.5 → 0.5 span in 0.5 s, the fast end
     of hydraulic pulley actuation in production metal-belt CVTs (assumed, documented in docs)."""
+
+    def __post_init__(self) -> None:
+        """Check every field against the rule it declares, then the spans, continuity and efficiency."""
+        check(self, "cvpst", _cross_cvpst)
 
 
 def cvpst_ratio(rc: FloatOrArray, rg: FloatOrArray, rcg: FloatOrArray) -> FloatOrArray:
@@ -122,6 +138,14 @@ def crossover_variator_ratio(c0: FloatOrArray, rc_max: FloatOrArray, rc_min: Flo
     return c0 * (rc_max - rc_min) + rc_min
 
 
+def min_second_step_up_ratio(rst1: FloatOrArray, rt_min: FloatOrArray, rt_max: FloatOrArray) -> FloatOrArray:
+    """Lower bound on the second step-up ratio for a continuous ratio (eq. 4-30).
+
+    ``rst2 ≥ rst1 · rt_min / rt_max``.
+    """
+    return rst1 * rt_min / rt_max  # eq. 4-30
+
+
 # The CVPST block of the parameter vector (:mod:`cvpst_gym.physics.layout`); the step-up
 # ratios are a table, starting at the offset held in C_RATIOS_AT.
 C_RG, C_RCG, C_RC_MAX, C_RC_MIN, C_ETA_STEP, C_BELT_CAPACITY, C_RATE_MAX, C_OUTSIDE = range(C0, C0 + 8)
@@ -166,6 +190,47 @@ def cvpst_efficiency_k(p: np.ndarray, rc: float) -> float:
     else:
         eta = (p[C_HI0] * rc + p[C_HI1]) * rc + p[C_HI2]
     return min(max(eta * 0.01, 0.05), 1.0)
+
+
+def _cross_cvpst(p: CVPSTParams, n: Names) -> None:
+    """rc_max > rc_min, step-up ratios decreasing and continuous (eq. 4-30), efficiency in range (5-17).
+
+    The efficiency is the kernel's own eq. 5-17 (:func:`cvpst_efficiency_k`, run as Python) on a
+    201-point grid from rc_min to rc_max; it must stay off the kernel's floor (5 %) and cap (100 %),
+    which are there only to keep a wild extrapolation finite.
+    """
+    if not p.rc_max > p.rc_min:
+        raise n.error(
+            f"{n.key('rc_max')} must exceed {n.key('rc_min')}, "
+            f"got rc_max={show(p.rc_max)}, rc_min={show(p.rc_min)}"
+        )
+    rst1, rst2 = p.step_up_ratios
+    if not rst1 > rst2:
+        raise n.error(
+            f"{n.key('step_up_ratios')} must be decreasing (first step-up gear the lower gear), "
+            f"got {show(list(p.step_up_ratios))}"
+        )
+    rt_max = float(cvpst_ratio(p.rc_max, p.rg, p.rcg))
+    rt_min = float(cvpst_ratio(p.rc_min, p.rg, p.rcg))
+    need = float(min_second_step_up_ratio(rst1, rt_min, rt_max))
+    if rst2 < need * (1.0 - 1e-9):
+        raise n.error(
+            f"{n.key('step_up_ratios')} must meet step-up continuity rst2 >= rst1·rtmin/rtmax "
+            f"(eq. 4-30) = {need:.6g} (rtmin={rt_min:.6g}, rtmax={rt_max:.6g}), got rst2={show(rst2)}; "
+            "the thesis program raises rst2 to that value"
+        )
+    vector = assemble(partial(fill, p))
+    efficiency = python_kernel(cvpst_efficiency_k)
+    rc = np.linspace(p.rc_min, p.rc_max, 201)
+    eta = np.array([efficiency(vector, x) for x in rc.tolist()])
+    off = (eta <= 0.05) | (eta >= 1.0)
+    if np.any(off):
+        k = int(np.argmax(off))
+        raise n.error(
+            f"{n.key('efficiency_low')}/{n.key('efficiency_high')} must give an efficiency in (5, 100) % "
+            f"between rc_min and rc_max (eq. 5-17; the model clamps it there), got "
+            f"{'<= 5' if eta[k] <= 0.05 else '>= 100'} % at rc={rc[k]:.4g}"
+        )
 
 
 def cvpst_efficiency(rc: npt.ArrayLike, params: CVPSTParams = CVPSTParams()) -> FloatOrArray:

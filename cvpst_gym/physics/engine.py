@@ -43,9 +43,24 @@ import numpy.typing as npt
 from cvpst_gym.physics.jit import njit, njit_inline
 from cvpst_gym.physics.layout import E0, Tail, assemble
 from cvpst_gym.physics.vectorize import FloatArray, FloatOrArray, call
+from cvpst_gym.rules import (
+    EFFICIENCY,
+    FINITE,
+    NON_NEGATIVE,
+    POSITIVE,
+    Names,
+    Rule,
+    check,
+    number,
+    param,
+    python_kernel,
+    tuple_of,
+)
 from cvpst_gym.units import RAD_S_PER_RPM
 
 _RPM = RAD_S_PER_RPM
+ENGINE_SPEED = number(0.0, unit="angular_speed")
+"""The rule of an engine speed: > 0, rad/s (``_rpm`` keys in YAML)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -104,47 +119,53 @@ class FuelMapTable:
 class EngineParams:
     """Engine parameters. SI units; rpm only in the names of the thesis's coefficients."""
 
-    idle_speed: float = 1000.0 * _RPM
+    idle_speed: float = param(1000.0 * _RPM, ENGINE_SPEED)
     """Idle speed ωe0, rad/s (thesis 6.1: 1000 rpm)."""
-    max_speed: float = 3500.0 * _RPM
+    max_speed: float = param(3500.0 * _RPM, ENGINE_SPEED)
     """Maximum operating speed ("redline") ωemax, rad/s (thesis 6.1: 3500 rpm)."""
-    torque_coefficients_rpm: tuple[float, float, float] = (-0.000004, 0.0329, 92.5)
+    torque_coefficients_rpm: tuple[float, float, float] = param(
+        (-0.000004, 0.0329, 92.5), tuple_of(FINITE, 3)
+    )
     """WOT torque quadratic (a, b, c) in N·m with engine speed in rpm (thesis eq. 6-1)."""
-    torque_table: tuple[tuple[float, ...], tuple[float, ...]] | None = None
+    torque_table: tuple[tuple[float, ...], tuple[float, ...]] | None = param(None, Rule("torque_table"))
     """Optional WOT curve as (speeds rad/s, torques N·m), linearly interpolated; replaces the
     quadratic when given."""
-    displacement: float = 1.6e-3
+    displacement: float = param(1.6e-3, POSITIVE)
     """Swept volume, m³ (assumed: makes 158.65 N·m a 12.5 bar BMEP, typical of a 1990s NA SI
     engine). Scales the friction torque."""
-    fmep_coefficients_kpa: tuple[float, float, float] = (97.0, 15.0, 5.0)
+    fmep_coefficients_kpa: tuple[float, float, float] = param((97.0, 15.0, 5.0), tuple_of(NON_NEGATIVE, 3))
     """Total friction mep ``k0 + k1 (N/1000) + k2 (N/1000)²`` in kPa (Barnes-Moss, Heywood 1988
     eq. 13.15)."""
-    willans_efficiency: float = 0.39
+    willans_efficiency: float = param(0.39, EFFICIENCY)
     """Peak Willans (indicated) efficiency e (Guzzella & Sciarretta 2013, §3.2: 0.35–0.42 for SI)."""
-    willans_best_speed: float = 2200.0 * _RPM
+    willans_best_speed: float = param(2200.0 * _RPM, ENGINE_SPEED)
     """Engine speed of peak Willans efficiency, rad/s (assumed)."""
-    willans_speed_drop: float = 0.12
+    willans_speed_drop: float = param(0.12, number(0.0, 1.0, lo_incl=True, unit="fraction"))
     """Relative drop of e at ±100 % speed deviation from the best speed (quadratic, assumed)."""
-    lower_heating_value: float = 42.5e6
+    lower_heating_value: float = param(42.5e6, POSITIVE)
     """Fuel lower heating value, J/kg (gasoline; Heywood 1988, app. D)."""
-    enrichment_onset: float = 0.85
+    enrichment_onset: float = param(0.85, number(0.0, 1.0, unit="fraction"))
     """Fraction of WOT torque above which the mixture is enriched (assumed)."""
-    enrichment_max: float = 0.15
+    enrichment_max: float = param(0.15, number(0.0, 1.0, lo_incl=True, hi_incl=True, unit="fraction"))
     """Extra fuel fraction at WOT (λ ≈ 0.87; assumed)."""
-    idle_fuel_rate: float = 0.15e-3
+    idle_fuel_rate: float = param(0.15e-3, NON_NEGATIVE)
     """Minimum fuel rate at idle speed, kg/s (0.15 g/s ≈ 0.75 L/h, typical for 1.6 L)."""
-    fuel_map: FuelMapTable | None = None
+    fuel_map: FuelMapTable | None = param(None, Rule("fuel_map", cls=FuelMapTable))
     """Optional tabulated fuel map; replaces the Willans model when given."""
-    inertia: float = 0.12
+    inertia: float = param(0.12, NON_NEGATIVE)
     """Engine + flywheel polar inertia Ie, kg·m² (used in the inertia model; see vehicle.py)."""
-    rev_limit_margin: float = 0.02
+    rev_limit_margin: float = param(0.02, number(0.0, 1.0, lo_incl=True, unit="fraction"))
     """The rev limiter cuts fuel above ``max_speed · (1 + rev_limit_margin)`` (70 rpm above the
     3500 rpm redline by default, as production limiters do; assumed). Between the redline and the
     cut the engine still delivers its torque; the environments penalise it from the redline on."""
-    accessory_power: float = 300.0
+    accessory_power: float = param(300.0, NON_NEGATIVE)
     """Mechanical power the accessories (alternator, pumps) take from the crankshaft, W; the engine
     supplies it at every speed, engaged or not. 300 W: assumed electrical base load of a 1990s
     compact (lights and fan off); the thesis has none (its variant sets 0)."""
+
+    def __post_init__(self) -> None:
+        """Check every field against the rule it declares, then idle < redline and the curves."""
+        check(self, "engine", _cross_engine)
 
     @property
     def fuel_cut_speed(self) -> float:
@@ -331,6 +352,38 @@ def _fuel_grid_k(p: np.ndarray, speed: np.ndarray, torque: np.ndarray, out: np.n
 def _wot_grid_k(p: np.ndarray, speed: np.ndarray, out: np.ndarray) -> None:
     for i in range(speed.size):
         out[i] = wot_torque_k(p, speed[i])
+
+
+def _cross_engine(p: EngineParams, n: Names) -> None:
+    """Idle below the redline; WOT torque and Willans efficiency positive between them.
+
+    The curves are the kernels' own formulas, run as Python (:func:`~cvpst_gym.rules.python_kernel`)
+    on a 201-point grid: cheap, and no compiled code is loaded while a dataclass is built.
+    """
+    if not p.max_speed > p.idle_speed:
+        raise n.error(
+            f"{n.key('idle_speed')} must be below {n.key('max_speed')}, got "
+            f"{n.key('idle_speed')}={n.value('idle_speed', p.idle_speed)}, "
+            f"{n.key('max_speed')}={n.value('max_speed', p.max_speed)}"
+        )
+    vector = assemble(partial(fill, p))
+    w = np.linspace(p.idle_speed, p.max_speed, 201)
+    wot = python_kernel(wot_torque_k)
+    t = np.array([wot(vector, x) for x in w.tolist()])
+    if np.any(t <= 0):
+        k = int(np.argmax(t <= 0))
+        src = "torque_table" if p.torque_table is not None else "torque_coefficients_rpm"
+        raise n.error(
+            f"{n.key(src)} must give a positive WOT torque between idle and max speed, got "
+            f"{t[k]:.4g} N·m at {w[k] / RAD_S_PER_RPM:.0f} rpm"
+        )
+    willans = python_kernel(willans_efficiency_k)
+    if min(willans(vector, p.idle_speed), willans(vector, p.max_speed)) <= 0:
+        raise n.error(
+            f"{n.key('willans_speed_drop')} with {n.key('willans_best_speed')} makes the Willans "
+            f"efficiency <= 0 between idle and max speed, got "
+            f"{n.key('willans_speed_drop')}={n.value('willans_speed_drop', p.willans_speed_drop)}"
+        )
 
 
 # ---------------------------------------------------------------------------------------------

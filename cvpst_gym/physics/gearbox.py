@@ -9,6 +9,7 @@ import numpy.typing as npt
 
 from cvpst_gym.physics.layout import G0, Tail
 from cvpst_gym.physics.vectorize import FloatArray, FloatOrArray
+from cvpst_gym.rules import EFFICIENCY, POSITIVE, Names, check, param, show, tuple_of
 
 GearIndex = int | np.integer | npt.NDArray[np.integer]
 """A gear (0 = first), or an integer array of them."""
@@ -18,11 +19,26 @@ GearIndex = int | np.integer | npt.NDArray[np.integer]
 class StepGearboxParams:
     """A step-ratio gearbox (ratios high to low) with per-gear mesh efficiency."""
 
-    ratios: tuple[float, ...] = (3.875, 2.14, 1.384, 1.000, 0.694)
+    ratios: tuple[float, ...] = param((3.875, 2.14, 1.384, 1.000, 0.694), tuple_of(POSITIVE))
     """Gear ratios, first to top (thesis table 6-1)."""
-    efficiencies: tuple[float, ...] = (0.9912,) * 5
+    efficiencies: tuple[float, ...] = param((0.9912,) * 5, tuple_of(EFFICIENCY))
     """Per-gear efficiency (thesis: one unknown ``eitagear`` for all gears; fitted to table 6-4's
     five-speed row, docs/calibration.md)."""
+
+    def __post_init__(self) -> None:
+        """Check every field against the rule it declares, then one efficiency per gear, ratios decreasing."""
+        check(self, "gearbox", _cross_gearbox)
+
+
+def _cross_gearbox(p: StepGearboxParams, n: Names) -> None:
+    r = np.asarray(p.ratios, dtype=float)
+    if np.any(np.diff(r) >= 0):
+        raise n.error(f"{n.key('ratios')} must be strictly decreasing (first to top), got {show(list(r))}")
+    if len(p.efficiencies) != len(p.ratios):
+        raise n.error(
+            f"{n.key('efficiencies')} must have one value per gear ({len(p.ratios)}), "
+            f"got {len(p.efficiencies)}: {show(list(p.efficiencies))}"
+        )
 
 
 # The gearbox block of the parameter vector (:mod:`cvpst_gym.physics.layout`): the number of

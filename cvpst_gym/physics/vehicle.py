@@ -45,65 +45,75 @@ import numpy.typing as npt
 from cvpst_gym.physics.jit import njit_inline
 from cvpst_gym.physics.layout import V0, Tail, assemble
 from cvpst_gym.physics.vectorize import FloatOrArray, call
+from cvpst_gym.rules import EFFICIENCY, FINITE, NON_NEGATIVE, POSITIVE, check, choice, number, param
 from cvpst_gym.units import G
+
+ROLLING_MODELS = ("constant", "linear", "pressure")
+"""Rolling-resistance models (``VehicleParams.rolling_model``); the index is the kernels' code."""
+INERTIA_MODELS = ("mass_factor", "inertias")
+"""Inertia models (``VehicleParams.inertia_model``); the index is the kernels' code."""
 
 
 @dataclass(frozen=True, slots=True)
 class VehicleParams:
     """Vehicle and road parameters. SI units."""
 
-    mass: float = 800.0
+    mass: float = param(800.0, POSITIVE)
     """Vehicle mass M, kg (thesis 6.1)."""
-    payload: float = 0.0
+    payload: float = param(0.0, NON_NEGATIVE)
     """Payload (driver, passengers, cargo), kg; added to the mass (thesis: unknown, 0)."""
-    frontal_area: float = 2.013
+    frontal_area: float = param(2.013, POSITIVE)
     """Frontal area A, m² (thesis: unknown; fitted to table 6-4's five-speed row, docs/calibration.md)."""
-    drag_coefficient: float = 0.3
+    drag_coefficient: float = param(0.3, NON_NEGATIVE)
     """Aerodynamic drag coefficient CD (thesis 6.1)."""
-    air_density: float | None = None
+    air_density: float | None = param(None, number(0.0, optional=True))
     """Air density ρ, kg/m³; None = from pressure and temperature (eq. 3-11)."""
-    air_pressure: float = 101325.0
+    air_pressure: float = param(101325.0, POSITIVE)
     """Ambient pressure, Pa (eq. 3-11 reference)."""
-    air_temperature: float = 15.0
+    air_temperature: float = param(15.0, number(-273.16))
     """Ambient temperature, °C (eq. 3-11 reference)."""
-    wind_speed: float = 10.0 / 3.6
+    wind_speed: float = param(10.0 / 3.6, number(unit="speed"))
     """Wind component against the car, m/s, headwind positive (thesis 6.1: 10 km/h)."""
-    rolling_model: str = "linear"
+    rolling_model: str = param("linear", choice(*ROLLING_MODELS))
     """Rolling resistance: "constant" (fr, table 3-1), "linear" (eq. 3-15) or "pressure" (eq. 3-16)."""
-    rolling_coefficient: float = 0.015
+    rolling_coefficient: float = param(0.015, number(0.0, 1.0, lo_incl=True))
     """Constant fr for ``rolling_model="constant"`` (table 3-1, passenger car on concrete)."""
-    rolling_fo: float = 0.01
+    rolling_fo: float = param(0.01, NON_NEGATIVE)
     """fo of eq. 3-16 (thesis: 0.01)."""
-    rolling_fs: float = 0.005
+    rolling_fs: float = param(0.005, NON_NEGATIVE)
     """fs of eq. 3-16 (thesis: 0.005 at 30 psi)."""
-    grade_percent: float = 0.0
+    grade_percent: float = param(0.0, FINITE)
     """Road grade, percent (rise per run × 100); thesis 6.1: level road."""
-    hitch_force: float = 0.0
+    hitch_force: float = param(0.0, NON_NEGATIVE)
     """Hitch (trailer) force Rhx, N (thesis: 0)."""
-    wheel_radius: float = 0.279
+    wheel_radius: float = param(0.279, POSITIVE)
     """Rolling radius r, m (thesis 6.1: 279 mm)."""
-    final_drive_ratio: float = 4.0
+    final_drive_ratio: float = param(4.0, POSITIVE)
     """Final drive ratio rf (thesis 6.1)."""
-    final_drive_efficiency: float = 0.9912
+    final_drive_efficiency: float = param(0.9912, EFFICIENCY)
     """Final drive and differential efficiency ``eitaf`` (thesis: unknown; fitted with the gear
     efficiency as the square root of their product 0.9825, docs/calibration.md)."""
-    inertia_model: str = "inertias"
+    inertia_model: str = param("inertias", choice(*INERTIA_MODELS))
     """"mass_factor" (thesis eq. 3-20) or "inertias" (eq. 3-3 with the ratio-change term)."""
-    transmission_inertia: float = 0.0357
+    transmission_inertia: float = param(0.0357, NON_NEGATIVE)
     """It, kg·m² at the transmission input; with Ie = 0.12 the pair meets Gillespie's identity
     ``(Ie + It) = 0.0025 M r²`` for the thesis car (assumed split)."""
-    wheel_side_inertia: float = 2.491
+    wheel_side_inertia: float = param(2.491, NON_NEGATIVE)
     """``Id rf² + Iw``, kg·m² at the wheels; ``0.04 M r²`` for the thesis car (Gillespie)."""
-    tyre_friction: float | None = 0.9
+    tyre_friction: float | None = param(0.9, number(0.0, optional=True))
     """Peak tyre-road friction coefficient μ of the driven (front) wheels; None = no grip limit
     (the thesis's model). 0.9: dry asphalt, upper end of the 0.8–0.9 peak values of Wong,
     *Theory of Ground Vehicles* (2001), table 1.3."""
-    front_weight_share: float = 0.61
+    front_weight_share: float = param(0.61, number(0.0, 1.0, lo_incl=True, hi_incl=True, unit="fraction"))
     """Static share of the weight on the driven front axle (assumed: typical of a front-engine,
     front-drive compact, 0.60–0.63)."""
-    cg_height_ratio: float = 0.19
+    cg_height_ratio: float = param(0.19, NON_NEGATIVE)
     """Centre-of-gravity height over wheelbase h/L, for the load transfer off the front axle when
     accelerating (assumed: h ≈ 0.5 m, L ≈ 2.6 m for a compact)."""
+
+    def __post_init__(self) -> None:
+        """Check every field against the rule it declares (:mod:`cvpst_gym.rules`)."""
+        check(self, "vehicle")
 
     @property
     def total_mass(self) -> float:
@@ -123,8 +133,6 @@ V_MASS, V_PAYLOAD, V_AERO, V_WIND, V_ROLLING_MODEL, V_FR, V_FO, V_FS = range(V0,
 V_GRADE, V_HITCH, V_RADIUS, V_RF, V_ETA_F, V_INERTIA_MODEL, V_IT, V_IW = range(V0 + 8, V0 + 16)
 V_MU, V_FRONT_SHARE, V_CG_RATIO = range(V0 + 16, V0 + 19)
 """Grip: μ (``inf`` = no limit), static front weight share, h/L."""
-ROLLING_MODELS = ("constant", "linear", "pressure")
-INERTIA_MODELS = ("mass_factor", "inertias")
 
 
 def fill(params: VehicleParams, head: np.ndarray, tail: Tail) -> None:
