@@ -1,46 +1,29 @@
-"""CVPST system design: thesis section 4.3 and the design sub-routines of appendix A.
+"""The eight-case CVPST design procedure of appendix A (``cvpstdesignSub``, ``designsubSub``).
 
-Given the CVPST ratio span (rt_max … rt_min), the variator span (rc_max … rc_min) and, optionally,
-a belt torque capacity ``Tbmax``, a belt torque percentage ``Tb%`` and a crossover coefficient
-``c0``, :func:`design_cvpst` finds the planetary ratio ``rg``, the counter-shaft/control gear ratio
-``rcg`` and the two step-up gear ratios ``rst1``, ``rst2``, exactly as the thesis's Visual Basic
-program (``cvpstdesignSub`` and ``designsubSub``) does, then sizes the gears (table 6-3).
-
-Design case numbering (appendix A, variable ``case1`` and its ``Select Case``; "Unlimited" or
-"Unknown" in the program means *not given*, ``None`` here):
-
-====  ===========  ===========  ===========  ================================================
-case  Tbmax        Tb%          c0           rcm = rcg/rg from
-====  ===========  ===========  ===========  ================================================
-0     –            –            –            rt_max, rt_min directly (eq. 4-23, 4-24)
-1     given        –            –            Tbmax (eq. 4-26 with T_CVT = Tbmax)
-2     –            given        –            Tb% (eq. 4-26)
-3     –            –            given        c0 (eq. 4-20)
-4     given        given        –            the smaller belt torque of Tbmax, Tb%·Temax
-5     given        –            given        c0, capped by Tbmax
-6     –            given        given        the smaller rcm of Tb% and c0
-7     given        given        given        the smallest of all three
-====  ===========  ===========  ===========  ================================================
-
-In cases 1 … 7 rt_min is an output (eq. 4-25, rt_max kept); the ``rt_min`` input is only used in
-case 0. The program's message boxes are carried verbatim in :attr:`DesignResult.messages`; notes
-this project adds start with ``"Note:"``.
-
-Everything is SI except the gear pitch diameters, which are in inches as in table 6-3 (the
-diametral pitch is teeth per inch of pitch diameter).
+:class:`DesignInput` in, :func:`design_cvpst` through the thesis's steps, :class:`DesignResult`
+out; the cases are in the package docstring (:mod:`cvpst_gym.design`).
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass, field
-from typing import Any
+from typing import Any, NamedTuple
 
-from cvpst_gym.physics.cvpst import (
-    belt_power_share,
-    crossover_variator_ratio,
-    cvpst_ratio,
+from cvpst_gym.design.equations import (
+    continuity_rt_min,
+    crossover_coefficient,
+    crossover_ratio_for_belt_share,
+    cruise_step_up_ratio,
+    first_step_up_ratio,
+    gear_ratios_from_spans,
+    min_second_step_up_ratio,
+    overdrive_step_up_ratio,
+    peak_efficiency_ratio,
+    rt_min_for_crossover,
 )
+from cvpst_gym.design.gears import GearSizing, _check_finite, _check_positive_finite, _check_teeth, size_gears
+from cvpst_gym.physics.cvpst import belt_power_share, crossover_variator_ratio, cvpst_ratio
 from cvpst_gym.units import kmh_to_ms, rpm_to_rad_s
 
 STEP_UP_MODES = ("overdrive", "cruise")
@@ -69,358 +52,6 @@ MSG_BASED_ON_PERCENTAGE = "The design is based on the torque percentage of CVT."
 MSG_BASED_ON_CROSSOVER = "The design is based on the crossover coefficient."
 # Thesis 4.3.3, after the rt_min remedy.
 MSG_CHECK_BELT = "The belt capacity should be checked after this modification."
-
-
-# ---------------------------------------------------------------------------------------------
-# Design equations (batch-friendly: plain arithmetic, so floats and NumPy arrays both work)
-# ---------------------------------------------------------------------------------------------
-
-
-def gear_ratios_from_spans(rt_max, rt_min, rc_max, rc_min):
-    """Planetary and counter-shaft gear ratios from the ratio spans (eq. 4-23, 4-24).
-
-    Args:
-        rt_max: CVPST ratio wanted at ``rc = rc_max``.
-        rt_min: CVPST ratio wanted at ``rc = rc_min``.
-        rc_max: largest variator ratio.
-        rc_min: smallest variator ratio.
-
-    Returns:
-        ``(rg, rcg)``. Not checked: a zero denominator raises ``ZeroDivisionError`` for floats and
-        gives ``inf`` for arrays; :func:`design_cvpst` checks the result.
-    """
-    # eq. 4-23
-    rg = (rt_max * rc_min - rc_max * rt_min) / (
-        rt_max * rc_min * (rt_min - 1.0) - rt_min * rc_max * (rt_max - 1.0)
-    )
-    # eq. 4-24
-    rcg = (
-        rc_max
-        * rc_min
-        * (rt_max - rt_min)
-        / (rt_min * rc_max * (rt_max - 1.0) - rt_max * rc_min * (rt_min - 1.0))
-    )
-    return rg, rcg
-
-
-def rt_min_for_crossover(rcm, rt_max, rc_max, rc_min):
-    """Smallest CVPST ratio for crossover ratio ``rcm`` with ``rt_max`` kept (eq. 4-25).
-
-    ``rt_min = (rc_min / rc_max) · (rcm + rc_max) / (rcm + rc_min) · rt_max``.
-    """
-    return rc_min / rc_max * (rcm + rc_max) / (rcm + rc_min) * rt_max  # eq. 4-25
-
-
-def crossover_ratio_for_belt_share(belt_share, rc_max):
-    """Crossover ratio ``rcm = rcg / rg`` for a belt torque share at ``rc = rc_max`` (eq. 4-26).
-
-    ``rcm = rc_max · T_CVT / T_PGT`` with ``T_CVT = share · T_in``, ``T_PGT = T_in − T_CVT``.
-    """
-    return rc_max * belt_share / (1.0 - belt_share)  # eq. 4-26
-
-
-def crossover_coefficient(rcm, rc_max, rc_min):
-    """Crossover coefficient ``c0 = (rcm − rc_min) / (rc_max − rc_min)`` (inverse of eq. 4-20)."""
-    return (rcm - rc_min) / (rc_max - rc_min)
-
-
-def peak_efficiency_ratio(rg, rcg):
-    """CVPST ratio at ``rc = 1``, where its efficiency peaks: ``rth = (1 + rg)/(rg + rcg)``."""
-    return cvpst_ratio(1.0, rg, rcg)  # eq. 4-4 at rc = 1 (text before eq. 4-31)
-
-
-def first_step_up_ratio(rto_max, rt_max):
-    """First step-up gear ratio ``rst1 = rto_max / rt_max`` (eq. 4-29)."""
-    return rto_max / rt_max
-
-
-def min_second_step_up_ratio(rst1, rt_min, rt_max):
-    """Lower bound on the second step-up ratio for a continuous ratio (eq. 4-30).
-
-    ``rst2 ≥ rst1 · rt_min / rt_max``.
-    """
-    return rst1 * rt_min / rt_max  # eq. 4-30
-
-
-def cruise_step_up_ratio(rg, rcg, engine_max_speed, wheel_radius, max_speed, final_drive):
-    """Second step-up ratio that puts the variator at ``rc = 1`` at ``max_speed`` (eq. 4-31).
-
-    ``rst2 = ωemax r (rg + rcg) / (Vmax rf (1 + rg))``: the thesis's form has ``3.6`` because it
-    takes Vmax in km/h; here every argument is SI.
-
-    Args:
-        rg: sun/ring radius ratio.
-        rcg: counter-shaft/control gear ratio.
-        engine_max_speed: engine maximum operating speed ωemax, rad/s.
-        wheel_radius: wheel radius r, m.
-        max_speed: target vehicle speed Vmax, m/s.
-        final_drive: final drive ratio rf.
-    """
-    return (
-        engine_max_speed * wheel_radius / (max_speed * final_drive) / (peak_efficiency_ratio(rg, rcg))
-    )  # eq. 4-31
-
-
-def overdrive_step_up_ratio(rto_min, rg, rcg):
-    """Second step-up ratio from the smallest overall ratio, ``rst2 = rto_min / rth`` (eq. 4-32)."""
-    return rto_min / peak_efficiency_ratio(rg, rcg)  # eq. 4-32
-
-
-def continuity_rt_min(rst1, rst2, rt_max):
-    """CVPST ratio span end that makes eq. 4-30 an equality: ``rt_min = rst2 rt_max / rst1``.
-
-    The thesis's remedy (4.3.3) when the second step-up ratio is too small.
-    """
-    return rst2 * rt_max / rst1
-
-
-# ---------------------------------------------------------------------------------------------
-# Gear sizing (table 6-3)
-# ---------------------------------------------------------------------------------------------
-
-
-def _round_half_up(x: float) -> int:
-    return math.floor(x + 0.5)
-
-
-def teeth_for_pitch_diameter(pitch_diameter_in: float, diametral_pitch: float) -> int:
-    """Number of teeth for a pitch diameter: ``N = pd · d`` (table 6-3), rounded to an integer.
-
-    Args:
-        pitch_diameter_in: pitch diameter, inches.
-        diametral_pitch: teeth per inch of pitch diameter.
-
-    Raises:
-        ValueError: if the diameter is not (to 0.05 tooth) a whole number of teeth at this pitch.
-    """
-    _check_positive_finite("pitch_diameter_in", pitch_diameter_in)
-    _check_positive_finite("diametral_pitch", diametral_pitch)
-    exact = pitch_diameter_in * diametral_pitch
-    teeth = _round_half_up(exact)
-    if teeth < 1 or abs(exact - teeth) > 0.05:
-        raise ValueError(
-            "pitch_diameter_in times diametral_pitch must be a whole number of teeth, got "
-            f"pitch_diameter_in={pitch_diameter_in}, diametral_pitch={diametral_pitch} "
-            f"({exact:.3f} teeth)"
-        )
-    return teeth
-
-
-@dataclass(frozen=True, slots=True)
-class Gear:
-    """One gear: teeth and diametral pitch; pitch diameter ``d = N / pd`` (table 6-3)."""
-
-    name: str
-    """Gear name, in table 6-3's words."""
-    teeth: int
-    """Number of teeth."""
-    diametral_pitch: float
-    """Diametral pitch pd, teeth per inch of pitch diameter."""
-
-    @property
-    def pitch_diameter_in(self) -> float:
-        """Pitch diameter, inches (``teeth / diametral_pitch``)."""
-        return self.teeth / self.diametral_pitch
-
-    @property
-    def pitch_diameter(self) -> float:
-        """Pitch diameter, m."""
-        return self.pitch_diameter_in * 0.0254
-
-    def to_dict(self) -> dict[str, Any]:
-        """JSON-able dict: name, teeth, diametral pitch and pitch diameter (in)."""
-        return {
-            "name": self.name,
-            "teeth": self.teeth,
-            "diametral_pitch": self.diametral_pitch,
-            "pitch_diameter_in": self.pitch_diameter_in,
-        }
-
-
-@dataclass(frozen=True, slots=True)
-class GearSizing:
-    """Gear sizes of a CVPST with its two-set step-up gearbox (table 6-3, plus the planets).
-
-    Ratios follow the thesis: ``rg = sun / ring``, ``rcg = counter-shaft / control`` (eq. 4-1),
-    step-up ``rst = driven / drive`` (input over output speed: table 6-3's 28/18 = 1.556 and
-    15/31 = 0.484).
-    """
-
-    sun: Gear
-    planet: Gear
-    ring: Gear
-    counter_shaft: Gear
-    control: Gear
-    step_up_1_drive: Gear
-    step_up_1_driven: Gear
-    step_up_2_drive: Gear
-    step_up_2_driven: Gear
-
-    @property
-    def rg(self) -> float:
-        """Sun/ring ratio given by the integer teeth."""
-        return self.sun.teeth / self.ring.teeth
-
-    @property
-    def rcg(self) -> float:
-        """Counter-shaft/control ratio given by the integer teeth."""
-        return self.counter_shaft.teeth / self.control.teeth
-
-    @property
-    def rst1(self) -> float:
-        """First step-up ratio (driven/drive) given by the integer teeth."""
-        return self.step_up_1_driven.teeth / self.step_up_1_drive.teeth
-
-    @property
-    def rst2(self) -> float:
-        """Second step-up ratio (driven/drive) given by the integer teeth."""
-        return self.step_up_2_driven.teeth / self.step_up_2_drive.teeth
-
-    def gears(self) -> tuple[Gear, ...]:
-        """All gears in table 6-3's order (the planet, not in the table, after the ring)."""
-        return (
-            self.sun,
-            self.ring,
-            self.planet,
-            self.counter_shaft,
-            self.control,
-            self.step_up_1_drive,
-            self.step_up_1_driven,
-            self.step_up_2_drive,
-            self.step_up_2_driven,
-        )
-
-    def to_dict(self) -> dict[str, Any]:
-        """JSON-able dict of every gear and the ratios the integer teeth give."""
-        keys = (
-            "sun",
-            "ring",
-            "planet",
-            "counter_shaft",
-            "control",
-            "step_up_1_drive",
-            "step_up_1_driven",
-            "step_up_2_drive",
-            "step_up_2_driven",
-        )
-        out: dict[str, Any] = {k: g.to_dict() for k, g in zip(keys, self.gears(), strict=True)}
-        out["ratios"] = {"rg": self.rg, "rcg": self.rcg, "rst1": self.rst1, "rst2": self.rst2}
-        return out
-
-
-def _step_up_pair(ratio: float, pinion_teeth: int, pitch: float, label: str) -> tuple[Gear, Gear]:
-    """Drive and driven gear for ``ratio = driven / drive``; the smaller gear has ``pinion_teeth``."""
-    if ratio >= 1.0:
-        drive, driven = pinion_teeth, _round_half_up(ratio * pinion_teeth)
-    else:
-        drive, driven = _round_half_up(pinion_teeth / ratio), pinion_teeth
-    return Gear(f"{label} drive", drive, pitch), Gear(f"{label} driven", driven, pitch)
-
-
-def size_gears(
-    rg: float,
-    rcg: float,
-    rst1: float,
-    rst2: float,
-    *,
-    ring_teeth: int = 100,
-    control_teeth: int = 56,
-    step_up_pinion_teeth: tuple[int, int] = (18, 15),
-    planetary_diametral_pitch: float = 4.0,
-    step_up_diametral_pitch: float = 3.0,
-) -> GearSizing:
-    """Integer teeth and pitch diameters for the designed ratios (table 6-3).
-
-    Rounding rule: the gear whose size is given keeps it and its mate gets the nearest whole
-    number of teeth to the exact ratio (halves round up), except the sun, which is the nearest
-    tooth count of the same parity as the ring (ties go to the smaller sun) so that the planet,
-    ``(ring − sun) / 2`` teeth, is a whole gear. For each step-up set the *pinion* (the smaller
-    gear: the drive gear when ``rst ≥ 1``, the driven gear when ``rst < 1``) is given. The
-    defaults are table 6-3's sizes: ring 100, control 56, step-up pinions 18 and 15, pd 4 and 3.
-    ``size_gears(0.28, 0.571, 1.556, 0.484)`` reproduces table 6-3.
-
-    Args:
-        rg: sun/ring ratio.
-        rcg: counter-shaft/control ratio.
-        rst1: first step-up ratio (driven/drive).
-        rst2: second step-up ratio (driven/drive).
-        ring_teeth: ring gear teeth.
-        control_teeth: control gear teeth (the gear on the ring carrier side).
-        step_up_pinion_teeth: teeth of the smaller gear of step-up sets 1 and 2.
-        planetary_diametral_pitch: pd of the planetary train and the counter-shaft/control pair,
-            teeth per inch.
-        step_up_diametral_pitch: pd of the step-up sets, teeth per inch.
-
-    Raises:
-        ValueError: if a ratio or size is not positive and finite, or a gear would get fewer than
-            one tooth (or the sun would not fit inside the ring).
-    """
-    for name, value in (("rg", rg), ("rcg", rcg), ("rst1", rst1), ("rst2", rst2)):
-        _check_positive_finite(name, value)
-    _check_teeth("ring_teeth", ring_teeth)
-    _check_teeth("control_teeth", control_teeth)
-    if len(step_up_pinion_teeth) != 2:
-        raise ValueError(f"step_up_pinion_teeth must hold two tooth counts, got {step_up_pinion_teeth!r}")
-    for teeth in step_up_pinion_teeth:
-        _check_teeth("step_up_pinion_teeth", teeth)
-    _check_positive_finite("planetary_diametral_pitch", planetary_diametral_pitch)
-    _check_positive_finite("step_up_diametral_pitch", step_up_diametral_pitch)
-
-    pd_p, pd_s = planetary_diametral_pitch, step_up_diametral_pitch
-    target = rg * ring_teeth
-    # Nearest count with the ring's parity: candidates one parity step either side of floor.
-    low = math.floor(target)
-    if (ring_teeth - low) % 2:
-        low -= 1
-    sun = low if target - low <= low + 2 - target else low + 2
-    planet = (ring_teeth - sun) // 2
-    if sun < 1 or planet < 1:
-        raise ValueError(
-            f"rg={rg} with ring_teeth={ring_teeth} gives sun={sun}, planet={planet} teeth; "
-            "both need at least one tooth (rg must be well inside 0 … 1)"
-        )
-    counter_shaft = _round_half_up(rcg * control_teeth)
-    if counter_shaft < 1:
-        raise ValueError(
-            f"rcg={rcg} with control_teeth={control_teeth} gives a counter-shaft gear with "
-            f"{counter_shaft} teeth; it needs at least one"
-        )
-    s1 = _step_up_pair(rst1, step_up_pinion_teeth[0], pd_s, "step-up set 1")
-    s2 = _step_up_pair(rst2, step_up_pinion_teeth[1], pd_s, "step-up set 2")
-    return GearSizing(
-        sun=Gear("sun", sun, pd_p),
-        planet=Gear("planet", planet, pd_p),
-        ring=Gear("ring", ring_teeth, pd_p),
-        counter_shaft=Gear("counter-shaft", counter_shaft, pd_p),
-        control=Gear("control", control_teeth, pd_p),
-        step_up_1_drive=s1[0],
-        step_up_1_driven=s1[1],
-        step_up_2_drive=s2[0],
-        step_up_2_driven=s2[1],
-    )
-
-
-# ---------------------------------------------------------------------------------------------
-# Input, result, design
-# ---------------------------------------------------------------------------------------------
-
-
-def _check_finite(name: str, value: Any, unit: str = "") -> None:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ValueError(f"{name} must be a number, got {name}={value!r}")
-    if not math.isfinite(value):
-        raise ValueError(f"{name} must be finite, got {name}={value}{unit}")
-
-
-def _check_positive_finite(name: str, value: Any, unit: str = "") -> None:
-    _check_finite(name, value, unit)
-    if value <= 0:
-        raise ValueError(f"{name} must be positive, got {name}={value}{unit}")
-
-
-def _check_teeth(name: str, value: Any) -> None:
-    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-        raise ValueError(f"{name} must be a whole number of teeth >= 1, got {name}={value!r}")
 
 
 @dataclass(frozen=True, slots=True)
@@ -700,10 +331,36 @@ def design_cvpst(inp: DesignInput | None = None) -> DesignResult:
     """
     if inp is None:
         inp = DesignInput()
-    rt_max, rc_max, rc_min = inp.rt_max, inp.rc_max, inp.rc_min
+    messages: list[str] = []
+    rcm = _crossover_ratio(inp, messages)
+    if rcm is None:
+        rt_min = inp.rt_min
+        why = "given"
+    else:
+        rt_min = rt_min_for_crossover(rcm, inp.rt_max, inp.rc_max, inp.rc_min)  # eq. 4-25
+        why = "from eq. 4-25"
+    rg, rcg = _rg_rcg(inp.rt_max, rt_min, inp.rc_max, inp.rc_min, why)
+    step = _step_up_ratios(inp, rg, rcg, rt_min, messages)
+    _notes(inp, step, messages)
+    gears = size_gears(
+        step.rg,
+        step.rcg,
+        step.rst1,
+        step.rst2,
+        ring_teeth=inp.ring_teeth,
+        control_teeth=inp.control_teeth,
+        step_up_pinion_teeth=inp.step_up_pinion_teeth,
+        planetary_diametral_pitch=inp.planetary_diametral_pitch,
+        step_up_diametral_pitch=inp.step_up_diametral_pitch,
+    )
+    return _result(inp, step, tuple(messages), gears)
+
+
+def _crossover_ratio(inp: DesignInput, messages: list[str]) -> float | None:
+    """Step 1: the crossover ratio ``rcm`` the case asks for (None in case 0); program messages appended."""
+    rc_max, rc_min = inp.rc_max, inp.rc_min
     temax = inp.engine_torque
     case = inp.case
-    messages: list[str] = []
 
     def rcm_from_belt_torque(t_cvt: float) -> float:
         return rc_max * t_cvt / (temax - t_cvt)  # eq. 4-26, T_PGT = Temax − T_CVT
@@ -761,16 +418,27 @@ def design_cvpst(inp: DesignInput | None = None) -> DesignResult:
         t_cvt = min(given(tb, "belt_torque"), given(share, "belt_share") * temax)
         rcm = rcm_from_belt_torque(t_cvt)
         rcm = min(rcm, crossover_variator_ratio(given(c0_in, "crossover"), rc_max, rc_min))
+    return rcm
 
-    if rcm is None:
-        rt_min = inp.rt_min
-        why = "given"
-    else:
-        rt_min = rt_min_for_crossover(rcm, rt_max, rc_max, rc_min)  # eq. 4-25
-        why = "from eq. 4-25"
-    rg, rcg = _rg_rcg(rt_max, rt_min, rc_max, rc_min, why)
 
-    # Step-up ratios (designsubSub).
+class _StepUp(NamedTuple):
+    """Steps 3 and 4: the step-up ratios, and the spans after any continuity remedy."""
+
+    rg: float
+    rcg: float
+    rt_min: float
+    rst1: float
+    rst2: float
+    rst2_cruise: float
+    rst2_overdrive: float
+    bound: float
+    continuity: bool
+    remedy: str | None
+
+
+def _step_up_ratios(inp: DesignInput, rg: float, rcg: float, rt_min: float, messages: list[str]) -> _StepUp:
+    """Steps 3 and 4 (designsubSub): rst1, rst2 by the mode, then the continuity remedy (eq. 4-30)."""
+    rt_max, rc_max, rc_min = inp.rt_max, inp.rc_max, inp.rc_min
     rst1 = first_step_up_ratio(inp.rto_max, rt_max)  # eq. 4-29
     rst2_cruise = cruise_step_up_ratio(
         rg, rcg, inp.engine_max_speed, inp.wheel_radius, inp.max_speed, inp.final_drive
@@ -805,20 +473,22 @@ def design_cvpst(inp: DesignInput | None = None) -> DesignResult:
             rg, rcg = _rg_rcg(rt_max, rt_min, rc_max, rc_min, "lowered for continuity")
             messages.append(MSG_CHECK_BELT)
             bound = min_second_step_up_ratio(rst1, rt_min, rt_max)
+    return _StepUp(rg, rcg, rt_min, rst1, rst2, rst2_cruise, rst2_overdrive, bound, continuity, remedy)
 
-    rcm = rcg / rg
-    c0 = crossover_coefficient(rcm, rc_max, rc_min)
-    rth = float(peak_efficiency_ratio(rg, rcg))
-    share_max = float(belt_power_share(rc_max, rg, rcg))  # eq. 4-9 / 4-11 at rc_max
-    share_min = float(belt_power_share(rc_min, rg, rcg))
 
-    # Project notes (not in the program).
+def _notes(inp: DesignInput, step: _StepUp, messages: list[str]) -> None:
+    """This project's notes on the final design (not in the program): crossover and belt load."""
+    rcm = step.rcg / step.rg
+    c0 = crossover_coefficient(rcm, inp.rc_max, inp.rc_min)
+    share_max = float(belt_power_share(inp.rc_max, step.rg, step.rcg))  # eq. 4-9 / 4-11 at rc_max
+    share_min = float(belt_power_share(inp.rc_min, step.rg, step.rcg))
+    temax = inp.engine_torque
     if not 0.0 < c0 < 1.0:
         messages.append(
             f"Note: the power crossover rcm = {rcm:.4g} lies outside rc_min … rc_max "
             f"(c0 = {c0:.4g}); the thesis wants 0 < c0 < 1 (eq. 4-20)."
         )
-    if remedy == "lower_rt_min":
+    if step.remedy == "lower_rt_min":
         if inp.belt_share is not None and share_max > inp.belt_share * (1 + 1e-12):
             messages.append(
                 f"Note: after the rt_min remedy the belt carries {share_max:.1%} of the input "
@@ -836,17 +506,16 @@ def design_cvpst(inp: DesignInput | None = None) -> DesignResult:
             "rc_max only."
         )
 
-    gears = size_gears(
-        rg,
-        rcg,
-        rst1,
-        rst2,
-        ring_teeth=inp.ring_teeth,
-        control_teeth=inp.control_teeth,
-        step_up_pinion_teeth=inp.step_up_pinion_teeth,
-        planetary_diametral_pitch=inp.planetary_diametral_pitch,
-        step_up_diametral_pitch=inp.step_up_diametral_pitch,
-    )
+
+def _result(inp: DesignInput, step: _StepUp, messages: tuple[str, ...], gears: GearSizing) -> DesignResult:
+    """The :class:`DesignResult` of the final spans and step-up ratios."""
+    rg, rcg, rt_min, rst1, rst2 = step.rg, step.rcg, step.rt_min, step.rst1, step.rst2
+    rc_max, rc_min, rt_max, temax = inp.rc_max, inp.rc_min, inp.rt_max, inp.engine_torque
+    rcm = rcg / rg
+    c0 = crossover_coefficient(rcm, rc_max, rc_min)
+    rth = float(peak_efficiency_ratio(rg, rcg))
+    share_max = float(belt_power_share(rc_max, rg, rcg))  # eq. 4-9 / 4-11 at rc_max
+    share_min = float(belt_power_share(rc_min, rg, rcg))
     return DesignResult(
         rg=float(rg),
         rcg=float(rcg),
@@ -859,9 +528,9 @@ def design_cvpst(inp: DesignInput | None = None) -> DesignResult:
         rc_min=float(rc_min),
         rst1=float(rst1),
         rst2=float(rst2),
-        rst2_cruise=float(rst2_cruise),
-        rst2_overdrive=float(rst2_overdrive),
-        rst2_continuity_min=float(bound),
+        rst2_cruise=float(step.rst2_cruise),
+        rst2_overdrive=float(step.rst2_overdrive),
+        rst2_continuity_min=float(step.bound),
         rto_max=float(rst1 * rt_max),
         rto_at_rc1=float(rst2 * rth),
         rto_min=float(rst2 * rt_min),
@@ -870,34 +539,12 @@ def design_cvpst(inp: DesignInput | None = None) -> DesignResult:
         belt_power_share_rc_min=share_min,
         belt_torque_rc_max=share_max * temax,
         belt_torque_rc_min=share_min * temax,
-        case=case,
-        case_description=CASE_DESCRIPTIONS[case],
+        case=inp.case,
+        case_description=CASE_DESCRIPTIONS[inp.case],
         step_up_mode=inp.step_up_mode,
-        continuity=bool(continuity),
-        remedy=remedy,
-        messages=tuple(messages),
+        continuity=bool(step.continuity),
+        remedy=step.remedy,
+        messages=messages,
         gears=gears,
         inputs=inp,
     )
-
-
-__all__ = [
-    "CASE_DESCRIPTIONS",
-    "DesignInput",
-    "DesignResult",
-    "Gear",
-    "GearSizing",
-    "continuity_rt_min",
-    "crossover_coefficient",
-    "crossover_ratio_for_belt_share",
-    "cruise_step_up_ratio",
-    "design_cvpst",
-    "first_step_up_ratio",
-    "gear_ratios_from_spans",
-    "min_second_step_up_ratio",
-    "overdrive_step_up_ratio",
-    "peak_efficiency_ratio",
-    "rt_min_for_crossover",
-    "size_gears",
-    "teeth_for_pitch_diameter",
-]
