@@ -140,8 +140,10 @@ _SUFFIXES: dict[str, tuple[str, Callable[[float], float], str]] = {
 # --------------------------------------------------------------------------------------------
 
 _COMPONENTS: dict[str, type] = {
-    name: rule.cls for name, rule in rules.rules_of(Powertrain).items() if rule.kind == "section"
-}  # type: ignore[misc]
+    name: rule.cls
+    for name, rule in rules.rules_of(Powertrain).items()
+    if rule.kind == "section" and isinstance(rule.cls, type)
+}
 """The powertrain's sections and their dataclasses (from :class:`Powertrain`'s field rules)."""
 _SECTION: dict[type, str] = {cls: name for name, cls in _COMPONENTS.items()} | {Powertrain: ""}
 
