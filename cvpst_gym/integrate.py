@@ -267,22 +267,25 @@ def locate_lockup_k(
     y_lock: np.ndarray,
     y_try: np.ndarray,
     work: np.ndarray,
+    sign: float = 1.0,
     tol: float = 1e-8,
     max_iter: int = 12,
 ) -> float:
     """The time in (0, h] at which the input shaft reaches the clutch speed (Illinois), and the state there.
 
-    The car is slipping at the start and locked-up by ``h``; the root is returned from the locked
-    side, the state (integrated with the slipping dynamics) in ``y_lock``. The iteration stops on
-    this car's own bracket, so the answer does not depend on any other car. ``mode`` is the
-    slipping clutch mode (a variable, so that Numba compiles :func:`rk4_k` once, not per literal).
+    ``sign`` 1: the clutch slips at the start and the shaft has come up to the clutch speed by
+    ``h`` (lock-up); −1: it is locked at the start and the wheels have pulled the shaft below by
+    ``h`` (it opens). The root is returned from the far side, the state (integrated in the
+    starting mode ``mode``) in ``y_lock``. The iteration stops on this car's own bracket, so the
+    answer does not depend on any other car. ``mode`` is a variable, so that Numba compiles
+    :func:`rk4_k` once, not per literal.
     """
     w_l = P[P_CLUTCH_SPEED]
     a = 0.0
     b = h
-    ga = shaft_speed_k(P, y, gear) - w_l
+    ga = sign * (shaft_speed_k(P, y, gear) - w_l)
     rk4_k(P, y, gear, b, u, grade, wind, mass, mode, y_lock, work)
-    gb = shaft_speed_k(P, y_lock, gear) - w_l
+    gb = sign * (shaft_speed_k(P, y_lock, gear) - w_l)
     side = 0
     for _ in range(max_iter):
         den = gb - ga
@@ -290,7 +293,7 @@ def locate_lockup_k(
         if not (math.isfinite(c) and a < c < b):
             c = 0.5 * (a + b)
         rk4_k(P, y, gear, c, u, grade, wind, mass, mode, y_try, work)
-        gc = shaft_speed_k(P, y_try, gear) - w_l
+        gc = sign * (shaft_speed_k(P, y_try, gear) - w_l)
         if gc >= 0.0:
             if side == 1:
                 ga = 0.5 * ga

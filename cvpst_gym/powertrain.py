@@ -73,9 +73,9 @@ from cvpst_gym.physics.vehicle import (
     V_MU,
     V_RADIUS,
     V_RF,
+    acceleration_at_efficiency_k,
     directional_efficiency_k,
     effective_mass_k,
-    longitudinal_acceleration_k,
     road_load_k,
     total_mass_k,
 )  # fmt: skip
@@ -373,7 +373,7 @@ def evaluate_k(
         eta_dir = eta if q * m0 + input_inertia * (rtf / r) * resist >= 0.0 else 1.0 / eta
     else:
         eta_dir = directional_efficiency_k(input_torque, eta)
-    accel = longitudinal_acceleration_k(
+    accel = acceleration_at_efficiency_k(
         pv, input_torque, rtf, eta_dir, rtf_rate, input_inertia, wheel, resist, mass
     )  # fmt: skip
     static_hold = False

@@ -137,7 +137,7 @@ def test_whole_udds_equals_the_law_by_hand():
         seen
     )  # no "down" on UDDS
     # and the metrics of docs/results.md (cvpst evaluate, UDDS, cycle-tracker)
-    assert round(float(info["fuel_l_per_100km"]), 2) == 4.83 and info["shift_count"] == 17
+    assert round(float(info["fuel_l_per_100km"]), 2) == 5.07 and info["shift_count"] == 29
     assert round(float(info["tracking_rms_kmh"]), 3) == 0.281
 
 

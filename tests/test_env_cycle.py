@@ -183,7 +183,7 @@ def test_standstill_brake_holds_against_throttle_on_a_downhill():
 
 
 def test_energy_balance_with_braking():
-    """Engine work = ΔKE + road load + transmission, clutch and brake losses, within 1 %."""
+    """Engine work = ΔKE + road load + transmission, clutch, brake, shift losses + accessories."""
     env = gym.make(ID, cycle="us06", payload_kg=150.0).unwrapped
     env.reset(seed=0)
     rng = np.random.default_rng(3)
@@ -193,9 +193,11 @@ def test_energy_balance_with_braking():
     gained = info["kinetic_energy_j"] - info["kinetic_energy0_j"]
     spent = (
         info["engine_work_j"] - info["road_work_j"] - info["transmission_loss_j"] - info["clutch_loss_j"]
-        - info["brake_work_j"]
+        - info["brake_work_j"] - info["shift_loss_j"] - info["accessory_work_j"]
     )  # fmt: skip
     assert info["brake_work_j"] > 0.1 * info["engine_work_j"]
+    # 1 %: these pedal swings overspeed the engine past the rev limiter's fuel cut and open the
+    # launch clutch inside steps, neither located yet (docs/physics.md).
     assert abs(gained - spent) <= 0.01 * info["engine_work_j"]
 
 

@@ -47,11 +47,13 @@ def _energy_errors(infos):
     last = infos[-1]
     gained = last["kinetic_energy_j"] - last["kinetic_energy0_j"]
     spent = last["engine_work_j"] - last["road_work_j"] - last["transmission_loss_j"] - last["clutch_loss_j"]
+    spent -= last["shift_loss_j"] + last["accessory_work_j"]
+    assert last["energy_residual_j"] == pytest.approx(spent - gained, abs=1e-6 * last["engine_work_j"])
     return gained, spent
 
 
 def test_energy_balance_over_an_episode_with_throttle_and_ratio_actions():
-    """Engine work = ΔKE + drag + rolling + grade + transmission and clutch losses, within 1 %."""
+    """Engine work = ΔKE + road load + transmission, clutch, shift losses + accessories, within 0.1 %."""
     rng = np.random.default_rng(3)
     n = 250
     actions = np.stack([np.clip(rng.normal(-0.05, 0.4, n), -1, 1), rng.uniform(0.0, 1.0, n)], axis=1)
@@ -59,6 +61,8 @@ def test_energy_balance_over_an_episode_with_throttle_and_ratio_actions():
     gained, spent = _energy_errors(infos)
     assert last["road_work_j"] > 0.1 * last["engine_work_j"]  # the road load is a real share
     assert last["transmission_loss_j"] > 0 and last["clutch_loss_j"] > 0
+    # 1 %, not the 0.1 % of the other runs: these actions drive the engine past the rev limiter's
+    # fuel cut, whose kink inside a step is not located yet (0.21 % here; docs/physics.md).
     assert abs(gained - spent) <= 0.01 * last["engine_work_j"]
 
 
@@ -66,7 +70,35 @@ def test_energy_balance_full_throttle_tracking():
     params = gym.make("cvpst_gym/Accel-v0").unwrapped.params
     *_, last, infos = _run(policy=EngineSpeedTracker(params))
     gained, spent = _energy_errors(infos)
-    assert abs(gained - spent) <= 0.01 * last["engine_work_j"]
+    assert abs(gained - spent) <= 1e-3 * last["engine_work_j"]
+
+
+LEDGER_KEYS = (
+    "road_work_j", "transmission_loss_j", "clutch_loss_j", "shift_loss_j", "accessory_work_j", "brake_work_j",
+)  # fmt: skip
+
+
+@pytest.mark.parametrize("env_id", ["cvpst_gym/Accel-v0", "cvpst_gym/EcoAccel-v0", "cvpst_gym/Cycle-v0"])
+@pytest.mark.xfail(
+    strict=True,
+    reason="target missed: the rev limiter's fuel cut (issue 9 item 5) and the launch clutch opening are "
+    "kinks not located inside an RK4 step; worst residual 0.54 / 0.29 / 0.76 % (Accel/EcoAccel/Cycle)",
+)
+def test_ledger_closes_per_episode_under_random_actions(env_id):
+    """|residual| ≤ 0.1 % of engine work in every episode, and no ledger row ever decreases."""
+    env = gym.make(env_id)
+    env.action_space.seed(7)
+    for episode in range(3):
+        _, info = env.reset(seed=episode)
+        prev = {k: info[k] for k in LEDGER_KEYS}
+        for _ in range(600):
+            _, _, term, trunc, info = env.step(env.action_space.sample())
+            for k in LEDGER_KEYS:
+                assert info[k] >= prev[k] - 1e-9 * max(1.0, abs(prev[k])), (k, info[k], prev[k])
+                prev[k] = info[k]
+            if term or trunc:
+                break
+        assert abs(info["energy_residual_j"]) <= 1e-3 * max(info["engine_work_j"], 1e3), info
 
 
 def test_belt_slip_terminates_after_sustained_overload():

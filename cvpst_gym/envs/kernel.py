@@ -34,9 +34,9 @@ from cvpst_gym.envs.constraints import degrees_k
 from cvpst_gym.envs.metrics import cycle_metrics_k
 from cvpst_gym.envs.reward import reward_terms_k
 from cvpst_gym.physics.cvpst import C_BELT_CAPACITY, C_RC_MAX, C_RC_MIN
-from cvpst_gym.physics.engine import E_IDLE, E_INERTIA, E_LHV, E_MAX
+from cvpst_gym.physics.engine import E_IDLE, E_LHV, E_MAX
 from cvpst_gym.physics.jit import njit, njit_inline, njit_parallel
-from cvpst_gym.physics.vehicle import V_IT, V_IW, V_RADIUS, V_RF
+from cvpst_gym.physics.vehicle import V_RADIUS, V_RF
 from cvpst_gym.powertrain import (
     CLUTCH_LOCKED,
     CLUTCH_SLIPPING,
@@ -49,9 +49,12 @@ from cvpst_gym.powertrain import (
     O_ENGINE_SPEED,
     O_ENGINE_TORQUE,
     O_FUEL_RATE,
+    O_GRIP_FORCE,
     O_INPUT_SPEED,
     O_SLIPPING,
     O_TOTAL_RATIO,
+    O_TRACTION_CUT,
+    O_TYRE_FORCE,
     O_VARIATOR_RATIO,
     P_N_GEARS,
     gear_ratio_k,
@@ -82,8 +85,8 @@ TIME_TOLERANCE = 1e-6
 """How close to its horizon (s) an episode's clock counts as there (the clock accumulates steps)."""
 
 # Info rows (the order of cvpst_gym.envs.observation.INFO_KEYS, then CYCLE_INFO_KEYS).
-N_INFO_BASE = 39
-N_INFO_CYCLE = 13
+N_INFO_BASE = 46
+N_INFO_CYCLE = 12
 
 # Work rows of one car: the physics' work buffer, then the env's scratch.
 W_DY, W_DEG, W_TERMS, W_CLOCK = range(itg.W_ROWS, itg.W_ROWS + 4)
@@ -130,19 +133,6 @@ def target_k(
             times, speeds, lengths, E[E_SHIFT], G[G_CYCLE, i], S[S_OFFSET, i] + S[S_TIME, i] + ahead
         )
     return S[S_TARGET, i]
-
-
-@njit_inline
-def kinetic_energy_k(
-    P: np.ndarray, mass: float, speed: float, input_speed: float, engine_speed: float
-) -> float:
-    """``½ M V² + ½ I_w (V/r)² + ½ It ω_in² + ½ Ie ωe²``, J (physics/vehicle.py docstring)."""
-    pv = P
-    v = max(speed, 0.0)
-    w_wheel = v / pv[V_RADIUS]
-    return 0.5 * (
-        mass * v**2 + pv[V_IW] * w_wheel**2 + pv[V_IT] * input_speed**2 + P[E_INERTIA] * engine_speed**2
-    )
 
 
 @njit_inline
@@ -281,10 +271,21 @@ def info_k(
     info[25, i] = y[itg.ROAD_WORK, i]
     info[26, i] = y[itg.TRANSMISSION_LOSS, i]
     info[27, i] = y[itg.CLUTCH_LOSS, i]
-    info[28, i] = kinetic_energy_k(P, S[S_MASS, i], speed, out[O_INPUT_SPEED], out[O_ENGINE_SPEED])
+    ke = itg.kinetic_energy_k(P, S[S_MASS, i], speed, out[O_INPUT_SPEED], out[O_ENGINE_SPEED])
+    info[28, i] = ke
     info[29, i] = S[S_KE0, i]
     for k in range(9):
         info[30 + k, i] = terms[k]
+    # The energy ledger (cvpst_gym/ledger.py): the rows, and what they leave unaccounted.
+    info[39, i] = y[itg.SHIFT_LOSS, i]
+    info[40, i] = y[itg.ACCESSORY_WORK, i]
+    info[41, i] = y[itg.BRAKE_WORK, i]
+    spent = ke - S[S_KE0, i] + y[itg.ROAD_WORK, i] + y[itg.TRANSMISSION_LOSS, i] + y[itg.CLUTCH_LOSS, i]
+    spent += y[itg.SHIFT_LOSS, i] + y[itg.ACCESSORY_WORK, i] + y[itg.BRAKE_WORK, i]
+    info[42, i] = y[itg.ENGINE_WORK, i] - spent
+    info[43, i] = out[O_TYRE_FORCE]
+    info[44, i] = out[O_GRIP_FORCE] if math.isfinite(out[O_GRIP_FORCE]) else -1.0
+    info[45, i] = out[O_TRACTION_CUT]
     if E[E_TASK] == TASK_CYCLE:
         b = N_INFO_BASE
         brake = S[S_BRAKE, i]
@@ -292,16 +293,15 @@ def info_k(
         info[b + 1, i] = -brake_fraction_k(E, brake, S[S_MASS, i]) if brake > 0.0 else S[S_THROTTLE, i]
         info[b + 2, i] = brake
         info[b + 3, i] = out[O_BRAKE_POWER] / 1000.0
-        info[b + 4, i] = y[itg.BRAKE_WORK, i]
-        info[b + 5, i] = float(G[G_CYCLE, i])
-        info[b + 6, i] = S[S_OFFSET, i] + S[S_TIME, i]
+        info[b + 4, i] = float(G[G_CYCLE, i])
+        info[b + 5, i] = S[S_OFFSET, i] + S[S_TIME, i]
         m = np.empty(6)
         cycle_metrics_k(
             y[itg.FUEL, i], y[itg.DISTANCE, i], S[S_TIME, i], S[S_SQ_ERROR, i], S[S_OUTSIDE, i],
             S[S_ENGINE_WORK_POS, i], S[S_SHIFTS, i], P[E_LHV], m,
         )  # fmt: skip
         for k in range(6):
-            info[b + 7 + k, i] = m[k]
+            info[b + 6 + k, i] = m[k]
 
 
 @njit_inline
@@ -433,7 +433,9 @@ def start_car_k(
     """Observation and info of car ``i`` just reset (controls zero, no reward); sets its kinetic energy."""
     accel = measure_k(P, S, G, i, 0.0, 0.0, 0.0, work)
     out = work[5, :N_OUT]
-    S[S_KE0, i] = kinetic_energy_k(P, S[S_MASS, i], S[itg.SPEED, i], out[O_INPUT_SPEED], out[O_ENGINE_SPEED])
+    S[S_KE0, i] = itg.kinetic_energy_k(
+        P, S[S_MASS, i], S[itg.SPEED, i], out[O_INPUT_SPEED], out[O_ENGINE_SPEED]
+    )
     deg = work[W_DEG, :4]
     degrees_of_k(P, E, out, G[G_GEAR, i], 0.0, deg)
     terms = work[W_TERMS, :9]

@@ -122,11 +122,13 @@ INFO_KEYS = (
     "target_reached", "engine_work_j", "road_work_j", "transmission_loss_j", "clutch_loss_j",
     "kinetic_energy_j", "kinetic_energy0_j",
     *(f"reward_{k}" for k in TERMS),
+    "shift_loss_j", "accessory_work_j", "brake_work_j", "energy_residual_j", "tyre_force_n", "grip_force_n",
+    "traction_cut_nm",
 )  # fmt: skip
 """Keys of ``info`` (each a float per car; flags 0/1 are bools, gears and cycle indices ints)."""
 
 CYCLE_INFO_KEYS = (
-    "tracking_error_kmh", "pedal", "brake_force_n", "brake_power_kw", "brake_work_j", "cycle_index",
+    "tracking_error_kmh", "pedal", "brake_force_n", "brake_power_kw", "cycle_index",
     "cycle_time_s", *metrics_mod.METRIC_KEYS,
 )  # fmt: skip
 """Keys the drive-cycle task adds to ``info``: the step's tracking error (V − Vt), pedal (−1 … 1),

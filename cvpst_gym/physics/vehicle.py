@@ -267,8 +267,29 @@ def longitudinal_acceleration_k(
         load: Road load (and brake force) opposing the motion, N.
         mass: Total mass, kg (NaN = the vehicle's mass plus payload).
     """
-    r = p[V_RADIUS]
     eta = directional_efficiency_k(input_torque, efficiency)
+    return acceleration_at_efficiency_k(
+        p, input_torque, total_ratio, eta, total_ratio_rate, input_inertia, speed, load, mass
+    )  # fmt: skip
+
+
+@njit_inline
+def acceleration_at_efficiency_k(
+    p: np.ndarray,
+    input_torque: float,
+    total_ratio: float,
+    efficiency: float,
+    total_ratio_rate: float,
+    input_inertia: float,
+    speed: float,
+    load: float,
+    mass: float,
+) -> float:
+    """:func:`longitudinal_acceleration_k` with ``efficiency`` already the one of the power flow's
+    direction (η or 1/η, chosen by the caller).
+    """
+    r = p[V_RADIUS]
+    eta = efficiency
     drive = input_torque * total_ratio * eta / r
     m_eff = effective_mass_k(p, total_ratio, eta, input_inertia, mass)
     if p[V_INERTIA_MODEL] == 0.0:
