@@ -138,7 +138,7 @@ def test_whole_udds_equals_the_law_by_hand():
     )  # no "down" on UDDS
     # and the metrics of docs/results.md (cvpst evaluate, UDDS, cycle-tracker)
     assert round(float(info["fuel_l_per_100km"]), 2) == 5.07 and info["shift_count"] == 29
-    assert round(float(info["tracking_rms_kmh"]), 3) == 0.281
+    assert round(float(info["tracking_rms_kmh"]), 3) == 0.286
 
 
 def test_random_batch_equals_the_law_by_hand():

@@ -285,8 +285,9 @@ def acceleration_at_efficiency_k(
     load: float,
     mass: float,
 ) -> float:
-    """:func:`longitudinal_acceleration_k` with ``efficiency`` already the one of the power flow's
-    direction (η or 1/η, chosen by the caller).
+    """:func:`longitudinal_acceleration_k` at a given efficiency.
+
+    ``efficiency`` is already the one of the power flow's direction (η or 1/η, chosen by the caller).
     """
     r = p[V_RADIUS]
     eta = efficiency
