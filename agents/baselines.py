@@ -69,7 +69,7 @@ class _ObservationController:
                 f"use one of {sorted(CYCLE_BASELINES)}"
             )
         self.params = params
-        s = obs_mod.scaling(obs_mod.table(params.powertrain, params.task.time_limit))
+        s = obs_mod.scaling(params.observation_table())
         self._centre, self._half = s.centre, 1.0 / s.inv_half
         self._tracker = EngineSpeedTracker(params, params.powertrain.engine.max_speed / RAD_S_PER_RPM, 1.0)
 

@@ -6,8 +6,9 @@ summarises it:
 =====================  =====================================================================
 key                    meaning
 =====================  =====================================================================
-time_to_target_s       time at which the speed first reaches the target, interpolated linearly
-                       inside the 0.1 s step that crosses it (NaN if never reached)
+time_to_target_s       time at which the speed first reaches the target: the env's located
+                       crossing (``info["target_time_s"]``, the root of the RK4 dense output
+                       inside the step), else a linear interpolation (NaN if never reached)
 success                1 if the target was reached, else 0
 fuel_g                 fuel burnt in the episode, g
 fuel_l_per_100km       fuel volume per distance, L/100 km (gasoline 0.745 kg/L, Heywood 1988)
@@ -18,7 +19,7 @@ violation_steps        steps over a hard limit: the engine over the redline (ove
 belt_zone_steps        steps with the belt torque in the monitor's warning zone (belt degree > 0:
                        over 90 % of capacity by default), not a violation
 stop_steps             steps in which the ratio command pushed the variator into a stop
-max_engine_speed_rpm   highest engine speed
+max_engine_speed_rpm   highest engine speed, inside the steps (``info["engine_speed_max_rpm"]``)
 belt_power_share       mean share of the engine power through the belt (steps under power)
 =====================  =====================================================================
 
@@ -47,7 +48,7 @@ TRACE_KEYS = (
     "time_s", "speed_kmh", "acceleration", "engine_speed_rpm", "engine_torque_nm", "variator_ratio",
     "throttle", "step_up_gear", "belt_power_share", "engine_power_kw", "fuel_g", "distance_m",
     "engine_work_j", "constraint_overspeed", "constraint_belt", "constraint_stop", "belt_slip",
-    "target_speed_kmh", "target_reached",
+    "target_speed_kmh", "target_reached", "target_time_s", "engine_speed_max_rpm", "step_up_shifts",
     "total_ratio", "tracking_error_kmh", "pedal", "cycle_time_s", *METRIC_KEYS,
 )  # fmt: skip
 """Info keys kept per step (the drive-cycle ones only where the env has them)."""
@@ -137,6 +138,9 @@ def summarize(tr: dict[str, np.ndarray]) -> dict[str, float]:
     t = tr["time_s"]
     target = float(tr["target_speed_kmh"][-1])
     ttt = time_to_target(t, tr["speed_kmh"], target)
+    located = tr["target_time_s"][tr["target_time_s"] > 0.0]
+    if located.size and np.isfinite(ttt):
+        ttt = float(located[0])
     fuel = float(tr["fuel_g"][-1] - tr["fuel_g"][0])
     dist = float(tr["distance_m"][-1] - tr["distance_m"][0])
     work = float(tr["engine_work_j"][-1] - tr["engine_work_j"][0])
@@ -157,7 +161,7 @@ def summarize(tr: dict[str, np.ndarray]) -> dict[str, float]:
         "violation_steps": float(np.count_nonzero(violated[1:])),
         "belt_zone_steps": float(np.count_nonzero(tr["constraint_belt"][1:] > 0)),
         "stop_steps": float(np.count_nonzero(tr["constraint_stop"][1:] > 0)),
-        "max_engine_speed_rpm": float(np.nanmax(tr["engine_speed_rpm"])),
+        "max_engine_speed_rpm": float(np.nanmax(np.fmax(tr["engine_speed_rpm"], tr["engine_speed_max_rpm"]))),
         "belt_power_share": float(share.mean()) if share.size else float("nan"),
     }
 

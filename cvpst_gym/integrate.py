@@ -16,8 +16,12 @@ The discrete gear (step-up gear or step-box gear) is a separate int array.
 Accuracy: RK4's error is O(h⁴) wherever the dynamics are smooth. Under a zero-order-hold action
 the variator ratio moves linearly in time, so the instant it reaches a stop is known in closed
 form: :func:`advance_car_k` splits the sub-step there, applies the step-up shift (the ratio reset so
-that the total ratio is continuous, thesis eq. 5-13) and integrates the rest. What remains
-unresolved inside a sub-step is the kink of the redline fuel cut.
+that the total ratio is continuous, thesis eq. 5-13) and integrates the rest. The other events
+(clutch lock-up, the engine reaching its speed limit, the held ratio reaching a stop, the car
+coming to rest) are located by Illinois iteration on the step length (:func:`locate_k`). What
+remains unresolved inside a sub-step is the kink of the redline fuel cut. Inside each sub-step the
+largest engine speed (a cubic Hermite between its ends) and the instant a watched speed is crossed
+(the RK4 dense output) are located too, for the env's constraint monitor and times to speed.
 
 Controls are data, not callbacks (:class:`Controls`): a ratio rate, a throttle, an engine speed to
 hold, a torque interruption, a brake force, and optionally a straight torque line ``Te(N)`` that the
@@ -33,10 +37,11 @@ from typing import NamedTuple
 import numpy as np
 import numpy.typing as npt
 
-from cvpst_gym.physics.cvpst import C_RC_MAX, C_RC_MIN
+from cvpst_gym.physics.cvpst import C_RC_MAX, C_RC_MIN, C_RCG, C_RG, cvpst_ratio_derivative_k
 from cvpst_gym.physics.engine import friction_torque_k, wot_torque_k
 from cvpst_gym.physics.gearbox import GearIndex
 from cvpst_gym.physics.jit import njit, njit_inline
+from cvpst_gym.physics.vehicle import V_RADIUS
 from cvpst_gym.powertrain import (
     CLUTCH_LOCKED,
     CLUTCH_SLIPPING,
@@ -57,6 +62,7 @@ from cvpst_gym.powertrain import (
     Powertrain,
     Road,
     evaluate_k,
+    gear_ratio_k,
     input_speed_k,
     pack,
     transmission_ratio_k,
@@ -216,7 +222,8 @@ def rk4_k(
     """One classical RK4 step of length ``h`` from ``y`` into ``y_out`` (``work``: scratch space).
 
     The four stages are one loop around one :func:`derivatives_k`, so the powertrain is compiled
-    into this function once.
+    into this function once. The end speed is clamped at 0 (a car stops, it does not roll back);
+    ``work[4, N_STATE]`` keeps it unclamped.
     """
     yt = work[4, :N_STATE]
     out = work[5, :N_OUT]
@@ -233,16 +240,31 @@ def rk4_k(
     k1, k2, k3, k4 = work[0], work[1], work[2], work[3]
     for j in range(N_STATE):
         y_out[j] = y[j] + (h / 6.0) * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
+    work[4, N_STATE] = y_out[SPEED]  # before the clamp: where a stopping car would be (locate_k)
     y_out[SPEED] = max(y_out[SPEED], 0.0)
 
 
-W_ROWS, W_COLS = 9, max(N_STATE, N_OUT, N_U)
+W_ROWS, W_COLS = 10, max(N_STATE, N_OUT, N_U)
 """Scratch space of one car's step (``work``, ``W_ROWS × W_COLS``): rows 0–3 the RK4 slopes, 4 a stage state,
-5 the outputs, 6 and 7 trial states, 8 the control row."""
+5 the outputs, 6 and 7 trial states, 8 the control row, 9 a third trial state."""
+
+Q_INPUT_SPEED, Q_SPEED, Q_FREE_SPEED = 0, 1, 2
+"""Quantities :func:`locate_k` watches: the input shaft's speed (rad/s), the vehicle speed (m/s), and
+the vehicle speed of the last RK4 step before its clamp at 0 (m/s; smooth through a stop)."""
+
+
+@njit_inline
+def watched_k(P: np.ndarray, y: np.ndarray, gear: int, which: int, work: np.ndarray) -> float:
+    """The quantity ``which`` (``Q_*``) of state ``y`` (``Q_FREE_SPEED``: of the last RK4 step)."""
+    if which == Q_SPEED:
+        return y[SPEED]
+    if which == Q_FREE_SPEED:
+        return work[4, N_STATE]
+    return input_speed_k(P, y[SPEED], y[VARIATOR_RATIO], gear)
 
 
 @njit
-def locate_lockup_k(
+def locate_k(
     P: np.ndarray,
     y: np.ndarray,
     gear: int,
@@ -252,25 +274,30 @@ def locate_lockup_k(
     wind: float,
     mass: float,
     mode: int,
-    y_lock: np.ndarray,
+    which: int,
+    target: float,
+    sense: float,
+    y_hit: np.ndarray,
     y_try: np.ndarray,
     work: np.ndarray,
     tol: float = 1e-8,
     max_iter: int = 12,
 ) -> float:
-    """The time in (0, h] at which the input shaft reaches the clutch speed (Illinois), and the state there.
+    """The time in (0, h] at which ``sense · (q − target)`` reaches 0 (Illinois), and the state there.
 
-    The car is slipping at the start and locked-up by ``h``; the root is returned from the locked
-    side, the state (integrated with the slipping dynamics) in ``y_lock``. The iteration stops on
-    this car's own bracket, so the answer does not depend on any other car. ``mode`` is the
-    slipping clutch mode (a variable, so that Numba compiles :func:`rk4_k` once, not per literal).
+    ``q`` is the quantity ``which`` (:func:`watched_k`); ``sense · (q − target)`` is negative at the
+    start and ≥ 0 after an RK4 step of ``h``. The root is returned from the ≥ 0 side, the state
+    there (integrated over the root's length) in ``y_hit``. The iteration stops on this car's own
+    bracket, so the answer does not depend on any other car. ``mode`` is the clutch mode held over
+    the step (a variable, so that Numba compiles :func:`rk4_k` once, not per literal). Events: the
+    clutch locking up (input shaft up to the clutch speed), the engine reaching its speed limit, the
+    held ratio reaching a stop (vehicle speed), the car coming to rest (the unclamped speed down to 0).
     """
-    w_l = P[P_CLUTCH_SPEED]
     a = 0.0
     b = h
-    ga = input_speed_k(P, y[SPEED], y[VARIATOR_RATIO], gear) - w_l
-    rk4_k(P, y, gear, b, u, grade, wind, mass, mode, y_lock, work)
-    gb = input_speed_k(P, y_lock[SPEED], y_lock[VARIATOR_RATIO], gear) - w_l
+    ga = sense * ((y[SPEED] if which == Q_FREE_SPEED else watched_k(P, y, gear, which, work)) - target)
+    rk4_k(P, y, gear, b, u, grade, wind, mass, mode, y_hit, work)
+    gb = sense * (watched_k(P, y_hit, gear, which, work) - target)
     side = 0
     for _ in range(max_iter):
         den = gb - ga
@@ -278,12 +305,12 @@ def locate_lockup_k(
         if not (math.isfinite(c) and a < c < b):
             c = 0.5 * (a + b)
         rk4_k(P, y, gear, c, u, grade, wind, mass, mode, y_try, work)
-        gc = input_speed_k(P, y_try[SPEED], y_try[VARIATOR_RATIO], gear) - w_l
+        gc = sense * (watched_k(P, y_try, gear, which, work) - target)
         if gc >= 0.0:
             if side == 1:
                 ga = 0.5 * ga
             b, gb = c, gc
-            y_lock[:] = y_try
+            y_hit[:] = y_try
             side = 1
         else:
             if side == -1:
@@ -310,11 +337,311 @@ def held_rate_k(P: np.ndarray, rc: float, rc_rate: float) -> float:
 
 
 @njit_inline
+def held_ratio_k(P: np.ndarray, speed: float, gear: int, engine_speed: float) -> float:
+    """The variator ratio that puts the engine at ``engine_speed`` (rad/s) at ``speed`` (m/s), unclamped."""
+    return variator_ratio_for_total_k(P, gear, engine_speed * P[V_RADIUS] / max(speed, 1e-9))
+
+
+LIMIT_TOLERANCE = 1e-9
+"""Relative closeness to the engine speed limit at which the engine counts as there."""
+
+
+@njit
+def ratio_mode_k(
+    P: np.ndarray,
+    y: np.ndarray,
+    gear: int,
+    locked: bool,
+    rc_rate: float,
+    speed_limit: float,
+    u: np.ndarray,
+    grade: float,
+    wind: float,
+    mass: float,
+    dy: np.ndarray,
+    out: np.ndarray,
+) -> tuple[bool, float, bool]:
+    """How the variator moves from state ``y``: ``(held at the speed limit, ratio rate, upshift now)``.
+
+    * At standstill the ratio stays put (rate 0): a belt variator changes ratio by the belt running
+      radially up one pulley and down the other, which needs the pulleys to turn; with the car
+      stopped the CVPST's launch clutch is open and its input shaft stands (Srivastava & Haque,
+      "A review on belt and chain continuously variable transmissions (CVT): dynamics and
+      control", Mech. Mach. Theory 44 (2009) 19–41, sec. 4: the shifting speed is proportional to
+      the pulley speed). Production push-belt CVTs therefore shift to the low ratio while the car
+      is still rolling to a stop.
+    * With the engine at ``speed_limit`` (clutch locked), the overspeed protection holds it there
+      when the commanded rate would raise it: the ratio follows the vehicle speed (the
+      powertrain's hold mode, :func:`cvpst_gym.powertrain.evaluate_k`), until the commanded rate is
+      below the holding one (it would lower the engine speed) or the held ratio pushes into a stop.
+      Pushed into ``rc_min`` below the top step-up gear, the protection asks for the upshift
+      (the third value), which does not wait for the dwell: waiting would let the wheels over-rev
+      the engine.
+    * Otherwise the commanded rate, 0 at a stop it pushes into (:func:`held_rate_k`).
+
+    Holding costs one powertrain evaluation (into ``dy``, ``out``; ``u`` is overwritten).
+    """
+    if P[P_STEP] != 0.0:
+        return False, 0.0, False
+    speed = y[SPEED]
+    if not speed > 0.0:
+        return False, 0.0, False
+    rc = y[VARIATOR_RATIO]
+    commanded = held_rate_k(P, rc, rc_rate)
+    if not locked:
+        return False, commanded, False
+    if not input_speed_k(P, speed, rc, gear) >= speed_limit * (1.0 - LIMIT_TOLERANCE):
+        return False, commanded, False
+    rc_min, rc_max = P[C_RC_MIN], P[C_RC_MAX]
+    rc_hold = held_ratio_k(P, speed, gear, speed_limit)
+    if not (rc_min - 1e-12 <= rc_hold <= rc_max + 1e-12):  # the tolerance of evaluate_k's hold
+        return False, commanded, rc_hold < rc_min and gear < int(P[P_N_GEARS]) - 1
+    u[U_RATE] = 0.0
+    u[U_HOLD] = speed_limit
+    derivatives_k(P, y, gear, u, grade, wind, mass, CLUTCH_LOCKED, dy, out)
+    hold_rate = out[O_VARIATOR_RATIO_RATE]
+    if rc_rate < hold_rate and not (rc <= rc_min + 1e-12 and hold_rate < 0.0):
+        return False, commanded, False
+    if rc_hold <= rc_min + 1e-9 and hold_rate < 0.0:
+        return False, commanded, gear < int(P[P_N_GEARS]) - 1
+    if rc_hold >= rc_max - 1e-9 and hold_rate > 0.0:
+        return False, commanded, False
+    return True, hold_rate, False
+
+
+@njit_inline
 def shift_k(P: np.ndarray, y: np.ndarray, gear: int, new_gear: int) -> None:
     """Shift the step-up gearbox keeping the total ratio (eq. 5-13): the variator ratio is reset."""
     rc_min, rc_max = P[C_RC_MIN], P[C_RC_MAX]
     total = transmission_ratio_k(P, gear, y[VARIATOR_RATIO]) * P[V_RF]
     y[VARIATOR_RATIO] = min(max(variator_ratio_for_total_k(P, new_gear, total), rc_min), rc_max)
+
+
+@njit_inline
+def dense_speed_k(v0: float, h: float, k1: float, k2: float, k3: float, k4: float, theta: float) -> float:
+    """Speed at ``θ h`` inside an RK4 step, from its stage slopes: the continuous extension of order 3.
+
+    ``b1 = θ − 3θ²/2 + 2θ³/3``, ``b2 = b3 = θ² − 2θ³/3``, ``b4 = −θ²/2 + 2θ³/3`` (Hairer, Nørsett &
+    Wanner, *Solving Ordinary Differential Equations I*, 2nd ed., sec. II.6); it equals the step's
+    end at θ = 1 and needs no evaluation beyond the step's own.
+    """
+    t2 = theta * theta
+    t3 = t2 * theta
+    b1 = theta - 1.5 * t2 + t3 * (2.0 / 3.0)
+    b23 = t2 - t3 * (2.0 / 3.0)
+    b4 = -0.5 * t2 + t3 * (2.0 / 3.0)
+    return v0 + h * (b1 * k1 + b23 * (k2 + k3) + b4 * k4)
+
+
+@njit
+def crossing_k(y0: np.ndarray, h: float, work: np.ndarray, target: float) -> float:
+    """Fraction θ ∈ (0, 1] of the last RK4 step (slopes in ``work[0:4]``) where the speed reaches ``target``.
+
+    The speed starts below ``target`` and ends at or above it; the root of the dense output
+    (:func:`dense_speed_k`) by Illinois iteration on θ.
+    """
+    k1, k2, k3, k4 = work[0, SPEED], work[1, SPEED], work[2, SPEED], work[3, SPEED]
+    v0 = y0[SPEED]
+    a, fa = 0.0, v0 - target
+    b = 1.0
+    fb = max(dense_speed_k(v0, h, k1, k2, k3, k4, 1.0) - target, 0.0)
+    side = 0
+    for _ in range(60):
+        den = fb - fa
+        c = b - fb * (b - a) / den if den != 0.0 else 0.5 * (a + b)
+        if not (a < c < b):
+            c = 0.5 * (a + b)
+        fc = dense_speed_k(v0, h, k1, k2, k3, k4, c) - target
+        if fc >= 0.0:
+            if side == 1:
+                fa = 0.5 * fa
+            b, fb = c, fc
+            side = 1
+        else:
+            if side == -1:
+                fb = 0.5 * fb
+            a, fa = c, fc
+            side = -1
+        if b - a < 1e-13:
+            break
+    return b
+
+
+K_TIME, K_SINCE_SHIFT, K_LOCKED, K_SHIFTS, K_MAX_ENGINE_SPEED, K_CROSSING = range(6)
+"""Layout of :func:`advance_car_k`'s ``clock``: time (s), time since the last shift (s), clutch locked
+(0/1), shifts counted, and two results of the call: the largest engine speed inside it (rad/s) and
+the time (s) the speed first reached the watched speed (inf if it did not)."""
+N_CLOCK = 6
+
+EV_NONE, EV_LOCKUP, EV_LIMIT, EV_HOLD_STOP, EV_REST = range(5)
+"""Events located inside an RK4 run (:func:`advance_car_k`)."""
+
+
+@njit_inline
+def _cubic_at_k(w0: float, d0: float, c2: float, c3: float, t: float, best: float) -> float:
+    """``max(best, w0 + d0 t + c2 t² + c3 t³)`` where ``t`` is inside (0, 1), else ``best``."""
+    if 0.0 < t < 1.0:
+        return max(best, w0 + t * (d0 + t * (c2 + t * c3)))
+    return best
+
+
+@njit_inline
+def hermite_max_k(w0: float, w1: float, d0: float, d1: float) -> float:
+    """Largest value on [0, 1] of the cubic Hermite with end values ``w0, w1`` and end slopes ``d0, d1``."""
+    best = max(w0, w1)
+    # p(θ) = w0 + d0 θ + c2 θ² + c3 θ³; its turning points are the roots of d0 + 2 c2 θ + 3 c3 θ².
+    c2 = 3.0 * (w1 - w0) - 2.0 * d0 - d1
+    c3 = 2.0 * (w0 - w1) + d0 + d1
+    qa, qb = 3.0 * c3, 2.0 * c2
+    if qa != 0.0:
+        disc = qb * qb - 4.0 * qa * d0
+        if disc >= 0.0:
+            sq = math.sqrt(disc)
+            best = _cubic_at_k(w0, d0, c2, c3, (-qb + sq) / (2.0 * qa), best)
+            best = _cubic_at_k(w0, d0, c2, c3, (-qb - sq) / (2.0 * qa), best)
+    elif qb != 0.0:
+        best = _cubic_at_k(w0, d0, c2, c3, -d0 / qb, best)
+    return best
+
+
+@njit_inline
+def input_speed_slope_k(
+    P: np.ndarray, gear: int, rc: float, speed: float, accel: float, rate: float
+) -> float:
+    """``dω_in/dt = (rtf'(rc) ṙc V + rtf a) / r`` at ratio ``rc``, speed, acceleration and ratio rate."""
+    rf = P[V_RF]
+    gr = gear_ratio_k(P, gear)
+    rtf = transmission_ratio_k(P, gear, rc) * rf
+    rtf_rc = cvpst_ratio_derivative_k(rc, P[C_RG], P[C_RCG]) * gr * rf if P[P_STEP] == 0.0 else 0.0
+    return (rtf_rc * rate * max(speed, 0.0) + rtf * accel) / P[V_RADIUS]
+
+
+@njit_inline
+def run_max_engine_speed_k(
+    P: np.ndarray,
+    y0: np.ndarray,
+    y1: np.ndarray,
+    gear: int,
+    h: float,
+    rate: float,
+    work: np.ndarray,
+    shaft: bool,
+) -> float:
+    """Largest engine speed inside the last RK4 step from ``y0`` to ``y1`` (slopes in ``work[0:4]``).
+
+    Where the engine turns with the input shaft (``shaft``: clutch locked or rigid launch, not
+    held), the input speed ``ω = rtf(rc) V / r`` is taken as the cubic Hermite in time between the
+    step's ends, with the slopes ``dω/dt`` (:func:`input_speed_slope_k`) from the first and last
+    RK4 stages (the dense output's own end slopes); otherwise (clutch slipping: the clutch speed;
+    held: the limit) the engine speed is constant and the ends bound it.
+    """
+    best = max(engine_speed_k(P, y0, gear), engine_speed_k(P, y1, gear))
+    if not shaft:
+        return best
+    d0 = h * input_speed_slope_k(P, gear, y0[VARIATOR_RATIO], y0[SPEED], work[0, SPEED], rate)
+    d1 = h * input_speed_slope_k(P, gear, y1[VARIATOR_RATIO], y1[SPEED], work[3, SPEED], rate)
+    w0 = input_speed_k(P, y0[SPEED], y0[VARIATOR_RATIO], gear)
+    w1 = input_speed_k(P, y1[SPEED], y1[VARIATOR_RATIO], gear)
+    return max(best, hermite_max_k(w0, w1, d0, d1))
+
+
+@njit_inline
+def shift_at_stop_k(
+    P: np.ndarray,
+    y: np.ndarray,
+    gear: int,
+    clock: np.ndarray,
+    rate: float,
+    min_dwell: float,
+    top: int,
+) -> int:
+    """The step-up gearbox's shift at a variator stop, or back to first at standstill; returns the gear.
+
+    ``rate`` is the ratio rate asked for (the command, or the holding rate at the speed limit).
+    Every one of these shifts waits for the dwell (the overspeed protection's own upshift, which
+    does not, is :func:`ratio_mode_k`'s).
+    """
+    rc = y[VARIATOR_RATIO]
+    dwell_ok = clock[K_SINCE_SHIFT] >= min_dwell
+    new = gear
+    if not y[SPEED] > 0.0:
+        if gear > 0 and dwell_ok:
+            new = 0  # at rest the ratio cannot move: the gearbox changes alone
+    elif rc <= P[C_RC_MIN] + 1e-12 and rate < 0.0 and gear < top and dwell_ok:
+        shift_k(P, y, gear, gear + 1)
+        new = gear + 1
+    elif rc >= P[C_RC_MAX] - 1e-12 and rate > 0.0 and gear > 0 and dwell_ok:
+        shift_k(P, y, gear, gear - 1)
+        new = gear - 1
+    if new != gear:
+        clock[K_SINCE_SHIFT] = 0.0
+        clock[K_SHIFTS] += 1.0
+    return new
+
+
+@njit
+def run_to_event_k(
+    P: np.ndarray,
+    y: np.ndarray,
+    gear: int,
+    run: float,
+    u: np.ndarray,
+    grade: float,
+    wind: float,
+    mass: float,
+    mode: int,
+    holding: bool,
+    rate: float,
+    speed_limit: float,
+    y_new: np.ndarray,
+    work: np.ndarray,
+) -> tuple[float, int]:
+    """RK4 from ``y`` over ``run`` into ``y_new``, cut at the first event inside it: ``(length, EV_*)``.
+
+    Each event found shortens the run to its instant (:func:`locate_k`) and the run is integrated
+    again to there, so that the RK4 slopes in ``work[0:4]`` are the kept run's; the last event
+    found is the first one.
+    """
+    y_try = work[7, :N_STATE]
+    y_hit = work[9, :N_STATE]
+    rc_min, rc_max = P[C_RC_MIN], P[C_RC_MAX]
+    w_l = P[P_CLUTCH_SPEED]
+    event = EV_NONE
+    rk4_k(P, y, gear, run, u, grade, wind, mass, mode, y_new, work)
+    if mode == CLUTCH_SLIPPING and input_speed_k(P, y_new[SPEED], y_new[VARIATOR_RATIO], gear) >= w_l:
+        run = locate_k(
+            P, y, gear, run, u, grade, wind, mass, mode, Q_INPUT_SPEED, w_l, 1.0, y_hit, y_try, work
+        )
+        event = EV_LOCKUP
+        rk4_k(P, y, gear, run, u, grade, wind, mass, mode, y_new, work)
+    if (
+        P[P_STEP] == 0.0 and not holding and mode == CLUTCH_LOCKED
+        and engine_speed_k(P, y, gear) < speed_limit
+        and input_speed_k(P, y_new[SPEED], y_new[VARIATOR_RATIO], gear) > speed_limit
+    ):  # fmt: skip
+        run = locate_k(
+            P, y, gear, run, u, grade, wind, mass, mode, Q_INPUT_SPEED, speed_limit, 1.0, y_hit, y_try, work
+        )
+        event = EV_LIMIT
+        rk4_k(P, y, gear, run, u, grade, wind, mass, mode, y_new, work)
+    if holding:
+        rc_end = held_ratio_k(P, y_new[SPEED], gear, speed_limit)
+        if rc_end < rc_min - 1e-12 or rc_end > rc_max + 1e-12:
+            at = rc_min if rc_end < rc_min else rc_max
+            v_stop = speed_limit * P[V_RADIUS] / (transmission_ratio_k(P, gear, at) * P[V_RF])
+            sense = 1.0 if rc_end < rc_min else -1.0
+            run = locate_k(
+                P, y, gear, run, u, grade, wind, mass, mode, Q_SPEED, v_stop, sense, y_hit, y_try, work
+            )
+            event = EV_HOLD_STOP
+            rk4_k(P, y, gear, run, u, grade, wind, mass, mode, y_new, work)
+    if not holding and rate != 0.0 and y[SPEED] > 0.0 and not y_new[SPEED] > 0.0:
+        run = locate_k(
+            P, y, gear, run, u, grade, wind, mass, mode, Q_FREE_SPEED, 0.0, -1.0, y_hit, y_try, work
+        )
+        event = EV_REST
+        rk4_k(P, y, gear, run, u, grade, wind, mass, mode, y_new, work)
+    return run, event
 
 
 @njit
@@ -332,24 +659,41 @@ def advance_car_k(
     dt: float,
     n_substeps: int,
     min_dwell: float,
+    speed_limit: float,
+    watch_speed: float,
     work: np.ndarray,
 ) -> int:
     """Advance one car by ``dt`` under constant (zero-order-hold) ratio rate, throttle and brake.
 
-    Inside each RK4 sub-step two kinds of event are located, so that no step straddles a
-    discontinuity:
+    The variator follows :func:`ratio_mode_k`: the commanded rate, except at standstill (ratio
+    frozen) and at the engine speed limit ``speed_limit`` (rad/s; inf = none), where the overspeed
+    protection holds the engine as a transmission controller does: no command drives the engine
+    past the limit while the ratio can still fall (the one case it cannot: the smallest total
+    ratio, top step-up gear at ``rc_min``, where only the road can push the car faster).
+
+    Inside each RK4 sub-step these events are located, so that no step straddles a discontinuity:
 
     * the variator meeting a stop: ``rc`` moves linearly under a constant rate, so the instant is
       computed in closed form. At ``rc_min`` with the ratio still falling, the CVPST's step-up
       gearbox shifts up (first → second) and the ratio is reset so that the total ratio is
-      unchanged (eq. 5-13); at ``rc_max`` with the ratio rising it shifts down, provided
-      ``min_dwell`` seconds have passed since the last shift (hysteresis against hunting).
-      Otherwise the ratio stays at its stop (:func:`held_rate_k`);
-    * the launch clutch locking up: the instant the input shaft reaches the clutch speed is found
-      by Illinois iteration on the RK4 step length (:func:`locate_lockup_k`).
+      unchanged (eq. 5-13); at ``rc_max`` with the ratio rising it shifts down. Every shift waits
+      until ``min_dwell`` seconds have passed since the last one (hysteresis against hunting), but
+      for the upshift of the overspeed protection (held at the limit at ``rc_min``: waiting would
+      let the wheels over-rev the engine). Otherwise the ratio stays at its stop (:func:`held_rate_k`);
+    * the launch clutch locking up: the instant the input shaft reaches the clutch speed;
+    * the engine reaching ``speed_limit`` in rate mode, and the held ratio reaching a stop;
+    * the car coming to rest while its ratio moves (the ratio stops with the pulleys).
 
-    ``y`` (N_STATE) is updated in place; ``clock`` holds ``[time, since_shift, clutch_locked]`` and is
-    updated too; ``work`` is scratch of ``W_ROWS × W_COLS``. Returns the new gear.
+    The last four are found by Illinois iteration on the RK4 step length (:func:`locate_k`). At
+    standstill the step-up gearbox returns to first (after the dwell; the ratio stays put) and
+    holds it: with the ratio frozen no shift is asked for.
+
+    ``y`` (N_STATE) is updated in place; ``clock`` (layout ``K_*``) holds the time, the time since
+    the last shift, the clutch state and the shift count, updated too, and receives the largest
+    engine speed inside the call (:func:`run_max_engine_speed_k`) and the first time the speed
+    reaches ``watch_speed`` (root of the RK4 dense output, :func:`crossing_k`; inf if not, and
+    not sought if the call starts at or above it). ``work`` is scratch of ``W_ROWS × W_COLS``.
+    Returns the new gear.
     """
     pp = P
     cvpst = pp[P_STEP] == 0.0
@@ -358,7 +702,6 @@ def advance_car_k(
     rc_min, rc_max = P[C_RC_MIN], P[C_RC_MAX]
     top = int(pp[P_N_GEARS]) - 1
     y_new = work[6, :N_STATE]
-    y_try = work[7, :N_STATE]
     u = work[8, :N_U]
     u[U_RATE] = 0.0
     u[U_THROTTLE] = throttle
@@ -368,56 +711,75 @@ def advance_car_k(
     u[U_LINE_C] = np.nan
     u[U_LINE_TOP] = np.nan
     u[U_LINE_RPM] = np.nan
+    clock[K_MAX_ENGINE_SPEED] = engine_speed_k(P, y, gear)
+    clock[K_CROSSING] = math.inf
+    watching = y[SPEED] < watch_speed
     h = dt / n_substeps
     for _ in range(n_substeps):
         remaining = h
-        for _pass in range(6):  # run to a stop or lock-up, shift, run on
+        for _pass in range(12):  # run to an event, act on it, run on
             if _pass > 0 and not remaining > 1e-15:
                 break
-            if cvpst:
-                rc = y[VARIATOR_RATIO]
-                rate = held_rate_k(P, rc, rc_rate)
-                if rate < 0.0:
-                    t_stop = (rc_min - rc) / rate
-                elif rate > 0.0:
-                    t_stop = (rc_max - rc) / rate
-                else:
-                    t_stop = math.inf
+            locked = clock[K_LOCKED] != 0.0
+            holding, rate, upshift = ratio_mode_k(
+                P, y, gear, locked, rc_rate, speed_limit, u, grade, wind, mass, work[0, :N_STATE],
+                work[5, :N_OUT],
+            )  # fmt: skip
+            if upshift:  # the overspeed protection's upshift: no dwell
+                shift_k(P, y, gear, gear + 1)
+                gear += 1
+                clock[K_SINCE_SHIFT] = 0.0
+                clock[K_SHIFTS] += 1.0
+                holding, rate, upshift = ratio_mode_k(
+                    P, y, gear, locked, rc_rate, speed_limit, u, grade, wind, mass, work[0, :N_STATE],
+                    work[5, :N_OUT],
+                )  # fmt: skip
+            u[U_HOLD] = speed_limit if holding else np.nan
+            u[U_RATE] = 0.0 if holding else rate
+            if holding:
+                t_stop = math.inf
+            elif rate < 0.0:
+                t_stop = (rc_min - y[VARIATOR_RATIO]) / rate
+            elif rate > 0.0:
+                t_stop = (rc_max - y[VARIATOR_RATIO]) / rate
             else:
-                rate = 0.0
                 t_stop = math.inf
             run = min(remaining, max(t_stop, 0.0))
             stop_hit = t_stop < remaining
+            event = EV_NONE
             if run > 0.0:
-                u[U_RATE] = rate
-                locked = clock[2] != 0.0
                 mode = CLUTCH_LOCKED if locked else CLUTCH_SLIPPING
-                rk4_k(P, y, gear, run, u, grade, wind, mass, mode, y_new, work)
-                if clutch and not locked:
-                    if input_speed_k(P, y_new[SPEED], y_new[VARIATOR_RATIO], gear) >= w_l:
-                        run = locate_lockup_k(P, y, gear, run, u, grade, wind, mass, mode, y_new, y_try, work)
-                        stop_hit = False
-                        clock[2] = 1.0
+                run, event = run_to_event_k(
+                    P, y, gear, run, u, grade, wind, mass, mode, holding, rate, speed_limit, y_new, work
+                )
+                if event != EV_NONE:
+                    stop_hit = False
+                if holding:  # held at the limit (reached within the event tolerance)
+                    w_max = max(speed_limit, engine_speed_k(P, y, gear))
+                else:
+                    w_max = run_max_engine_speed_k(P, y, y_new, gear, run, rate, work, locked)
+                clock[K_MAX_ENGINE_SPEED] = max(clock[K_MAX_ENGINE_SPEED], w_max)
+                if watching and clock[K_CROSSING] == math.inf and y_new[SPEED] >= watch_speed:
+                    clock[K_CROSSING] = clock[K_TIME] + run * crossing_k(y, run, work, watch_speed)
+                if event == EV_LOCKUP:
+                    clock[K_LOCKED] = 1.0
                 y[:] = y_new
+                if holding:  # the held ratio is algebraic: put it exactly where the engine is at the limit
+                    rc_hold = held_ratio_k(P, y[SPEED], gear, speed_limit)
+                    y[VARIATOR_RATIO] = min(max(rc_hold, rc_min), rc_max)
+                    if event == EV_HOLD_STOP:
+                        y[VARIATOR_RATIO] = rc_min if rate < 0.0 else rc_max
                 if cvpst and stop_hit:
                     y[VARIATOR_RATIO] = rc_min if rate < 0.0 else rc_max
-                clock[0] += run
-                clock[1] += run
+                clock[K_TIME] += run
+                clock[K_SINCE_SHIFT] += run
                 remaining -= run
             if cvpst:
-                rc = y[VARIATOR_RATIO]
-                dwell_ok = clock[1] >= min_dwell
-                if rc <= rc_min + 1e-12 and rc_rate < 0.0 and gear < top and dwell_ok:
-                    shift_k(P, y, gear, gear + 1)
-                    gear += 1
-                    clock[1] = 0.0
-                elif rc >= rc_max - 1e-12 and rc_rate > 0.0 and gear > 0 and dwell_ok:
-                    shift_k(P, y, gear, gear - 1)
-                    gear -= 1
-                    clock[1] = 0.0
-            if clutch and clock[2] != 0.0:  # the clutch opens where the wheels pulled the shaft below
+                asked = rate if holding else rc_rate
+                gear = shift_at_stop_k(P, y, gear, clock, asked, min_dwell, top)
+            if clutch and clock[K_LOCKED] != 0.0:  # the clutch opens where the wheels pulled the shaft below
                 if not input_speed_k(P, y[SPEED], y[VARIATOR_RATIO], gear) >= w_l * (1 - 1e-9):
-                    clock[2] = 0.0
+                    clock[K_LOCKED] = 0.0
     return gear
 
 

@@ -25,8 +25,19 @@ class CVPSTAccelEnv(gym.Env[np.ndarray, np.ndarray]):
     with RK4 and exact ratio-stop and shift events) is the simulator's. The step-up gearbox shifts by
     itself as in the thesis: up when the variator reaches ``rc_min`` and a lower ratio is asked for
     (the variator ratio is reset so that the total ratio is continuous, eq. 5-13), down at ``rc_max``
-    with a 0.5 s dwell (hysteresis). The engine never runs below idle: the clutch slips until the
-    wheels bring the input shaft up to idle speed.
+    (hysteresis: every shift waits ``min_dwell`` = 0.5 s after the last one). The engine never runs
+    below idle: the clutch slips until the wheels bring the input shaft up to idle speed.
+
+    The ratio actuator protects the engine as a transmission controller does: no action drives it
+    above its mechanical limit, the redline + ``engine_speed_limit_margin`` (10 %: 3850 rpm). At the
+    limit with the command pushing it up, the engine is held there, the ratio following the vehicle
+    speed, until the command would lower it again; at ``rc_min`` in first the gearbox upshifts
+    without waiting for the dwell. Only a road pushing the car past 298 km/h could over-rev it. At
+    standstill the ratio stays put (a belt variator cannot shift while its pulleys stand; with the
+    car stopped the clutch is open and the variator input stopped) and the gearbox returns to first
+    and holds it. ``info`` counts the shifts (``step_up_shifts``), reports the largest engine speed
+    inside each step (``engine_speed_max_rpm``, which the overspeed constraint judges) and the
+    located time the target was reached (``target_time_s``).
 
     Two tasks, picked by the ``task`` keyword (one class, several registered ids):
 
@@ -53,15 +64,15 @@ class CVPSTAccelEnv(gym.Env[np.ndarray, np.ndarray]):
 
     | Num | Observation              | Unit  | Min   | Max  |
     |-----|--------------------------|-------|-------|------|
-    | 0   | vehicle speed            | km/h  | 0     | 200  |
-    | 1   | acceleration             | m/s²  | −10   | 10   |
-    | 2   | engine speed             | rpm   | 0     | 4000 |
+    | 0   | vehicle speed            | km/h  | 0     | 297.8 |
+    | 1   | acceleration             | m/s²  | −20.7 | 22.9 |
+    | 2   | engine speed             | rpm   | 0     | 3850 |
     | 3   | variator ratio rc        | —     | 0.5   | 2.5  |
     | 4   | step-up gear (0 = first) | —     | 0     | 1    |
     | 5   | total ratio rtf          | —     | 0     | 15.6 |
     | 6   | last throttle            | —     | 0     | 1    |
     | 7   | target speed             | km/h  | 0     | 200  |
-    | 8   | gap to target            | km/h  | −200  | 200  |
+    | 8   | gap to target            | km/h  | −297.8 | 200 |
     | 9   | time left                | s     | 0     | 30   |
     | 10  | belt torque / capacity   | —     | −0.5  | 1.5  |
     | 11  | road grade               | %     | −20   | 20   |
@@ -72,7 +83,7 @@ class CVPSTAccelEnv(gym.Env[np.ndarray, np.ndarray]):
 
     ``r = w_p (min(V₁,Vt) − min(V₀,Vt))/(Vt − Vs) − w_t Δt − w_f Δm_fuel[g]
     − (w_os d_overspeed + w_b d_belt + w_s d_stop) Δt − w_slip [belt slip ended the episode]
-    − w_miss (1 + max(Vt − V₁, 0)/(Vt − Vs)) [budget ran out]``
+    − w_miss (1 + max(Vt − V₁, 0)/(Vt − Vs)) [budget ran out] − w_shift n_shifts``
 
     | weight    | Accel | EcoAccel |
     |-----------|-------|----------|
@@ -83,9 +94,11 @@ class CVPSTAccelEnv(gym.Env[np.ndarray, np.ndarray]):
     | w_s (1/s) | 0.05  | 0.05     |
     | w_slip    | 1     | 1        |
     | w_miss    | 0     | 1        |
+    | w_shift   | 0.02  | 0.02     |
 
     Each term is in ``info["reward_<term>"]`` (see :mod:`cvpst_gym.envs.reward`). Constraints
-    (:mod:`cvpst_gym.envs.constraints`): engine over the redline (the physics cuts the fuel), belt
+    (:mod:`cvpst_gym.envs.constraints`): engine over the redline at any instant of the step (the
+    physics cuts the fuel), belt
     torque over its 150 N·m capacity (belt slip), variator driven into a stop.
 
     ## Starting State
@@ -118,6 +131,8 @@ class CVPSTAccelEnv(gym.Env[np.ndarray, np.ndarray]):
     | `randomize`         | {}       | option key → [low, high]                                    |
     | `dt`, `n_substeps`  | 0.1, 1   | step (s) and RK4 sub-steps                                  |
     | `rc_rate_max`       | 4.0      | ratio rate at full action, 1/s                              |
+    | `min_dwell`         | 0.5      | least time between step-up shifts, s                        |
+    | `engine_speed_limit_margin` | 0.1 | engine's mechanical limit above the redline, fraction |
     | `render_mode`       | None     | "rgb_array": a dashboard image                              |
 
     ## Version History

@@ -28,7 +28,7 @@ class EngineSpeedTracker:
         self.params = params
         self.engine_speed = engine_speed_rpm * RAD_S_PER_RPM
         self.throttle = throttle
-        table = obs_mod.table(params.powertrain, params.task.time_limit)
+        table = params.observation_table()
         s = obs_mod.scaling(table)
         self._centre, self._half = s.centre, 1.0 / s.inv_half
 

@@ -19,7 +19,9 @@ class CVPSTCycleEnv(CVPSTAccelEnv):
     or a user's CSV — with the variator ratio rate and one pedal that is throttle when positive and
     friction brake when negative. Steps are 0.1 s; the trace is interpolated linearly between its
     1 Hz samples. Engine braking and the overrun fuel cut (closed throttle above idle) come from the
-    engine model; below idle speed the launch clutch opens and the engine idles.
+    engine model; below idle speed the launch clutch opens and the engine idles. Overspeed protection,
+    the shift dwell and the standstill rules (the ratio stays put with the car stopped, the gearbox
+    returns to first) are the Accel envs'.
 
     This class only changes the default ``task`` to ``"cycle"``; ``cvpst_gym/Cycle-v0`` is
     registered with it and with the native vector env :class:`~cvpst_gym.envs.vector_env.CVPSTVectorEnv`
@@ -49,15 +51,15 @@ class CVPSTCycleEnv(CVPSTAccelEnv):
 
     | Num | Observation                          | Unit  | Min   | Max  |
     |-----|--------------------------------------|-------|-------|------|
-    | 0   | vehicle speed V                      | km/h  | 0     | 200  |
-    | 1   | acceleration                         | m/s²  | −10   | 10   |
-    | 2   | engine speed                         | rpm   | 0     | 4000 |
+    | 0   | vehicle speed V                      | km/h  | 0     | 297.8 |
+    | 1   | acceleration                         | m/s²  | −28.5 | 22.9 |
+    | 2   | engine speed                         | rpm   | 0     | 3850 |
     | 3   | variator ratio rc                    | —     | 0.5   | 2.5  |
     | 4   | step-up gear (0 = first)             | —     | 0     | 1    |
     | 5   | total ratio rtf                      | —     | 0     | 15.6 |
     | 6   | last throttle                        | —     | 0     | 1    |
     | 7   | target speed Vt now                  | km/h  | 0     | 200  |
-    | 8   | gap to target Vt − V                 | km/h  | −200  | 200  |
+    | 8   | gap to target Vt − V                 | km/h  | −297.8 | 200 |
     | 9   | time left in the episode             | s     | 0     | T    |
     | 10  | belt torque / capacity               | —     | −0.5  | 1.5  |
     | 11  | road grade                           | %     | −20   | 20   |
@@ -76,11 +78,14 @@ class CVPSTCycleEnv(CVPSTAccelEnv):
     Per step Δt, with V₁ the speed and Vt the target at the end of the step, b the ±2 km/h band:
 
     ``r = −w_tr · min((V₁ − Vt)²/b², 25) Δt − w_f Δm_fuel[g]
-    − (w_os d_overspeed + w_b d_belt + w_s d_stop) Δt − w_slip [belt slip ended the episode]``
+    − (w_os d_overspeed + w_b d_belt + w_s d_stop) Δt − w_slip [belt slip ended the episode]
+    − w_shift n_shifts``
 
     with w_tr = 1 /s (1 per second at the band's edge, capped at 10 km/h off), w_f = 0.05 /g,
-    w_os = w_b = 1 /s, w_s = 0.05 /s, w_slip = 1 (:mod:`cvpst_gym.envs.reward`; every term in
-    ``info["reward_<term>"]``; the Accel terms progress, time and miss are 0).
+    w_os = w_b = 1 /s, w_s = 0.05 /s, w_slip = 1, w_shift = 0.02 per step-up shift (0.4 g of fuel:
+    shift chattering is not free; the 0.5 s dwell bounds only the rate of shifts)
+    (:mod:`cvpst_gym.envs.reward`; every term in ``info["reward_<term>"]``; the Accel terms
+    progress, time and miss are 0).
 
     ## Starting State
 

@@ -32,7 +32,7 @@ import numpy as np
 from cvpst_gym import integrate as itg
 from cvpst_gym.envs.constraints import degrees_k
 from cvpst_gym.envs.metrics import cycle_metrics_k
-from cvpst_gym.envs.reward import reward_terms_k
+from cvpst_gym.envs.reward import N_TERMS, reward_terms_k
 from cvpst_gym.physics.cvpst import C_BELT_CAPACITY, C_RC_MAX, C_RC_MIN
 from cvpst_gym.physics.engine import E_IDLE, E_INERTIA, E_LHV, E_MAX
 from cvpst_gym.physics.jit import njit, njit_inline, njit_parallel
@@ -71,22 +71,26 @@ G_GEAR, G_LOCKED, G_CYCLE = range(3)
 N_G = 3
 
 # The env parameter vector.
-E_DT, E_SUBSTEPS, E_DWELL, E_RATE_MAX, E_OVERSPEED_MARGIN, E_BELT_ONSET, E_SLIP_TIME = range(7)
-E_W = 7
-"""First of the nine reward weights (order of :data:`cvpst_gym.envs.reward.TERMS`)."""
-E_TASK, E_BUDGETED, E_BAND, E_BRAKE_DECEL, E_SHIFT, E_N_PREVIEW, E_N_OBS = range(16, 23)
-E_DATA = 23
+E_DT, E_SUBSTEPS, E_DWELL, E_RATE_MAX, E_OVERSPEED_MARGIN, E_BELT_ONSET, E_SLIP_TIME, E_SPEED_LIMIT = range(8)
+E_W = 8
+"""First of the reward weights (order of :data:`cvpst_gym.envs.reward.TERMS`)."""
+E_TASK, E_BUDGETED, E_BAND, E_BRAKE_DECEL, E_SHIFT, E_N_PREVIEW, E_N_OBS = range(
+    E_W + N_TERMS, E_W + N_TERMS + 7
+)
+E_DATA = E_W + N_TERMS + 7
 """Preview times, then the observation's centres, then its inverse half-ranges."""
 TASK_REACH, TASK_CYCLE = 0, 1
 TIME_TOLERANCE = 1e-6
 """How close to its horizon (s) an episode's clock counts as there (the clock accumulates steps)."""
 
 # Info rows (the order of cvpst_gym.envs.observation.INFO_KEYS, then CYCLE_INFO_KEYS).
-N_INFO_BASE = 39
+N_INFO_BASE = 33 + N_TERMS
 N_INFO_CYCLE = 13
 
 # Work rows of one car: the physics' work buffer, then the env's scratch.
 W_DY, W_DEG, W_TERMS, W_CLOCK = range(itg.W_ROWS, itg.W_ROWS + 4)
+NO_CROSSING = 0.0
+"""``target_time_s`` before the target is reached (info must stay comparable step for step: no NaN)."""
 W_ROWS = itg.W_ROWS + 4
 
 
@@ -148,6 +152,7 @@ def kinetic_energy_k(
 @njit_inline
 def measure_k(
     P: np.ndarray,
+    E: np.ndarray,
     S: np.ndarray,
     G: np.ndarray,
     i: int,
@@ -156,22 +161,30 @@ def measure_k(
     brake: float,
     work: np.ndarray,
 ) -> float:
-    """Powertrain outputs of car ``i`` at its state under the held controls (into ``work[5]``); returns a."""
+    """Powertrain outputs of car ``i`` at its state under the held controls (into ``work[5]``); returns a.
+
+    The variator moves as :func:`cvpst_gym.integrate.ratio_mode_k` says (held at the engine speed
+    limit, frozen at standstill), as it does in the step.
+    """
     u = work[8, : itg.N_U]
-    u[itg.U_RATE] = itg.held_rate_k(P, S[itg.VARIATOR_RATIO, i], rc_rate)
     u[itg.U_THROTTLE] = throttle
-    u[itg.U_HOLD] = np.nan
     u[itg.U_DISENGAGED] = 0.0
     u[itg.U_BRAKE] = brake
     u[itg.U_LINE_C] = np.nan
     y = work[6, : itg.N_STATE]
     for j in range(itg.N_STATE):
         y[j] = S[j, i]
-    mode = CLUTCH_LOCKED if G[G_LOCKED, i] != 0 else CLUTCH_SLIPPING
+    locked = G[G_LOCKED, i] != 0
+    mode = CLUTCH_LOCKED if locked else CLUTCH_SLIPPING
     dy = work[W_DY, : itg.N_STATE]
-    itg.derivatives_k(
-        P, y, G[G_GEAR, i], u, S[S_GRADE, i], S[S_WIND, i], S[S_MASS, i], mode, dy, work[5, :N_OUT]
+    gear = G[G_GEAR, i]
+    limit = E[E_SPEED_LIMIT]
+    holding, rate, _ = itg.ratio_mode_k(
+        P, y, gear, locked, rc_rate, limit, u, S[S_GRADE, i], S[S_WIND, i], S[S_MASS, i], dy, work[5, :N_OUT]
     )
+    u[itg.U_RATE] = 0.0 if holding else rate
+    u[itg.U_HOLD] = limit if holding else np.nan
+    itg.derivatives_k(P, y, gear, u, S[S_GRADE, i], S[S_WIND, i], S[S_MASS, i], mode, dy, work[5, :N_OUT])
     return dy[itg.SPEED]
 
 
@@ -246,9 +259,15 @@ def info_k(
     terms: np.ndarray,
     reached: bool,
     target: float,
+    max_engine_speed: float,
+    target_time: float,
     info: np.ndarray,
 ) -> None:
-    """Car ``i``'s info into column ``i`` of ``info`` (rows in the order of the info keys)."""
+    """Car ``i``'s info into column ``i`` of ``info`` (rows in the order of the info keys).
+
+    ``max_engine_speed`` is the largest engine speed inside the step (rad/s), ``target_time`` the
+    located time the speed reached the target (s; :data:`NO_CROSSING` if it did not in this step).
+    """
     y = S
     gear = G[G_GEAR, i]
     rf = P[V_RF]
@@ -283,8 +302,11 @@ def info_k(
     info[27, i] = y[itg.CLUTCH_LOSS, i]
     info[28, i] = kinetic_energy_k(P, S[S_MASS, i], speed, out[O_INPUT_SPEED], out[O_ENGINE_SPEED])
     info[29, i] = S[S_KE0, i]
-    for k in range(9):
+    for k in range(N_TERMS):
         info[30 + k, i] = terms[k]
+    info[30 + N_TERMS, i] = max_engine_speed / RAD_S_PER_RPM
+    info[31 + N_TERMS, i] = target_time
+    info[32 + N_TERMS, i] = S[S_SHIFTS, i]
     if E[E_TASK] == TASK_CYCLE:
         b = N_INFO_BASE
         brake = S[S_BRAKE, i]
@@ -306,13 +328,23 @@ def info_k(
 
 @njit_inline
 def degrees_of_k(
-    P: np.ndarray, E: np.ndarray, out: np.ndarray, gear: int, ratio_action: float, deg: np.ndarray
+    P: np.ndarray,
+    E: np.ndarray,
+    out: np.ndarray,
+    max_engine_speed: float,
+    gear: int,
+    ratio_action: float,
+    deg: np.ndarray,
 ) -> None:
-    """The constraint degrees of a car from its outputs (:func:`~cvpst_gym.envs.constraints.degrees_k`)."""
+    """The constraint degrees of a car (:func:`~cvpst_gym.envs.constraints.degrees_k`).
+
+    Overspeed is judged on ``max_engine_speed``, the largest engine speed inside the step; belt and
+    stop on the outputs at the step's end.
+    """
     c = P
     degrees_k(
         P[E_MAX], E[E_OVERSPEED_MARGIN], c[C_BELT_CAPACITY], E[E_BELT_ONSET], c[C_RC_MIN], c[C_RC_MAX],
-        int(P[P_N_GEARS]) - 1, out[O_ENGINE_SPEED], out[O_BELT_TORQUE], out[O_VARIATOR_RATIO], gear,
+        int(P[P_N_GEARS]) - 1, max_engine_speed, out[O_BELT_TORQUE], out[O_VARIATOR_RATIO], gear,
         ratio_action, deg,
     )  # fmt: skip
 
@@ -355,19 +387,25 @@ def step_car_k(
     y_car = np.empty(itg.N_STATE)  # the car's state, integrated in place
     for j in range(itg.N_STATE):
         y_car[j] = S[j, i]
-    clock = work[W_CLOCK, :3]
-    clock[0] = S[S_TIME, i]
-    clock[1] = S[S_SINCE_SHIFT, i]
-    clock[2] = float(G[G_LOCKED, i])
+    clock = work[W_CLOCK, : itg.N_CLOCK]
+    clock[itg.K_TIME] = S[S_TIME, i]
+    clock[itg.K_SINCE_SHIFT] = S[S_SINCE_SHIFT, i]
+    clock[itg.K_LOCKED] = float(G[G_LOCKED, i])
+    clock[itg.K_SHIFTS] = 0.0
+    cycle = E[E_TASK] == TASK_CYCLE
+    watch = math.inf if cycle else S[S_TARGET, i]
     gear = itg.advance_car_k(
         P, y_car, gear0, clock, rc_rate, throttle, brake, S[S_GRADE, i], S[S_WIND, i], mass,
-        E[E_DT], int(E[E_SUBSTEPS]), E[E_DWELL], work,
+        E[E_DT], int(E[E_SUBSTEPS]), E[E_DWELL], E[E_SPEED_LIMIT], watch, work,
     )  # fmt: skip
     for j in range(itg.N_STATE):
         S[j, i] = y_car[j]
-    S[S_TIME, i] = clock[0]
-    S[S_SINCE_SHIFT, i] = clock[1]
-    G[G_LOCKED, i] = 1 if clock[2] != 0.0 else 0
+    S[S_TIME, i] = clock[itg.K_TIME]
+    S[S_SINCE_SHIFT, i] = clock[itg.K_SINCE_SHIFT]
+    G[G_LOCKED, i] = 1 if clock[itg.K_LOCKED] != 0.0 else 0
+    shifts = clock[itg.K_SHIFTS]
+    max_engine_speed = clock[itg.K_MAX_ENGINE_SPEED]
+    crossing = clock[itg.K_CROSSING]
     G[G_GEAR, i] = gear
     S[S_THROTTLE, i] = throttle
     S[S_BRAKE, i] = brake
@@ -375,17 +413,17 @@ def step_car_k(
     for j in range(itg.N_STATE):
         if bad < 0 and not math.isfinite(y_car[j]):
             bad = j
-    accel = measure_k(P, S, G, i, rc_rate, throttle, brake, work)
+    accel = measure_k(P, E, S, G, i, rc_rate, throttle, brake, work)
     out = work[5, :N_OUT]
     deg = work[W_DEG, :4]
-    degrees_of_k(P, E, out, gear, a0, deg)
+    degrees_of_k(P, E, out, max_engine_speed, gear, a0, deg)
     belt_slip = deg[3] != 0.0
     dt = E[E_DT]
     S[S_BELT_OVER, i] = S[S_BELT_OVER, i] + dt if belt_slip else 0.0
     speed1 = S[itg.SPEED, i]
     target = target_k(E, S, G, i, times, speeds, lengths, 0.0)
-    cycle = E[E_TASK] == TASK_CYCLE
-    reached = (not cycle) and speed1 >= target
+    reached = (not cycle) and (speed1 >= target or crossing < math.inf)
+    target_time = crossing if crossing < math.inf else (S[S_TIME, i] if reached else NO_CROSSING)
     slip_end = S[S_BELT_OVER, i] >= E[E_SLIP_TIME] - 1e-9 and belt_slip and not reached
     terminated = reached or slip_end
     # The clock sums 0.1 s steps: after 18,000 of them it is ~1e-8 s short of the exact time, so
@@ -397,17 +435,20 @@ def step_car_k(
     S[S_SQ_ERROR, i] = S[S_SQ_ERROR, i] + error * error * dt
     band = E[E_BAND]
     S[S_OUTSIDE, i] = S[S_OUTSIDE, i] + (dt if abs(error) > band else 0.0)
-    S[S_SHIFTS, i] = S[S_SHIFTS, i] + (1.0 if gear != gear0 else 0.0)
+    S[S_SHIFTS, i] = S[S_SHIFTS, i] + shifts
     S[S_ENGINE_WORK_POS, i] = S[S_ENGINE_WORK_POS, i] + max(S[itg.ENGINE_WORK, i] - work0, 0.0)
-    terms = work[W_TERMS, :9]
+    terms = work[W_TERMS, :N_TERMS]
     r = reward_terms_k(
-        E[E_W : E_W + 9], dt, speed0, speed1, target, S[S_START, i], fuel_g, deg[0], deg[1], deg[2],
-        slip_end, missed, cycle, error / band, terms,
+        E[E_W : E_W + N_TERMS], dt, speed0, speed1, target, S[S_START, i], fuel_g, deg[0], deg[1], deg[2],
+        slip_end, missed, cycle, error / band, shifts, terms,
     )  # fmt: skip
     reward[i] = r
     ends[0, i] = terminated
     ends[1, i] = truncated
-    info_k(P, E, S, G, i, times, speeds, lengths, accel, out, deg, terms, reached, target, info)
+    info_k(
+        P, E, S, G, i, times, speeds, lengths, accel, out, deg, terms, reached, target, max_engine_speed,
+        target_time, info,
+    )  # fmt: skip
     finite_obs = observe_k(P, E, S, G, i, times, speeds, lengths, accel, out, target, obs[i])
     if bad < 0 and not finite_obs:
         bad = itg.N_STATE
@@ -431,15 +472,16 @@ def start_car_k(
     work: np.ndarray,
 ) -> int:
     """Observation and info of car ``i`` just reset (controls zero, no reward); sets its kinetic energy."""
-    accel = measure_k(P, S, G, i, 0.0, 0.0, 0.0, work)
+    accel = measure_k(P, E, S, G, i, 0.0, 0.0, 0.0, work)
     out = work[5, :N_OUT]
     S[S_KE0, i] = kinetic_energy_k(P, S[S_MASS, i], S[itg.SPEED, i], out[O_INPUT_SPEED], out[O_ENGINE_SPEED])
     deg = work[W_DEG, :4]
-    degrees_of_k(P, E, out, G[G_GEAR, i], 0.0, deg)
-    terms = work[W_TERMS, :9]
+    w = out[O_ENGINE_SPEED]
+    degrees_of_k(P, E, out, w, G[G_GEAR, i], 0.0, deg)
+    terms = work[W_TERMS, :N_TERMS]
     terms[:] = 0.0
     target = target_k(E, S, G, i, times, speeds, lengths, 0.0)
-    info_k(P, E, S, G, i, times, speeds, lengths, accel, out, deg, terms, False, target, info)
+    info_k(P, E, S, G, i, times, speeds, lengths, accel, out, deg, terms, False, target, w, NO_CROSSING, info)
     return -1 if observe_k(P, E, S, G, i, times, speeds, lengths, accel, out, target, obs[i]) else itg.N_STATE
 
 

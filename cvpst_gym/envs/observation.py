@@ -2,34 +2,40 @@
 
 Each entry ``x`` with physical range ``[lo, hi]`` is mapped affinely, ``o = 2 (x − lo)/(hi − lo) − 1``,
 then clipped to [-1, 1] and cast to float32 (by the compiled step, :mod:`cvpst_gym.envs.kernel`); a
-non-finite value is never masked: the step raises ``ValueError`` naming it. The ranges cover
-everything the car can do, so clipping only bites at the extremes (deceleration beyond 10 m/s²,
-belt torque beyond 1.5 × capacity). With the default car and the Accel task:
+non-finite value is never masked: the step raises ``ValueError`` naming it. The ranges cover every
+value the car can reach, so the clip never bites on a physical quantity: engine speed up to the
+overspeed protection's limit (:attr:`cvpst_gym.envs.params.EnvParams.engine_speed_limit`), vehicle
+speed up to the speed at which that limit is reached in the smallest total ratio
+(:func:`top_speed`; beyond it only a road pushing the car past its top speed over-revs the
+engine), acceleration within the force bounds of :func:`acceleration_span`, belt load within the
+engine's torque range. With the default car and the Accel task:
 
 =====  ==============================  =====  ======  =======
 index  quantity                        unit   min     max
 =====  ==============================  =====  ======  =======
-0      vehicle speed V                 km/h   0       200
-1      acceleration a                  m/s²   −10     10
-2      engine speed ωe                 rpm    0       4000
+0      vehicle speed V                 km/h   0       297.8
+1      acceleration a                  m/s²   −20.7   22.9
+2      engine speed ωe                 rpm    0       3850
 3      variator ratio rc               —      0.5     2.5
 4      step-up gear (0 = first)        —      0       1
 5      total ratio rtf                 —      0       15.6
 6      last throttle                   —      0       1
 7      target speed Vt                 km/h   0       200
-8      gap to target Vt − V            km/h   −200    200
+8      gap to target Vt − V            km/h   −297.8  200
 9      time left                       s      0       30
 10     belt torque / capacity          —      −0.5    1.5
 11     road grade                      %      −20     20
 =====  ==============================  =====  ======  =======
 
-Rows 3–5 and 9 follow the parameters (variator stops, number of step-up gears, the largest total
-ratio ``rt(rc_max) · rst1 · rf``, the task's time limit). Internally everything is SI; the units above
-are those of the ranges as written.
+Rows 0–5, 8 and 10 follow the parameters (the speed limit, the variator stops, the number of
+step-up gears, the largest total ratio ``rt(rc_max) · rst1 · rf``, the brake, the belt capacity),
+row 9 the task's time limit. Internally everything is SI; the units above are those of the ranges
+as written.
 
 The drive-cycle task (``task="cycle"``) appends :func:`cycle_entries`: the target previewed 1, 2, 5
-and 10 s ahead, the tracking error on a finer scale, and the last brake pedal (rows 12–17). Row 7 is
-then the target now, row 8 the gap to it and row 9 the time left in the episode.
+and 10 s ahead, the tracking error on a finer scale (a zoom of row 8, clipped at ±20 km/h: row 8
+carries the full value), and the last brake pedal (rows 12–17). Row 7 is then the target now, row
+8 the gap to it and row 9 the time left in the episode.
 """
 
 from __future__ import annotations
@@ -41,13 +47,13 @@ import numpy as np
 from cvpst_gym.envs import metrics as metrics_mod
 from cvpst_gym.envs.options import MAX_GRADE, MAX_SPEED
 from cvpst_gym.envs.reward import TERMS
+from cvpst_gym.physics import cvpst as cv
+from cvpst_gym.physics import engine as eng
+from cvpst_gym.physics import vehicle as veh
 from cvpst_gym.powertrain import Powertrain
-from cvpst_gym.units import RAD_S_PER_RPM
 
-MAX_ACCEL = 10.0
-"""Acceleration range, ±m/s² (a car on dry asphalt manages about ±10 m/s²)."""
-MAX_ENGINE_SPEED = 4000.0 * RAD_S_PER_RPM
-"""Engine speed range top, rad/s (4000 rpm: the redline plus the overspeed zone)."""
+MAX_WIND = 150.0 / 3.6
+"""Largest head- or tailwind the options accept, m/s (:data:`cvpst_gym.envs.options.OPTION_RANGES`)."""
 
 
 class Entry(NamedTuple):
@@ -59,24 +65,99 @@ class Entry(NamedTuple):
     high: float
 
 
-def table(pt: Powertrain, time_limit: float) -> tuple[Entry, ...]:
-    """The observation entries for powertrain ``pt`` and a task ``time_limit`` (s), in order."""
+def top_speed(pt: Powertrain, engine_speed_limit: float) -> float:
+    """Speed at which the engine reaches ``engine_speed_limit`` (rad/s) in the smallest total ratio, m/s.
+
+    The overspeed protection keeps the engine at or below the limit up to this speed; beyond it
+    (which only a road pushing the car past its top speed can reach) the wheels over-rev it.
+    """
+    c = pt.cvpst
+    rtf_min = float(pt.transmission_ratio(c.rc_min, pt.n_gears - 1)) * pt.vehicle.final_drive_ratio
+    return engine_speed_limit * pt.vehicle.wheel_radius / rtf_min
+
+
+def _torque_span(pt: Powertrain, engine_speed_limit: float) -> tuple[float, float]:
+    """Least (closed throttle at the limit, accessories at idle) and largest (WOT) engine torque, N·m."""
+    p = pt.packed
+    w = np.linspace(0.0, engine_speed_limit, 401)
+    wot = max(float(eng.wot_torque_k(p, float(x))) for x in w)
+    drag = float(eng.friction_torque_k(p, engine_speed_limit))
+    drag += pt.engine.accessory_power / max(min(pt.engine.idle_speed, pt.clutch_speed), 1.0)
+    return -drag, wot
+
+
+def acceleration_span(
+    pt: Powertrain, engine_speed_limit: float, max_brake_decel: float, rc_rate_max: float
+) -> tuple[float, float]:
+    """Bounds of the car's acceleration over every state, command and road the env accepts, m/s².
+
+    Each is a sum of bounds on the forces (the mass the car's own, payload only slows it): the
+    engine's torque through the largest total ratio (WOT, or closed throttle and accessories), the
+    road (a 20 % grade, a 150 km/h tail- or headwind, the drag at :func:`top_speed`), the full
+    brake, and the input inertia's reaction to the fastest ratio change,
+    ``I_in · max(d rtf/d rc) · ṙc_max · ω_limit / r`` (its power ``I_in ω dω/dt`` over the speed).
+    """
+    v, c = pt.vehicle, pt.cvpst
+    pv = pt.packed
+    r = v.wheel_radius
+    m = v.mass
+    rf = v.final_drive_ratio
+    rtf_max = float(pt.transmission_ratio(c.rc_max, 0)) * rf
+    rc = np.linspace(c.rc_min, c.rc_max, 201)
+    slope = max(
+        float(cv.cvpst_ratio_derivative(x, c.rg, c.rcg)) * float(pt.gear_ratio(g)) * rf
+        for x in rc
+        for g in range(pt.n_gears)
+    )
+    inertia = (pt.engine.inertia + v.transmission_inertia) * slope * rc_rate_max * engine_speed_limit / r
+    t_low, t_high = _torque_span(pt, engine_speed_limit)
+    v_top = max(top_speed(pt, engine_speed_limit), MAX_SPEED)
+    push = -float(veh.road_load_k(pv, 0.0, -MAX_GRADE, -MAX_WIND, m))
+    resist = float(veh.road_load_k(pv, v_top, MAX_GRADE, MAX_WIND, m))
+    high = (t_high * rtf_max / r + inertia + max(push, 0.0)) / m
+    low = -(-t_low * rtf_max / r + inertia + resist) / m - max_brake_decel
+    return low, high
+
+
+def table(
+    pt: Powertrain,
+    time_limit: float,
+    engine_speed_limit: float,
+    max_brake_decel: float = 0.0,
+    rc_rate_max: float | None = None,
+) -> tuple[Entry, ...]:
+    """The observation entries for powertrain ``pt`` and a task ``time_limit`` (s), in order.
+
+    ``engine_speed_limit`` (rad/s) is the overspeed protection's; ``max_brake_decel`` (m/s²) the
+    full brake's; ``rc_rate_max`` (1/s; None = the powertrain's) the ratio rate at full action.
+    """
     c = pt.cvpst
     rtf_max = float(pt.transmission_ratio(c.rc_max, 0)) * pt.vehicle.final_drive_ratio
+    rate = c.rc_rate_max if rc_rate_max is None else rc_rate_max
+    v_top = max(top_speed(pt, engine_speed_limit), SPEED_HEADROOM * MAX_SPEED)
+    a_low, a_high = acceleration_span(pt, engine_speed_limit, max_brake_decel, rate)
+    t_low, t_high = _torque_span(pt, engine_speed_limit)
+    share = float(cv.belt_power_share(c.rc_min, c.rg, c.rcg))
+    cap = c.belt_torque_capacity
     return (
-        Entry("speed", "m/s", 0.0, MAX_SPEED),
-        Entry("acceleration", "m/s2", -MAX_ACCEL, MAX_ACCEL),
-        Entry("engine_speed", "rad/s", 0.0, MAX_ENGINE_SPEED),
+        Entry("speed", "m/s", 0.0, v_top),
+        Entry("acceleration", "m/s2", a_low, a_high),
+        Entry("engine_speed", "rad/s", 0.0, engine_speed_limit),
         Entry("variator_ratio", "-", c.rc_min, c.rc_max),
         Entry("step_up_gear", "-", 0.0, float(max(pt.n_gears - 1, 1))),
         Entry("total_ratio", "-", 0.0, rtf_max),
         Entry("throttle", "-", 0.0, 1.0),
         Entry("target_speed", "m/s", 0.0, MAX_SPEED),
-        Entry("speed_gap", "m/s", -MAX_SPEED, MAX_SPEED),
+        Entry("speed_gap", "m/s", -v_top, MAX_SPEED),
         Entry("time_left", "s", 0.0, time_limit),
-        Entry("belt_load", "-", -0.5, 1.5),
+        Entry("belt_load", "-", min(t_low * share / cap, -0.5), max(t_high * share / cap, 1.5)),
         Entry("grade", "%", -MAX_GRADE, MAX_GRADE),
     )
+
+
+SPEED_HEADROOM = 1.1
+"""The speed range reaches at least this many times the largest target: the step that reaches a
+target ends a little past it."""
 
 
 N_OBS = 12
@@ -121,9 +202,15 @@ INFO_KEYS = (
     "constraint_overspeed", "constraint_belt", "constraint_stop", "belt_slip", "target_speed_kmh",
     "target_reached", "engine_work_j", "road_work_j", "transmission_loss_j", "clutch_loss_j",
     "kinetic_energy_j", "kinetic_energy0_j",
-    *(f"reward_{k}" for k in TERMS),
+    *(f"reward_{k}" for k in TERMS), "engine_speed_max_rpm", "target_time_s", "step_up_shifts",
 )  # fmt: skip
-"""Keys of ``info`` (each a float per car; flags 0/1 are bools, gears and cycle indices ints)."""
+"""Keys of ``info`` (each a float per car; flags 0/1 are bools, gears, counts and cycle indices ints).
+
+``engine_speed_max_rpm`` is the largest engine speed inside the step (located along the RK4
+sub-steps, :func:`cvpst_gym.integrate.run_max_engine_speed_k`; the overspeed degree is judged on
+it); ``target_time_s`` the located time the speed reached the target, in the step that reaches it
+(root of the RK4 dense output, :func:`cvpst_gym.integrate.crossing_k`; 0 on every other step and on
+drive cycles); ``step_up_shifts`` the step-up shifts in the episode so far."""
 
 CYCLE_INFO_KEYS = (
     "tracking_error_kmh", "pedal", "brake_force_n", "brake_power_kw", "brake_work_j", "cycle_index",
@@ -136,7 +223,7 @@ episode's)."""
 
 BOOL_KEYS = ("clutch_slipping", "belt_slip", "target_reached")
 """Info keys that are flags."""
-INT_KEYS = ("step_up_gear", "cycle_index")
+INT_KEYS = ("step_up_gear", "cycle_index", "step_up_shifts")
 """Info keys that are counts or indices."""
 
 

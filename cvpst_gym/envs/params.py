@@ -71,7 +71,19 @@ class EnvParams:
     """|d rc/dt| at |a₀| = 1, 1/s. Default: the powertrain's ``cvpst.rc_rate_max`` (4 /s, the 2.5 → 0.5
     span in 0.5 s, fast hydraulic pulley actuation of production metal-belt CVTs)."""
     min_dwell: float = 0.5
-    """Least time between two step-up shifts, s (hysteresis against hunting)."""
+    """Least time between two step-up shifts, s: every shift the ratio command asks for (up at
+    ``rc_min``, down at ``rc_max``) and the return to first at standstill waits for it (hysteresis
+    against hunting; production automatics hold a gear for about 0.5–1 s after a shift). The one
+    exception is the overspeed protection's upshift (:attr:`engine_speed_limit_margin`)."""
+    engine_speed_limit_margin: float = 0.10
+    """The engine's mechanical speed limit above the redline, as a fraction of it: the ratio
+    actuator never lets the ratio drive the engine above ``max_speed · (1 + margin)`` (3850 rpm for
+    the 3500 rpm redline). 10 % is the usual gap between a production engine's redline and the speed
+    its valvetrain tolerates (assumed). A real transmission controller does the same: a CVT's ratio
+    controller never commands a ratio that over-revs the engine, and an automatic upshifts at the
+    limit whatever the driver asks (:func:`cvpst_gym.integrate.ratio_mode_k`: the engine is held at
+    the limit, the ratio following the vehicle speed). Only the road can over-rev it, at the
+    smallest total ratio (298 km/h with the default car)."""
     kernel: KernelInputs = field(init=False, repr=False, compare=False)
     """The parameters as the compiled step reads them (built once, in ``__post_init__``)."""
 
@@ -90,6 +102,12 @@ class EnvParams:
             raise ValueError(f"rc_rate_max must be a positive finite number (1/s), got {self.rc_rate_max}")
         if not (self.min_dwell >= 0 and math.isfinite(self.min_dwell)):
             raise ValueError(f"min_dwell must be a finite number >= 0 s, got {self.min_dwell}")
+        margin = self.engine_speed_limit_margin
+        if not (isinstance(margin, int | float) and math.isfinite(margin) and margin >= 0):
+            raise ValueError(
+                "engine_speed_limit_margin must be a finite number >= 0, got "
+                f"engine_speed_limit_margin={margin!r}"
+            )
         base = {"grade_percent": self.grade_percent, "payload_kg": self.payload, "wind_kmh": self.wind * 3.6}
         for key, value in base.items():
             check_option(key, value)
@@ -104,13 +122,27 @@ class EnvParams:
         object.__setattr__(self, "kernel", _kernel_inputs(self))
 
     @property
+    def engine_speed_limit(self) -> float:
+        """The engine speed the ratio actuator never drives the engine past, rad/s."""
+        return self.powertrain.engine.max_speed * (1.0 + self.engine_speed_limit_margin)
+
+    @property
     def max_episode_steps(self) -> int:
         """Steps in the task's time limit."""
         return int(math.ceil(self.task.time_limit / self.dt - 1e-9))
 
     def observation_table(self) -> tuple[obs_mod.Entry, ...]:
         """The observation entries: the base table, then the task's."""
-        return obs_mod.table(self.powertrain, self.task.time_limit) + self.task.observation_entries()
+        return (
+            obs_mod.table(
+                self.powertrain,
+                self.task.time_limit,
+                self.engine_speed_limit,
+                self.task.max_brake_decel,
+                self.rc_rate_max,
+            )  # fmt: skip
+            + self.task.observation_entries()
+        )
 
     def info_keys(self) -> tuple[str, ...]:
         """The keys of ``info``: the base keys, then the task's."""
@@ -154,7 +186,8 @@ def _kernel_inputs(p: EnvParams) -> KernelInputs:
     head[kn.E_OVERSPEED_MARGIN] = p.constraints.overspeed_margin
     head[kn.E_BELT_ONSET] = p.constraints.belt_onset
     head[kn.E_SLIP_TIME] = p.constraints.belt_slip_time
-    head[kn.E_W : kn.E_W + 9] = weights_vector(p.reward)
+    head[kn.E_SPEED_LIMIT] = p.engine_speed_limit
+    head[kn.E_W : kn.E_W + kn.N_TERMS] = weights_vector(p.reward)
     head[kn.E_TASK] = task.kind
     head[kn.E_BUDGETED] = float(task.budgeted)
     head[kn.E_BAND] = task.band
@@ -183,6 +216,7 @@ def make_params(
     n_substeps: int = DEFAULT_SUBSTEPS,
     rc_rate_max: float | None = None,
     min_dwell: float = 0.5,
+    engine_speed_limit_margin: float = 0.10,
     cycle: str | Sequence[str] | None = None,
     window_s: float | None = None,
     random_offset: bool = False,
@@ -208,7 +242,9 @@ def make_params(
         dt: Step, s.
         n_substeps: RK4 sub-steps per step.
         rc_rate_max: Ratio rate at full action, 1/s (default: the powertrain's ``cvpst.rc_rate_max``).
-        min_dwell: Least time between step-up shifts, s.
+        min_dwell: Least time between step-up shifts, s (:attr:`EnvParams.min_dwell`).
+        engine_speed_limit_margin: The engine's mechanical speed limit above the redline, as a
+            fraction of it (:attr:`EnvParams.engine_speed_limit_margin`).
         cycle: Drive cycle(s) for ``task="cycle"``: a shipped name (``"udds"``, ``"hwfet"``, ``"us06"``,
             ``"wltc_3b"``), a CSV path (time s, speed m/s), or a list of them drawn from at each
             reset; None = all four shipped cycles.
@@ -267,6 +303,7 @@ def make_params(
         n_substeps=n_substeps,
         rc_rate_max=pt.cvpst.rc_rate_max if rc_rate_max is None else rc_rate_max,
         min_dwell=min_dwell,
+        engine_speed_limit_margin=engine_speed_limit_margin,
     )
 
 

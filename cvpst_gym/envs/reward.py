@@ -2,7 +2,8 @@
 
 Per step of length Δt, for a car at speed V (before V₀, after V₁), target Vt, start speed Vs:
 
-``r = r_progress + r_time + r_fuel + r_overspeed + r_belt + r_stop + r_slip + r_miss + r_tracking``
+``r = r_progress + r_time + r_fuel + r_overspeed + r_belt + r_stop + r_slip + r_miss + r_tracking
++ r_shift``
 
 =============  ===========================================================  ==================
 term           formula                                                      unit of the weight
@@ -18,6 +19,7 @@ r_miss         ``−w_miss · (1 + max(Vt − V₁, 0) / (Vt − Vs))`` once, wh
                budgeted task runs out of time
 r_tracking     ``−w_tracking · min((V₁ − Vt)² / b², 25) · Δt`` (drive cycles:  1/s
                b = the ±2 km/h band; capped at 5 bands = 10 km/h)
+r_shift        ``−w_shift · n_shifts`` (step-up shifts in the step)            per shift
 =============  ===========================================================  ==================
 
 The d's are the constraint degrees of :mod:`cvpst_gym.envs.constraints`. :data:`PRESETS` holds the
@@ -26,6 +28,16 @@ for fuel (0.02 per gram: a full-throttle 0–100 km/h burns ≈ 40–50 g) and f
 Cycle pays for tracking (1 per second at the edge of the band, 0.25 at half of it) and for fuel
 (0.05 per gram: the default car burns ≈ 0.3–0.5 g/s on the cycles, so a tracker inside the band
 pays about as much for fuel as for its tracking error); progress and time are off.
+
+Shifts are not free. The step-up gearbox shifts with the total ratio held (eq. 5-13), so the model
+books no energy for a shift, but a real one wears its synchronisers and interrupts the torque.
+Every task pays 0.02 per shift: on the cycle that is the price of 0.4 g of fuel, so a strategy
+shifting 684 times on UDDS (an optimum found while shifts were free) pays 13.7, about two thirds of
+the fuel term of the whole cycle (≈ 20), for a saving the model prices at a few grams; the shifts
+a cycle needs (an upshift and a downshift per acceleration, a few dozen on UDDS) cost about 1. On
+Accel it is the time of 0.2 s, against one upshift per run. The dwell
+(:attr:`cvpst_gym.envs.params.EnvParams.min_dwell`, 0.5 s) bounds the rate, not the number, of
+shifts.
 """
 
 from __future__ import annotations
@@ -36,8 +48,9 @@ import numpy as np
 
 from cvpst_gym.physics.jit import njit_inline
 
-TERMS = ("progress", "time", "fuel", "overspeed", "belt", "stop", "slip", "miss", "tracking")
+TERMS = ("progress", "time", "fuel", "overspeed", "belt", "stop", "slip", "miss", "tracking", "shift")
 """Reward terms, in the order they are summed and reported (``info["reward_<term>"]``)."""
+N_TERMS = len(TERMS)
 
 
 @dataclass(frozen=True, slots=True)
@@ -62,6 +75,8 @@ class RewardWeights:
     """One-off penalty scale when a budgeted task misses its target (EcoAccel)."""
     tracking: float = 0.0
     """Penalty per second of tracking error at the band's edge (drive cycles), 1/s."""
+    shift: float = 0.02
+    """Penalty per step-up shift (module docstring: 0.4 g of fuel on the cycle, 0.2 s on Accel)."""
 
     def __post_init__(self) -> None:
         """Every weight must be a finite number >= 0."""
@@ -105,11 +120,13 @@ def reward_terms_k(
     missed: bool,
     tracking: bool,
     tracking_error: float,
+    shifts: float,
     out: np.ndarray,
 ) -> float:
     """Each weighted term of one car (module docstring) into ``out`` (order :data:`TERMS`); returns the sum.
 
-    ``tracking_error`` is ``(V₁ − Vt) / b``, used where ``tracking`` (drive cycles).
+    ``tracking_error`` is ``(V₁ − Vt) / b``, used where ``tracking`` (drive cycles); ``shifts`` the
+    step-up shifts in the step.
     """
     span = max(target - start_speed, 1e-6)
     gap = max(target - speed_after, 0.0)
@@ -122,7 +139,8 @@ def reward_terms_k(
     out[6] = -w[6] if slip_end else 0.0
     out[7] = -w[7] * (1.0 + gap / span) if missed else 0.0
     out[8] = -w[8] * dt * min(tracking_error * tracking_error, TRACKING_CAP) if tracking else 0.0
+    out[9] = -w[9] * shifts
     total = 0.0
-    for k in range(9):
+    for k in range(N_TERMS):
         total += out[k]
     return total
