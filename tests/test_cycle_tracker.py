@@ -136,9 +136,10 @@ def test_whole_udds_equals_the_law_by_hand():
     assert all(seen[k] > 0 for k in ("slipping", "up", "stand", "brake", "throttle")), (
         seen
     )  # no "down" on UDDS
-    # and the metrics of docs/results.md (cvpst evaluate, UDDS, cycle-tracker)
-    assert round(float(info["fuel_l_per_100km"]), 2) == 4.83 and info["shift_count"] == 17
-    assert round(float(info["tracking_rms_kmh"]), 3) == 0.281
+    # and the metrics of docs/results.md (cvpst evaluate, UDDS, cycle-tracker; since the standstill
+    # rules, issue 10: the gearbox returns to first at each stop, 17 upshifts + 17 returns)
+    assert round(float(info["fuel_l_per_100km"]), 2) == 4.71 and info["shift_count"] == 34
+    assert round(float(info["tracking_rms_kmh"]), 3) == 0.293
 
 
 def test_random_batch_equals_the_law_by_hand():
