@@ -38,7 +38,7 @@ import numpy as np
 import numpy.typing as npt
 
 from cvpst_gym.physics.cvpst import C_RC_MAX, C_RC_MIN, C_RCG, C_RG, cvpst_ratio_derivative_k
-from cvpst_gym.physics.engine import E_INERTIA, friction_torque_k, wot_torque_k
+from cvpst_gym.physics.engine import E_CUT, E_INERTIA, E_MAX, friction_torque_k, wot_torque_k
 from cvpst_gym.physics.gearbox import GearIndex
 from cvpst_gym.physics.jit import njit, njit_inline
 from cvpst_gym.physics.vehicle import V_IT, V_IW, V_RADIUS, total_mass_k
@@ -58,6 +58,9 @@ from cvpst_gym.powertrain import (
     P_N_GEARS,
     P_RIGID,
     P_STEP,
+    REV_CUT_FROM_SPEED,
+    REV_CUT_OFF,
+    REV_CUT_ON,
     V_RF,
     Outputs,
     Powertrain,
@@ -86,8 +89,8 @@ STATE_NAMES = (
 """Names of the state rows, for error messages."""
 
 # Layout of a control row (:class:`Controls` as the kernels read it).
-U_RATE, U_THROTTLE, U_HOLD, U_DISENGAGED, U_BRAKE, U_LINE_C, U_LINE_TOP, U_LINE_RPM = range(8)
-N_U = 8
+U_RATE, U_THROTTLE, U_HOLD, U_DISENGAGED, U_BRAKE, U_LINE_C, U_LINE_TOP, U_LINE_RPM, U_REV_CUT = range(9)
+N_U = 9
 
 
 class Controls(NamedTuple):
@@ -123,6 +126,7 @@ def _control_rows(controls: Controls, n: int) -> np.ndarray:
     u[:, U_BRAKE] = 0.0 if controls.brake_force is None else controls.brake_force
     line = (np.nan, np.nan, np.nan) if controls.torque_line is None else controls.torque_line
     u[:, U_LINE_C], u[:, U_LINE_TOP], u[:, U_LINE_RPM] = line
+    u[:, U_REV_CUT] = REV_CUT_FROM_SPEED  # the simulator's schedules: decided from the engine speed
     return u
 
 
@@ -199,7 +203,7 @@ def derivatives_k(
         throttle = line_throttle_k(P, y, gear, u[U_LINE_C], u[U_LINE_TOP], u[U_LINE_RPM])
     accel = evaluate_k(
         P, speed, y[VARIATOR_RATIO], gear, u[U_RATE], throttle, u[U_HOLD], grade, wind, mass,
-        u[U_DISENGAGED] != 0.0, clutch_mode, u[U_BRAKE], out,
+        u[U_DISENGAGED] != 0.0, clutch_mode, u[U_BRAKE], out, int(u[U_REV_CUT]),
     )  # fmt: skip
     if speed <= 0.0 and accel < 0.0:
         accel = 0.0
@@ -496,13 +500,14 @@ def crossing_k(y0: np.ndarray, h: float, work: np.ndarray, target: float) -> flo
     return b
 
 
-K_TIME, K_SINCE_SHIFT, K_LOCKED, K_SHIFTS, K_MAX_ENGINE_SPEED, K_CROSSING = range(6)
+K_TIME, K_SINCE_SHIFT, K_LOCKED, K_SHIFTS, K_MAX_ENGINE_SPEED, K_CROSSING, K_REV_CUT = range(7)
 """Layout of :func:`advance_car_k`'s ``clock``: time (s), time since the last shift (s), clutch locked
-(0/1), shifts counted, and two results of the call: the largest engine speed inside it (rad/s) and
-the time (s) the speed first reached the watched speed (inf if it did not)."""
-N_CLOCK = 6
+(0/1), shifts counted, two results of the call: the largest engine speed inside it (rad/s) and
+the time (s) the speed first reached the watched speed (inf if it did not), and the rev limiter's
+fuel cut (0/1, held between its located switches)."""
+N_CLOCK = 7
 
-EV_NONE, EV_LOCKUP, EV_LIMIT, EV_HOLD_STOP, EV_REST = range(5)
+EV_NONE, EV_LOCKUP, EV_LIMIT, EV_HOLD_STOP, EV_REST, EV_CUT_ON, EV_CUT_OFF, EV_OPEN = range(8)
 """Events located inside an RK4 run (:func:`advance_car_k`)."""
 
 
@@ -653,6 +658,33 @@ def run_to_event_k(
         )
         event = EV_LIMIT
         rk4_k(P, y, gear, run, u, grade, wind, mass, mode, y_new, work)
+    if (
+        mode == CLUTCH_LOCKED and P[P_RIGID] == 0.0
+        and input_speed_k(P, y[SPEED], y[VARIATOR_RATIO], gear) >= w_l
+        and input_speed_k(P, y_new[SPEED], y_new[VARIATOR_RATIO], gear) < w_l * (1 - 1e-9)
+    ):  # fmt: skip
+        # The wheels pull the shaft below the clutch speed: the clutch opens there (the engine
+        # is then held at that speed, so its kinetic energy does not jump).
+        run = locate_k(
+            P, y, gear, run, u, grade, wind, mass, mode, Q_INPUT_SPEED, w_l, -1.0, y_hit, y_try, work
+        )
+        event = EV_OPEN
+        rk4_k(P, y, gear, run, u, grade, wind, mass, mode, y_new, work)
+    if mode == CLUTCH_LOCKED:  # the rev limiter: cut at the cut speed, resume at the redline
+        w0 = input_speed_k(P, y[SPEED], y[VARIATOR_RATIO], gear)
+        w1 = input_speed_k(P, y_new[SPEED], y_new[VARIATOR_RATIO], gear)
+        if u[U_REV_CUT] == REV_CUT_OFF and w0 < P[E_CUT] and w1 > P[E_CUT]:
+            run = locate_k(
+                P, y, gear, run, u, grade, wind, mass, mode, Q_INPUT_SPEED, P[E_CUT], 1.0, y_hit, y_try, work
+            )
+            event = EV_CUT_ON
+            rk4_k(P, y, gear, run, u, grade, wind, mass, mode, y_new, work)
+        elif u[U_REV_CUT] == REV_CUT_ON and w0 > P[E_MAX] and w1 < P[E_MAX]:
+            run = locate_k(
+                P, y, gear, run, u, grade, wind, mass, mode, Q_INPUT_SPEED, P[E_MAX], -1.0, y_hit, y_try, work
+            )
+            event = EV_CUT_OFF
+            rk4_k(P, y, gear, run, u, grade, wind, mass, mode, y_new, work)
     if holding:
         rc_end = held_ratio_k(P, y_new[SPEED], gear, speed_limit)
         if rc_end < rc_min - 1e-12 or rc_end > rc_max + 1e-12:
@@ -664,13 +696,50 @@ def run_to_event_k(
             )
             event = EV_HOLD_STOP
             rk4_k(P, y, gear, run, u, grade, wind, mass, mode, y_new, work)
-    if not holding and rate != 0.0 and y[SPEED] > 0.0 and not y_new[SPEED] > 0.0:
-        run = locate_k(
-            P, y, gear, run, u, grade, wind, mass, mode, Q_FREE_SPEED, 0.0, -1.0, y_hit, y_try, work
-        )
+    if not holding and y[SPEED] > 0.0 and not y_new[SPEED] > 0.0:  # at rest: the ratio, the ledger
+        run = rest_time_k(P, y, gear, run, u, grade, wind, mass, mode, y_new, work)
         event = EV_REST
-        rk4_k(P, y, gear, run, u, grade, wind, mass, mode, y_new, work)
     return run, event
+
+
+@njit
+def rest_time_k(
+    P: np.ndarray,
+    y: np.ndarray,
+    gear: int,
+    h: float,
+    u: np.ndarray,
+    grade: float,
+    wind: float,
+    mass: float,
+    mode: int,
+    y_new: np.ndarray,
+    work: np.ndarray,
+) -> float:
+    """The instant in (0, h] a car that stops inside a run of ``h`` comes to rest; the state there.
+
+    A run past the stop has RK4 stages at rest (no motion, the brakes holding), so its end speed is
+    not a smooth function of the run's length and a root search on it lands late. Newton on the
+    length from below instead: ``t = −V0 / a0`` first (the deceleration falls as the road load
+    does, so this is short of the stop), then ``t −= V(t) / a(t)`` with the run's own end slope,
+    every run short of the stop (smooth). The state (speed set to exactly 0) is in ``y_new``.
+    """
+    a0 = work[0, SPEED]  # the first stage's slope: the acceleration at y
+    t = min(h, y[SPEED] / max(-a0, 1e-12))
+    for _ in range(8):
+        rk4_k(P, y, gear, t, u, grade, wind, mass, mode, y_new, work)
+        v = work[4, N_STATE]  # the end speed before the clamp
+        a = work[3, SPEED]
+        if not a < 0.0:
+            break
+        dt = -v / a
+        t_next = min(max(t + dt, 0.0), h)
+        if abs(t_next - t) < 1e-12:
+            break
+        t = t_next
+    rk4_k(P, y, gear, t, u, grade, wind, mass, mode, y_new, work)
+    y_new[SPEED] = 0.0
+    return t
 
 
 @njit
@@ -750,6 +819,7 @@ def advance_car_k(
             if _pass > 0 and not remaining > 1e-15:
                 break
             locked = clock[K_LOCKED] != 0.0
+            u[U_REV_CUT] = REV_CUT_ON if clock[K_REV_CUT] != 0.0 else REV_CUT_OFF
             holding, rate, upshift = ratio_mode_k(
                 P, y, gear, locked, rc_rate, speed_limit, u, grade, wind, mass, work[0, :N_STATE],
                 work[5, :N_OUT],
@@ -792,6 +862,12 @@ def advance_car_k(
                     clock[K_CROSSING] = clock[K_TIME] + run * crossing_k(y, run, work, watch_speed)
                 if event == EV_LOCKUP:
                     clock[K_LOCKED] = 1.0
+                elif event == EV_CUT_ON:
+                    clock[K_REV_CUT] = 1.0
+                elif event == EV_CUT_OFF:
+                    clock[K_REV_CUT] = 0.0
+                elif event == EV_OPEN:
+                    clock[K_LOCKED] = 0.0
                 y[:] = y_new
                 if holding:  # the held ratio is algebraic: put it exactly where the engine is at the limit
                     rc_hold = held_ratio_k(P, y[SPEED], gear, speed_limit)
@@ -809,7 +885,39 @@ def advance_car_k(
             if clutch and clock[K_LOCKED] != 0.0:  # the clutch opens where the wheels pulled the shaft below
                 if not input_speed_k(P, y[SPEED], y[VARIATOR_RATIO], gear) >= w_l * (1 - 1e-9):
                     clock[K_LOCKED] = 0.0
+            clock[K_REV_CUT] = rev_cut_after_k(P, y, gear, clock[K_REV_CUT])
+        if remaining > 1e-15:  # more events than passes (a chatter): finish the sub-step without them
+            locked = clock[K_LOCKED] != 0.0
+            u[U_REV_CUT] = REV_CUT_ON if clock[K_REV_CUT] != 0.0 else REV_CUT_OFF
+            u[U_RATE] = held_rate_k(P, y[VARIATOR_RATIO], rc_rate) if cvpst and y[SPEED] > 0.0 else 0.0
+            u[U_HOLD] = np.nan
+            rk4_k(P, y, gear, remaining, u, grade, wind, mass, CLUTCH_LOCKED if locked else CLUTCH_SLIPPING,
+                  y_new, work)  # fmt: skip
+            y[:] = y_new
+            if cvpst:
+                y[VARIATOR_RATIO] = min(max(y[VARIATOR_RATIO], rc_min), rc_max)
+            clock[K_TIME] += remaining
+            clock[K_SINCE_SHIFT] += remaining
+            if clutch and clock[K_LOCKED] != 0.0:
+                if not input_speed_k(P, y[SPEED], y[VARIATOR_RATIO], gear) >= w_l * (1 - 1e-9):
+                    clock[K_LOCKED] = 0.0
+            clock[K_REV_CUT] = rev_cut_after_k(P, y, gear, clock[K_REV_CUT])
     return gear
+
+
+@njit_inline
+def rev_cut_after_k(P: np.ndarray, y: np.ndarray, gear: int, cut: float) -> float:
+    """The rev limiter's mode (0/1) after a jump of the engine speed (clutch opening, a shift, a reset).
+
+    Between its located switches the cut is held; where the engine speed jumps past a threshold it
+    follows: off at or below the redline, on above the cut speed, else unchanged (the hysteresis band).
+    """
+    w = engine_speed_k(P, y, gear)
+    if cut != 0.0 and w <= P[E_MAX]:
+        return 0.0
+    if cut == 0.0 and w > P[E_CUT]:
+        return 1.0
+    return cut
 
 
 @njit

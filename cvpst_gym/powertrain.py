@@ -57,7 +57,15 @@ from cvpst_gym.physics.cvpst import (
     cvpst_ratio_k,
     variator_ratio_for_k,
 )  # fmt: skip
-from cvpst_gym.physics.engine import E_ACCESSORY, E_IDLE, E_INERTIA, engine_torque_k, fuel_rate_k
+from cvpst_gym.physics.engine import (
+    E_ACCESSORY,
+    E_CUT,
+    E_IDLE,
+    E_INERTIA,
+    engine_torque_cut_k,
+    fuel_rate_cut_k,
+    fuel_rate_k,
+)
 from cvpst_gym.physics.gearbox import G_EFFICIENCIES_AT, G_RATIOS_AT, GearIndex
 from cvpst_gym.physics.jit import njit, njit_inline
 from cvpst_gym.physics.layout import P0, Tail, assemble
@@ -257,6 +265,10 @@ def input_speed_k(P: np.ndarray, speed: float, rc: float, gear: int) -> float:
 N_OUT = 24
 CLUTCH_FROM_SPEEDS, CLUTCH_SLIPPING, CLUTCH_LOCKED = -1, 0, 1
 """Launch clutch modes of :func:`evaluate_k`: decide from the speeds, or held slipping or locked."""
+REV_CUT_FROM_SPEED, REV_CUT_OFF, REV_CUT_ON = -1, 0, 1
+"""Rev-limiter modes of :func:`evaluate_k`: cut above the cut speed, or held off or on (the env's
+integrator holds it over a step and locates the switches, with hysteresis: cut at
+:attr:`~cvpst_gym.physics.engine.EngineParams.fuel_cut_speed`, resume at the redline)."""
 
 
 @njit_inline
@@ -296,11 +308,13 @@ def evaluate_k(
     clutch_mode: int,
     brake_force: float,
     out: np.ndarray,
+    rev_cut: int = REV_CUT_FROM_SPEED,
 ) -> float:
     """The powertrain of one car at one instant; writes :class:`Outputs` into ``out``, returns a.
 
     Arguments as :func:`evaluate`, one car each: NaN ``hold_speed`` = rate mode; NaN ``grade``,
-    ``wind``, ``mass`` = the vehicle's; ``clutch_mode`` one of ``CLUTCH_*``; ``brake_force`` 0 = none.
+    ``wind``, ``mass`` = the vehicle's; ``clutch_mode`` one of ``CLUTCH_*``; ``brake_force`` 0 = none;
+    ``rev_cut`` one of ``REV_CUT_*`` (the rev limiter decided from the engine speed, or held).
     """
     pv = pe = pc = pp = P  # the blocks of the one parameter vector
     r = pv[V_RADIUS]
@@ -346,11 +360,15 @@ def evaluate_k(
     # The accessories take their power from the crankshaft at every speed (below idle, a rigid
     # launch's crawl, their torque is that at idle).
     accessory_torque = pe[E_ACCESSORY] / max(engine_speed, pe[E_IDLE])
+    if rev_cut == REV_CUT_FROM_SPEED:
+        cut = engine_speed > pe[E_CUT]
+    else:
+        cut = rev_cut == REV_CUT_ON
     if disengaged:
         engine_torque = accessory_torque  # the idle governor carries the accessories
         input_torque = 0.0
     else:
-        engine_torque = engine_torque_k(pe, engine_speed, throttle)
+        engine_torque = engine_torque_cut_k(pe, engine_speed, throttle, cut)
         input_torque = engine_torque - accessory_torque
         if slipping and input_torque < 0.0:  # a slipping clutch passes no negative torque
             input_torque = 0.0
@@ -425,7 +443,7 @@ def evaluate_k(
     if disengaged:
         fuel = fuel_rate_k(pe, engine_speed, engine_torque, 0.0)
     else:
-        fuel = fuel_rate_k(pe, engine_speed, engine_torque, throttle)
+        fuel = fuel_rate_cut_k(pe, engine_speed, engine_torque, throttle, cut)
     # Energy ledger: the torque that passes the transmission is the input torque less what the
     # input-side inertia takes, d(ω_in)/dt = (rtf a_w + ṙtf V_w) / r.
     if not inertias:

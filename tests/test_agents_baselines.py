@@ -46,10 +46,10 @@ def test_deterministic_numbers():
     bfe = run("cvpst_gym/Accel-v0", ThesisBestFuel)
     ool = run("cvpst_gym/EcoAccel-v0", OptimalOperatingLine)
     # Consistent variant (grip, accessories): the redline schedule is not grip-aware, so at the
-    # traction limit it now runs 2 steps past the redline (issue 11 retunes the baselines).
+    # traction limit its ratio law overshoots to 3515 rpm inside 4 steps (issue 11 retunes the baselines).
     assert red["time_to_target_s"] == pytest.approx(8.830, abs=2e-3)
     assert red["fuel_g"] == pytest.approx(36.72, abs=0.02)
-    assert red["violation_steps"] == 2 and red["stop_steps"] == 0
+    assert red["violation_steps"] == 4 and red["stop_steps"] == 0
     assert bfe["time_to_target_s"] == pytest.approx(9.414, abs=2e-3)
     assert bfe["fuel_g"] == pytest.approx(35.70, abs=0.02)
     assert ool["time_to_target_s"] == pytest.approx(13.89, abs=0.01)

@@ -196,9 +196,7 @@ def test_energy_balance_with_braking():
         - info["brake_work_j"] - info["shift_loss_j"] - info["accessory_work_j"]
     )  # fmt: skip
     assert info["brake_work_j"] > 0.1 * info["engine_work_j"]
-    # 1 %: these pedal swings overspeed the engine past the rev limiter's fuel cut and open the
-    # launch clutch inside steps, neither located yet (docs/physics.md).
-    assert abs(gained - spent) <= 0.01 * info["engine_work_j"]
+    assert abs(gained - spent) <= 1e-3 * info["engine_work_j"]
 
 
 @pytest.mark.parametrize(

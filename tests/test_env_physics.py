@@ -61,9 +61,7 @@ def test_energy_balance_over_an_episode_with_throttle_and_ratio_actions():
     gained, spent = _energy_errors(infos)
     assert last["road_work_j"] > 0.1 * last["engine_work_j"]  # the road load is a real share
     assert last["transmission_loss_j"] > 0 and last["clutch_loss_j"] > 0
-    # 1 %, not the 0.1 % of the other runs: these actions drive the engine past the rev limiter's
-    # fuel cut, whose kink inside a step is not located yet (0.21 % here; docs/physics.md).
-    assert abs(gained - spent) <= 0.01 * last["engine_work_j"]
+    assert abs(gained - spent) <= 1e-3 * last["engine_work_j"]
 
 
 def test_energy_balance_full_throttle_tracking():
@@ -79,11 +77,6 @@ LEDGER_KEYS = (
 
 
 @pytest.mark.parametrize("env_id", ["cvpst_gym/Accel-v0", "cvpst_gym/EcoAccel-v0", "cvpst_gym/Cycle-v0"])
-@pytest.mark.xfail(
-    strict=True,
-    reason="target missed: the rev limiter's fuel cut (issue 9 item 5) and the launch clutch opening are "
-    "kinks not located inside an RK4 step; worst residual 0.54 / 0.29 / 0.76 % (Accel/EcoAccel/Cycle)",
-)
 def test_ledger_closes_per_episode_under_random_actions(env_id):
     """|residual| ≤ 0.1 % of engine work in every episode, and no ledger row ever decreases."""
     env = gym.make(env_id)
@@ -117,18 +110,21 @@ def test_belt_slip_terminates_after_sustained_overload():
 
 
 def test_overspeed_degree_and_fuel_cut():
-    """Holding the largest ratio at full throttle drives the engine past the redline: fuel cut."""
+    """Holding the largest ratio at full throttle drives the engine into the rev limiter: it cuts the
+    fuel at 3570 rpm (redline + 2 %) and gives it back at the redline, located inside the steps."""
     env = gym.make("cvpst_gym/Accel-v0").unwrapped
     env.reset(seed=0)
     seen = []
-    for _ in range(40):
+    for _ in range(60):
         *_, info = env.step(np.array([1.0, 1.0]))
-        seen.append((info["engine_speed_rpm"], info["constraint_overspeed"], info["fuel_rate_gs"]))
-    rpm, deg, fuel = map(np.array, zip(*seen, strict=True))
-    assert rpm.max() > 3500.0
-    over = rpm > 3500.0 * 1.02 + 1e-6  # past the rev limiter
-    assert over.any() and np.all(deg[over] > 0) and np.all(fuel[over] == 0.0)
-    assert np.all(deg[rpm <= 3500.0] == 0.0)
+        seen.append((info["engine_speed_rpm"], info["engine_speed_max_rpm"], info["constraint_overspeed"],
+                     info["fuel_rate_gs"]))  # fmt: skip
+    rpm, top, deg, fuel = map(np.array, zip(*seen, strict=True))
+    cut = 3500.0 * 1.02
+    assert top.max() == pytest.approx(cut, rel=1e-6)  # reached, never passed: the cut is located
+    assert np.all(top <= cut * (1 + 1e-6))
+    assert np.any(fuel == 0.0) and np.any(fuel[rpm > 3500.0] > 0.0)  # cut, and resumed in the band
+    assert np.all(deg[top > 3500.0 + 1e-6] > 0) and np.all(deg[top <= 3500.0] == 0.0)
     assert info["constraint_stop"] == 1.0  # and the ratio command is wasted against rc_max
 
 

@@ -34,7 +34,7 @@ from cvpst_gym.envs.constraints import degrees_k
 from cvpst_gym.envs.metrics import cycle_metrics_k
 from cvpst_gym.envs.reward import N_TERMS, reward_terms_k
 from cvpst_gym.physics.cvpst import C_BELT_CAPACITY, C_RC_MAX, C_RC_MIN
-from cvpst_gym.physics.engine import E_IDLE, E_LHV, E_MAX
+from cvpst_gym.physics.engine import E_CUT, E_IDLE, E_LHV, E_MAX
 from cvpst_gym.physics.jit import njit, njit_inline, njit_parallel
 from cvpst_gym.physics.vehicle import V_RADIUS, V_RF
 from cvpst_gym.powertrain import (
@@ -57,7 +57,10 @@ from cvpst_gym.powertrain import (
     O_TYRE_FORCE,
     O_VARIATOR_RATIO,
     P_N_GEARS,
+    REV_CUT_OFF,
+    REV_CUT_ON,
     gear_ratio_k,
+    input_speed_k,
     transmission_ratio_k,
     variator_ratio_for_total_k,
 )  # fmt: skip
@@ -70,8 +73,8 @@ S_BELT_OVER, S_KE0, S_HORIZON, S_OFFSET, S_SQ_ERROR, S_OUTSIDE, S_SHIFTS, S_ENGI
     itg.N_STATE + 9, itg.N_STATE + 17
 )
 N_S = itg.N_STATE + 17
-G_GEAR, G_LOCKED, G_CYCLE = range(3)
-N_G = 3
+G_GEAR, G_LOCKED, G_CYCLE, G_REV_CUT = range(4)
+N_G = 4
 
 # The env parameter vector.
 E_DT, E_SUBSTEPS, E_DWELL, E_RATE_MAX, E_OVERSPEED_MARGIN, E_BELT_ONSET, E_SLIP_TIME, E_SPEED_LIMIT = range(8)
@@ -161,6 +164,7 @@ def measure_k(
     u[itg.U_DISENGAGED] = 0.0
     u[itg.U_BRAKE] = brake
     u[itg.U_LINE_C] = np.nan
+    u[itg.U_REV_CUT] = REV_CUT_ON if G[G_REV_CUT, i] != 0 else REV_CUT_OFF
     y = work[6, : itg.N_STATE]
     for j in range(itg.N_STATE):
         y[j] = S[j, i]
@@ -393,6 +397,7 @@ def step_car_k(
     clock[itg.K_SINCE_SHIFT] = S[S_SINCE_SHIFT, i]
     clock[itg.K_LOCKED] = float(G[G_LOCKED, i])
     clock[itg.K_SHIFTS] = 0.0
+    clock[itg.K_REV_CUT] = float(G[G_REV_CUT, i])
     cycle = E[E_TASK] == TASK_CYCLE
     watch = math.inf if cycle else S[S_TARGET, i]
     gear = itg.advance_car_k(
@@ -404,6 +409,7 @@ def step_car_k(
     S[S_TIME, i] = clock[itg.K_TIME]
     S[S_SINCE_SHIFT, i] = clock[itg.K_SINCE_SHIFT]
     G[G_LOCKED, i] = 1 if clock[itg.K_LOCKED] != 0.0 else 0
+    G[G_REV_CUT, i] = 1 if clock[itg.K_REV_CUT] != 0.0 else 0
     shifts = clock[itg.K_SHIFTS]
     max_engine_speed = clock[itg.K_MAX_ENGINE_SPEED]
     crossing = clock[itg.K_CROSSING]
@@ -517,6 +523,8 @@ def place_k(P: np.ndarray, S: np.ndarray, G: np.ndarray, idx: np.ndarray) -> Non
         G[G_GEAR, i] = gear
         S[S_SINCE_SHIFT, i] = np.inf
         G[G_LOCKED, i] = 1 if itg.clutch_locks_k(P, S[itg.SPEED, i], rc, gear) else 0
+        over = input_speed_k(P, S[itg.SPEED, i], rc, gear) > P[E_CUT]
+        G[G_REV_CUT, i] = 1 if G[G_LOCKED, i] != 0 and over else 0
 
 
 @njit

@@ -296,9 +296,19 @@ def friction_torque_k(p: np.ndarray, speed: float) -> float:
 @njit_inline
 def engine_torque_k(p: np.ndarray, speed: float, throttle: float) -> float:
     """Brake torque ``Te = −Tf + u (T_wot + Tf)`` (N·m); above the rev limiter's cut only ``−Tf``."""
+    return engine_torque_cut_k(p, speed, throttle, speed > p[E_CUT])
+
+
+@njit_inline
+def engine_torque_cut_k(p: np.ndarray, speed: float, throttle: float, rev_cut: bool) -> float:
+    """:func:`engine_torque_k` with the rev limiter's fuel cut given (``rev_cut``: only ``−Tf``).
+
+    The integrators hold the cut as a mode over a step and locate where it switches: it cuts at
+    :attr:`EngineParams.fuel_cut_speed` and resumes at the redline (:attr:`EngineParams.max_speed`).
+    """
     u = min(max(throttle, 0.0), 1.0)
     tf = friction_torque_k(p, speed)
-    if speed > p[E_CUT]:
+    if rev_cut:
         return -tf
     return -tf + u * (wot_torque_k(p, speed) + tf)
 
@@ -318,6 +328,12 @@ def fuel_rate_k(p: np.ndarray, speed: float, torque: float, throttle: float) -> 
     ``throttle`` NaN asks for a steady operating point (throttle taken as open); a closed throttle
     above idle is overrun: fuel cut. Above the rev limiter's cut speed: fuel cut.
     """
+    return fuel_rate_cut_k(p, speed, torque, throttle, max(speed, 0.0) > p[E_CUT])
+
+
+@njit_inline
+def fuel_rate_cut_k(p: np.ndarray, speed: float, torque: float, throttle: float, rev_cut: bool) -> float:
+    """:func:`fuel_rate_k` with the rev limiter's fuel cut given (``rev_cut``: no fuel)."""
     w = max(speed, 0.0)
     at = int(p[E_MAP_AT])
     if at > 0:
@@ -336,7 +352,7 @@ def fuel_rate_k(p: np.ndarray, speed: float, torque: float, throttle: float) -> 
     at_idle = w <= idle * 1.02
     fade = min(max((1.2 * idle - w) * (1.0 / (0.2 * idle)), 0.0), 1.0)
     mf = max(mf, p[E_IDLE_FUEL] * fade)
-    cut = w > p[E_CUT]
+    cut = rev_cut
     if not math.isnan(throttle):
         cut = cut or (throttle <= 0.0 and not at_idle)
     return 0.0 if cut else mf
