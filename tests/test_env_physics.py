@@ -141,3 +141,25 @@ def test_step_up_shift_keeps_total_ratio():
     assert info["step_up_gear"] == 1 and prev["step_up_gear"] == 0
     assert info["variator_ratio"] > 1.0  # reset upward by the shift (eq. 5-13)
     assert abs(info["engine_speed_rpm"] - 3450.0) < 60.0  # engine speed carried through
+
+
+def test_rev_limiter_is_located_one_substep_matches_ten():
+    """Issue 9, item 5: runs into the rev limiter agree between 1 and 10 RK4 sub-steps per 0.1 s step
+    (before it was located, one step across the cut gave 27.27 km/h against 27.94 km/h)."""
+    rng = np.random.default_rng(5)
+    actions = np.column_stack([np.clip(rng.normal(0.6, 0.5, 80), -1, 1), np.ones(80)])
+    runs = {}
+    for sub in (1, 10):
+        env = gym.make("cvpst_gym/Accel-v0", n_substeps=sub).unwrapped
+        env.reset(seed=0)
+        rows = []
+        for a in actions:
+            *_, info = env.step(a)
+            rows.append(
+                (info["speed_kmh"], info["engine_speed_rpm"], info["fuel_g"], info["engine_speed_max_rpm"])
+            )
+        runs[sub] = np.array(rows)
+    assert runs[1][:, 3].max() >= 3500 * 1.02 * (1 - 1e-6)  # the runs do reach the cut
+    np.testing.assert_allclose(runs[1][:, 0], runs[10][:, 0], rtol=1e-5, atol=1e-4)
+    # fuel to 5e-4: the traction-control onset at launch is a kink not located (docs/physics.md)
+    np.testing.assert_allclose(runs[1][:, 2], runs[10][:, 2], rtol=5e-4)

@@ -144,11 +144,13 @@ def test_interpreted_and_compiled_kernels_agree():
 
 
 def test_the_trajectories_exercise_every_event():
-    """The parity trajectories cross clutch lock-up, both variator stops and both step-up shifts."""
+    """The parity trajectories cross clutch lock-up and opening, both variator stops, both step-up
+    shifts, and the rev limiter's cut (the overspeed limit: tests/test_overspeed_and_standstill.py)."""
     env = gym.make("cvpst_gym/Accel-v0", **KWARGS["cvpst_gym/Accel-v0"])
     env.reset(seed=3)
     rng = np.random.default_rng(11)
-    seen = {"lock": False, "up": False, "down": False, "rc_min": False, "rc_max": False}
+    seen = {"lock": False, "open": False, "up": False, "down": False, "rc_min": False, "rc_max": False}
+    seen["cut"] = False
     prev = None
     for _ in range(260):
         a = rng.uniform(-1.2, 1.2, 2)
@@ -156,10 +158,12 @@ def test_the_trajectories_exercise_every_event():
         _, _, term, trunc, info = env.step(a)
         if prev is not None:
             seen["lock"] |= prev["clutch_slipping"] and not info["clutch_slipping"]
+            seen["open"] |= info["clutch_slipping"] and not prev["clutch_slipping"]
             seen["up"] |= info["step_up_gear"] > prev["step_up_gear"]
             seen["down"] |= info["step_up_gear"] < prev["step_up_gear"]
         seen["rc_min"] |= info["variator_ratio"] == 0.5
         seen["rc_max"] |= info["variator_ratio"] == 2.5
+        seen["cut"] |= info["engine_speed_max_rpm"] >= 3570.0 * (1 - 1e-6)
         prev = None if (term or trunc) else info
         if term or trunc:
             env.reset()
