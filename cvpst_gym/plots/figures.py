@@ -4,9 +4,9 @@ Every function takes the data it draws (trajectories keyed by model variant, par
 returns a bare ``matplotlib.figure.Figure`` (Agg canvas via ``Figure.savefig``, no pyplot, no global
 backend switch), like :mod:`cvpst_gym.plots.engine_map`. Trajectories are keyed by variant name:
 ``"thesis"`` (rigid launch + Gillespie mass factor, the thesis's program) is drawn solid,
-``"consistent"`` (slipping clutch + explicit inertias) dashed; any other key is drawn solid with the
-key as its label (``cvpst simulate --plot`` uses that). Where the thesis prints numbers for a run,
-they are overlaid as markers: the table 6-4 times on speed-vs-time plots, the first 2 s of
+``"consistent"`` (slipping clutch + explicit inertias + grip + accessories) dashed; any other key
+is drawn solid with the key as its label (``cvpst simulate --plot`` uses that). Where the thesis
+prints numbers for a run, they are overlaid as markers: the table 6-4 times on speed-vs-time plots, the first 2 s of
 appendix B on the CVPST torque-limited speed plot.
 
 Units at this edge: time s, vehicle speed km/h, acceleration m/s², distance m, engine speed rpm,
@@ -53,7 +53,11 @@ Runs = Mapping[str, "Trajectory"]
 
 VARIANT_STYLES: dict[str, dict] = {
     "thesis": {"color": "tab:blue", "ls": "-", "label": "ours, thesis model (rigid launch, mass factor)"},
-    "consistent": {"color": "tab:orange", "ls": "--", "label": "ours, consistent model (clutch, inertias)"},
+    "consistent": {
+        "color": "tab:orange",
+        "ls": "--",
+        "label": "ours, consistent model (clutch, inertias, grip, accessories)",
+    },
 }
 """Line style and legend label of each model variant."""
 
