@@ -6,8 +6,8 @@ backend switch), like :mod:`cvpst_gym.plots.engine_map`. Trajectories are keyed 
 ``"thesis"`` (rigid launch + Gillespie mass factor, the thesis's program) is drawn solid,
 ``"consistent"`` (slipping clutch + explicit inertias + grip + accessories) dashed; any other key
 is drawn solid with the key as its label (``cvpst simulate --plot`` uses that). Where the thesis
-prints numbers for a run, they are overlaid as markers: the table 6-4 times on speed-vs-time plots, the first 2 s of
-appendix B on the CVPST torque-limited speed plot.
+prints numbers for a run, they are overlaid as markers: the table 6-4 times on speed-vs-time
+plots, the first 2 s of appendix B on the CVPST torque-limited speed plot.
 
 Units at this edge: time s, vehicle speed km/h, acceleration m/s², distance m, engine speed rpm,
 efficiency and power shares in percent.
