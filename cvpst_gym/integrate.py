@@ -278,6 +278,59 @@ def watched_k(P: np.ndarray, y: np.ndarray, gear: int, which: int, work: np.ndar
     return input_speed_k(P, y[SPEED], y[VARIATOR_RATIO], gear)
 
 
+@njit_inline
+def hermite_root_k(
+    P: np.ndarray,
+    y0: np.ndarray,
+    y1: np.ndarray,
+    gear: int,
+    h: float,
+    which: int,
+    sense: float,
+    g0: float,
+    g1: float,
+    work: np.ndarray,
+) -> float:
+    """Root in (0, h) of the cubic Hermite of ``g`` between ``g0 < 0`` and ``g1 ≥ 0`` (-1: none found).
+
+    The end slopes come from the last RK4 step over ``h`` (``work[0]`` its first stage, at ``y0``;
+    ``work[3]`` its last, near ``y1``): the vehicle speed's is the acceleration; the input shaft's
+    :func:`input_speed_slope_k`.
+    """
+    if which == Q_INPUT_SPEED:
+        d0 = input_speed_slope_k(
+            P, gear, y0[VARIATOR_RATIO], y0[SPEED], work[0, SPEED], work[0, VARIATOR_RATIO]
+        )
+        d1 = input_speed_slope_k(
+            P, gear, y1[VARIATOR_RATIO], y1[SPEED], work[3, SPEED], work[3, VARIATOR_RATIO]
+        )
+    else:
+        d0 = work[0, SPEED]
+        d1 = work[3, SPEED]
+    m0 = sense * d0 * h
+    m1 = sense * d1 * h
+    den = g1 - g0
+    if not den > 0.0:
+        return -1.0
+    s = -g0 / den  # the secant's guess, then Newton on the cubic
+    for _ in range(8):
+        s2 = s * s
+        s3 = s2 * s
+        f = (2 * s3 - 3 * s2 + 1) * g0 + (s3 - 2 * s2 + s) * m0 + (-2 * s3 + 3 * s2) * g1 + (s3 - s2) * m1
+        df = (
+            (6 * s2 - 6 * s) * g0 + (3 * s2 - 4 * s + 1) * m0 + (-6 * s2 + 6 * s) * g1 + (3 * s2 - 2 * s) * m1
+        )
+        if df == 0.0 or not math.isfinite(df):
+            return -1.0
+        step = f / df
+        s = s - step
+        if not 0.0 < s < 1.0:
+            return -1.0
+        if abs(step) < 1e-12:
+            break
+    return s * h
+
+
 @njit
 def locate_k(
     P: np.ndarray,
@@ -292,32 +345,39 @@ def locate_k(
     which: int,
     target: float,
     sense: float,
-    y_hit: np.ndarray,
+    y_new: np.ndarray,
     y_try: np.ndarray,
     work: np.ndarray,
-    sign: float = 1.0,
     tol: float = 1e-8,
     max_iter: int = 12,
 ) -> float:
     """The time in (0, h] at which ``sense · (q − target)`` reaches 0 (Illinois), and the state there.
 
     ``q`` is the quantity ``which`` (:func:`watched_k`); ``sense · (q − target)`` is negative at the
-    start and ≥ 0 after an RK4 step of ``h``. The root is returned from the ≥ 0 side, the state
-    there (integrated over the root's length) in ``y_hit``. The iteration stops on this car's own
-    bracket, so the answer does not depend on any other car. ``mode`` is the clutch mode held over
-    the step (a variable, so that Numba compiles :func:`rk4_k` once, not per literal). Events: the
-    clutch locking up (input shaft up to the clutch speed), the engine reaching its speed limit, the
-    held ratio reaching a stop (vehicle speed), the car coming to rest (the unclamped speed down to 0).
+    start and ≥ 0 at ``y_new``, the end of the RK4 step of ``h`` just taken (its slopes in
+    ``work[0:4]``). The root is returned from the ≥ 0 side; on return ``y_new`` holds the state
+    there and ``work`` the slopes of the step to it. The iteration stops on this car's own bracket,
+    so the answer does not depend on any other car. ``mode`` is the clutch mode held over the step
+    (a variable, so that Numba compiles :func:`rk4_k` once, not per literal). Events: the clutch
+    locking up and opening (input shaft at the clutch speed), the engine reaching its speed limit,
+    the rev limiter's cut and resume, the held ratio reaching a stop (vehicle speed).
     """
     a = 0.0
     b = h
     ga = sense * ((y[SPEED] if which == Q_FREE_SPEED else watched_k(P, y, gear, which, work)) - target)
-    rk4_k(P, y, gear, b, u, grade, wind, mass, mode, y_hit, work)
-    gb = sense * (watched_k(P, y_hit, gear, which, work) - target)
+    gb = sense * (watched_k(P, y_new, gear, which, work) - target)
+    # The first trial: the root of the cubic Hermite of g over the step, from its end slopes (the
+    # first and last RK4 stages), which is O(h⁴) close; Illinois then closes the bracket in a few
+    # more runs instead of ~8 from the secant.
+    c0 = hermite_root_k(P, y, y_new, gear, h, which, sense, ga, gb, work)
     side = 0
-    for _ in range(max_iter):
-        den = gb - ga
-        c = b - gb * (b - a) / den if den != 0.0 else 0.5 * (a + b)
+    kept_last = True  # y_new and work are the step to b
+    for it in range(max_iter):
+        if it == 0 and 0.0 < c0 < b:
+            c = c0
+        else:
+            den = gb - ga
+            c = b - gb * (b - a) / den if den != 0.0 else 0.5 * (a + b)
         if not (math.isfinite(c) and a < c < b):
             c = 0.5 * (a + b)
         rk4_k(P, y, gear, c, u, grade, wind, mass, mode, y_try, work)
@@ -326,15 +386,21 @@ def locate_k(
             if side == 1:
                 ga = 0.5 * ga
             b, gb = c, gc
-            y_hit[:] = y_try
+            y_new[:] = y_try
             side = 1
+            kept_last = True
         else:
             if side == -1:
                 gb = 0.5 * gb
             a, ga = c, gc
             side = -1
-        if b - a < tol:
+            kept_last = False
+        # Done when the bracket is narrow, or when the kept (≥ 0) side is at the root to round-off
+        # (1e-10 of the watched quantity: well under ``tol`` in time at its rates of change).
+        if b - a < tol or gb <= 1e-10 * max(abs(target), 1.0):
             break
+    if not kept_last:  # the slopes in work are a rejected trial's: take the step to b again
+        rk4_k(P, y, gear, b, u, grade, wind, mass, mode, y_new, work)
     return b
 
 
@@ -637,27 +703,24 @@ def run_to_event_k(
     found is the first one.
     """
     y_try = work[7, :N_STATE]
-    y_hit = work[9, :N_STATE]
     rc_min, rc_max = P[C_RC_MIN], P[C_RC_MAX]
     w_l = P[P_CLUTCH_SPEED]
     event = EV_NONE
     rk4_k(P, y, gear, run, u, grade, wind, mass, mode, y_new, work)
     if mode == CLUTCH_SLIPPING and input_speed_k(P, y_new[SPEED], y_new[VARIATOR_RATIO], gear) >= w_l:
         run = locate_k(
-            P, y, gear, run, u, grade, wind, mass, mode, Q_INPUT_SPEED, w_l, 1.0, y_hit, y_try, work
+            P, y, gear, run, u, grade, wind, mass, mode, Q_INPUT_SPEED, w_l, 1.0, y_new, y_try, work
         )
         event = EV_LOCKUP
-        rk4_k(P, y, gear, run, u, grade, wind, mass, mode, y_new, work)
     if (
         P[P_STEP] == 0.0 and not holding and mode == CLUTCH_LOCKED
         and engine_speed_k(P, y, gear) < speed_limit
         and input_speed_k(P, y_new[SPEED], y_new[VARIATOR_RATIO], gear) > speed_limit
     ):  # fmt: skip
         run = locate_k(
-            P, y, gear, run, u, grade, wind, mass, mode, Q_INPUT_SPEED, speed_limit, 1.0, y_hit, y_try, work
+            P, y, gear, run, u, grade, wind, mass, mode, Q_INPUT_SPEED, speed_limit, 1.0, y_new, y_try, work
         )
         event = EV_LIMIT
-        rk4_k(P, y, gear, run, u, grade, wind, mass, mode, y_new, work)
     if (
         mode == CLUTCH_LOCKED and P[P_RIGID] == 0.0
         and input_speed_k(P, y[SPEED], y[VARIATOR_RATIO], gear) >= w_l
@@ -666,25 +729,22 @@ def run_to_event_k(
         # The wheels pull the shaft below the clutch speed: the clutch opens there (the engine
         # is then held at that speed, so its kinetic energy does not jump).
         run = locate_k(
-            P, y, gear, run, u, grade, wind, mass, mode, Q_INPUT_SPEED, w_l, -1.0, y_hit, y_try, work
+            P, y, gear, run, u, grade, wind, mass, mode, Q_INPUT_SPEED, w_l, -1.0, y_new, y_try, work
         )
         event = EV_OPEN
-        rk4_k(P, y, gear, run, u, grade, wind, mass, mode, y_new, work)
     if mode == CLUTCH_LOCKED:  # the rev limiter: cut at the cut speed, resume at the redline
         w0 = input_speed_k(P, y[SPEED], y[VARIATOR_RATIO], gear)
         w1 = input_speed_k(P, y_new[SPEED], y_new[VARIATOR_RATIO], gear)
         if u[U_REV_CUT] == REV_CUT_OFF and w0 < P[E_CUT] and w1 > P[E_CUT]:
             run = locate_k(
-                P, y, gear, run, u, grade, wind, mass, mode, Q_INPUT_SPEED, P[E_CUT], 1.0, y_hit, y_try, work
+                P, y, gear, run, u, grade, wind, mass, mode, Q_INPUT_SPEED, P[E_CUT], 1.0, y_new, y_try, work
             )
             event = EV_CUT_ON
-            rk4_k(P, y, gear, run, u, grade, wind, mass, mode, y_new, work)
         elif u[U_REV_CUT] == REV_CUT_ON and w0 > P[E_MAX] and w1 < P[E_MAX]:
             run = locate_k(
-                P, y, gear, run, u, grade, wind, mass, mode, Q_INPUT_SPEED, P[E_MAX], -1.0, y_hit, y_try, work
+                P, y, gear, run, u, grade, wind, mass, mode, Q_INPUT_SPEED, P[E_MAX], -1.0, y_new, y_try, work
             )
             event = EV_CUT_OFF
-            rk4_k(P, y, gear, run, u, grade, wind, mass, mode, y_new, work)
     if holding:
         rc_end = held_ratio_k(P, y_new[SPEED], gear, speed_limit)
         if rc_end < rc_min - 1e-12 or rc_end > rc_max + 1e-12:
@@ -692,10 +752,9 @@ def run_to_event_k(
             v_stop = speed_limit * P[V_RADIUS] / (transmission_ratio_k(P, gear, at) * P[V_RF])
             sense = 1.0 if rc_end < rc_min else -1.0
             run = locate_k(
-                P, y, gear, run, u, grade, wind, mass, mode, Q_SPEED, v_stop, sense, y_hit, y_try, work
+                P, y, gear, run, u, grade, wind, mass, mode, Q_SPEED, v_stop, sense, y_new, y_try, work
             )
             event = EV_HOLD_STOP
-            rk4_k(P, y, gear, run, u, grade, wind, mass, mode, y_new, work)
     if not holding and y[SPEED] > 0.0 and not y_new[SPEED] > 0.0:  # at rest: the ratio, the ledger
         run = rest_time_k(P, y, gear, run, u, grade, wind, mass, mode, y_new, work)
         event = EV_REST

@@ -139,7 +139,7 @@ def test_whole_udds_equals_the_law_by_hand():
     # and the metrics of docs/results.md (cvpst evaluate, UDDS, cycle-tracker; since the standstill
     # rules, issue 10: the gearbox returns to first at each stop, 16 upshifts + 16 returns)
     assert round(float(info["fuel_l_per_100km"]), 2) == 4.99 and info["shift_count"] == 32
-    assert round(float(info["tracking_rms_kmh"]), 3) == 0.289
+    assert round(float(info["tracking_rms_kmh"]), 3) == 0.281
 
 
 def test_random_batch_equals_the_law_by_hand():
