@@ -255,26 +255,25 @@ def rk4_k(
     k1, k2, k3, k4 = work[0], work[1], work[2], work[3]
     for j in range(N_STATE):
         y_out[j] = y[j] + (h / 6.0) * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
-    work[4, N_STATE] = y_out[SPEED]  # before the clamp: where a stopping car would be (locate_k)
+    work[4, N_STATE] = y_out[SPEED]  # before the clamp: where a stopping car would be (rest_time_k)
     y_out[SPEED] = max(y_out[SPEED], 0.0)
 
 
-W_ROWS, W_COLS = 10, max(N_STATE, N_OUT, N_U)
-"""Scratch space of one car's step (``work``, ``W_ROWS × W_COLS``): rows 0–3 the RK4 slopes, 4 a stage state,
-5 the outputs, 6 and 7 trial states, 8 the control row, 9 a third trial state."""
+W_ROWS, W_COLS = 9, max(N_STATE, N_OUT, N_U)
+"""Scratch space of one car's step (``work``, ``W_ROWS × W_COLS``): rows 0–3 the RK4 slopes, 4 a stage state
+(and at ``[4, N_STATE]`` the last step's end speed before its clamp), 5 the outputs, 6 and 7 trial
+states, 8 the control row."""
 
-Q_INPUT_SPEED, Q_SPEED, Q_FREE_SPEED = 0, 1, 2
-"""Quantities :func:`locate_k` watches: the input shaft's speed (rad/s), the vehicle speed (m/s), and
-the vehicle speed of the last RK4 step before its clamp at 0 (m/s; smooth through a stop)."""
+Q_INPUT_SPEED, Q_SPEED = 0, 1
+"""Quantities :func:`locate_k` watches: the input shaft's speed (rad/s) and the vehicle speed (m/s).
+The car coming to rest is found by :func:`rest_time_k`."""
 
 
 @njit_inline
-def watched_k(P: np.ndarray, y: np.ndarray, gear: int, which: int, work: np.ndarray) -> float:
-    """The quantity ``which`` (``Q_*``) of state ``y`` (``Q_FREE_SPEED``: of the last RK4 step)."""
+def watched_k(P: np.ndarray, y: np.ndarray, gear: int, which: int) -> float:
+    """The quantity ``which`` (``Q_*``) of state ``y``."""
     if which == Q_SPEED:
         return y[SPEED]
-    if which == Q_FREE_SPEED:
-        return work[4, N_STATE]
     return input_speed_k(P, y[SPEED], y[VARIATOR_RATIO], gear)
 
 
@@ -364,8 +363,8 @@ def locate_k(
     """
     a = 0.0
     b = h
-    ga = sense * ((y[SPEED] if which == Q_FREE_SPEED else watched_k(P, y, gear, which, work)) - target)
-    gb = sense * (watched_k(P, y_new, gear, which, work) - target)
+    ga = sense * (watched_k(P, y, gear, which) - target)
+    gb = sense * (watched_k(P, y_new, gear, which) - target)
     # The first trial: the root of the cubic Hermite of g over the step, from its end slopes (the
     # first and last RK4 stages), which is O(h⁴) close; Illinois then closes the bracket in a few
     # more runs instead of ~8 from the secant.
@@ -381,7 +380,7 @@ def locate_k(
         if not (math.isfinite(c) and a < c < b):
             c = 0.5 * (a + b)
         rk4_k(P, y, gear, c, u, grade, wind, mass, mode, y_try, work)
-        gc = sense * (watched_k(P, y_try, gear, which, work) - target)
+        gc = sense * (watched_k(P, y_try, gear, which) - target)
         if gc >= 0.0:
             if side == 1:
                 ga = 0.5 * ga
@@ -796,7 +795,8 @@ def rest_time_k(
         if abs(t_next - t) < 1e-12:
             break
         t = t_next
-    rk4_k(P, y, gear, t, u, grade, wind, mass, mode, y_new, work)
+    else:  # not converged in 8: the last t has not been run yet
+        rk4_k(P, y, gear, t, u, grade, wind, mass, mode, y_new, work)
     y_new[SPEED] = 0.0
     return t
 
@@ -852,12 +852,9 @@ def advance_car_k(
     not sought if the call starts at or above it). ``work`` is scratch of ``W_ROWS × W_COLS``.
     Returns the new gear.
     """
-    pp = P
-    cvpst = pp[P_STEP] == 0.0
-    clutch = pp[P_RIGID] == 0.0
-    w_l = pp[P_CLUTCH_SPEED]
+    cvpst = P[P_STEP] == 0.0
     rc_min, rc_max = P[C_RC_MIN], P[C_RC_MAX]
-    top = int(pp[P_N_GEARS]) - 1
+    top = int(P[P_N_GEARS]) - 1
     y_new = work[6, :N_STATE]
     u = work[8, :N_U]
     u[U_RATE] = 0.0
@@ -941,10 +938,7 @@ def advance_car_k(
             if cvpst:
                 asked = rate if holding else rc_rate
                 gear = shift_at_stop_k(P, y, gear, clock, asked, min_dwell, top)
-            if clutch and clock[K_LOCKED] != 0.0:  # the clutch opens where the wheels pulled the shaft below
-                if not input_speed_k(P, y[SPEED], y[VARIATOR_RATIO], gear) >= w_l * (1 - 1e-9):
-                    clock[K_LOCKED] = 0.0
-            clock[K_REV_CUT] = rev_cut_after_k(P, y, gear, clock[K_REV_CUT])
+            settle_modes_k(P, y, gear, clock)
         if remaining > 1e-15:  # more events than passes (a chatter): finish the sub-step without them
             locked = clock[K_LOCKED] != 0.0
             u[U_REV_CUT] = REV_CUT_ON if clock[K_REV_CUT] != 0.0 else REV_CUT_OFF
@@ -957,26 +951,27 @@ def advance_car_k(
                 y[VARIATOR_RATIO] = min(max(y[VARIATOR_RATIO], rc_min), rc_max)
             clock[K_TIME] += remaining
             clock[K_SINCE_SHIFT] += remaining
-            if clutch and clock[K_LOCKED] != 0.0:
-                if not input_speed_k(P, y[SPEED], y[VARIATOR_RATIO], gear) >= w_l * (1 - 1e-9):
-                    clock[K_LOCKED] = 0.0
-            clock[K_REV_CUT] = rev_cut_after_k(P, y, gear, clock[K_REV_CUT])
+            settle_modes_k(P, y, gear, clock)
     return gear
 
 
 @njit_inline
-def rev_cut_after_k(P: np.ndarray, y: np.ndarray, gear: int, cut: float) -> float:
-    """The rev limiter's mode (0/1) after a jump of the engine speed (clutch opening, a shift, a reset).
+def settle_modes_k(P: np.ndarray, y: np.ndarray, gear: int, clock: np.ndarray) -> None:
+    """The held modes after a run and what followed it (a shift, the end of a sub-step), in ``clock``.
 
-    Between its located switches the cut is held; where the engine speed jumps past a threshold it
-    follows: off at or below the redline, on above the cut speed, else unchanged (the hysteresis band).
+    The launch clutch opens where the wheels pulled the shaft below its speed. The rev limiter's
+    cut is held between its located switches; where the engine speed has jumped past a threshold
+    (the clutch opening, a shift) it follows: off at or below the redline, on above the cut speed,
+    else unchanged (the hysteresis band).
     """
+    if P[P_RIGID] == 0.0 and clock[K_LOCKED] != 0.0:
+        if not input_speed_k(P, y[SPEED], y[VARIATOR_RATIO], gear) >= P[P_CLUTCH_SPEED] * (1 - 1e-9):
+            clock[K_LOCKED] = 0.0
     w = engine_speed_k(P, y, gear)
-    if cut != 0.0 and w <= P[E_MAX]:
-        return 0.0
-    if cut == 0.0 and w > P[E_CUT]:
-        return 1.0
-    return cut
+    if clock[K_REV_CUT] != 0.0 and w <= P[E_MAX]:
+        clock[K_REV_CUT] = 0.0
+    elif clock[K_REV_CUT] == 0.0 and w > P[E_CUT]:
+        clock[K_REV_CUT] = 1.0
 
 
 @njit

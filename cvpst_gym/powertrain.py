@@ -71,10 +71,7 @@ from cvpst_gym.physics.jit import njit, njit_inline
 from cvpst_gym.physics.layout import P0, Tail, assemble
 from cvpst_gym.physics.vectorize import FloatOrArray
 from cvpst_gym.physics.vehicle import (
-    V_CG_RATIO,
     V_ETA_F,
-    V_FRONT_SHARE,
-    V_GRADE,
     V_INERTIA_MODEL,
     V_IT,
     V_IW,
@@ -84,11 +81,13 @@ from cvpst_gym.physics.vehicle import (
     acceleration_at_efficiency_k,
     directional_efficiency_k,
     effective_mass_k,
+    grip_acceleration_k,
+    normal_load_k,
     road_load_k,
     total_mass_k,
 )  # fmt: skip
 from cvpst_gym.rules import Names, check, choice, number, param, section
-from cvpst_gym.units import RAD_S_PER_RPM, G
+from cvpst_gym.units import RAD_S_PER_RPM
 
 
 @dataclass(frozen=True, slots=True)
@@ -271,27 +270,6 @@ integrator holds it over a step and locates the switches, with hysteresis: cut a
 :attr:`~cvpst_gym.physics.engine.EngineParams.fuel_cut_speed`, resume at the redline)."""
 
 
-@njit_inline
-def normal_load_k(pv: np.ndarray, m: float, accel: float, grade: float) -> float:
-    """Normal load on the driven front axle, N: static share less the transfer ``(h/L) m (a + g sin θ)``."""
-    g = pv[V_GRADE] if math.isnan(grade) else grade
-    if g == 0.0:
-        cos_t, sin_t = 1.0, 0.0
-    else:
-        theta = math.atan(g / 100.0)
-        cos_t, sin_t = math.cos(theta), math.sin(theta)
-    hl = pv[V_CG_RATIO]
-    return max(m * (G * (pv[V_FRONT_SHARE] * cos_t - hl * sin_t) - hl * accel), 0.0)
-
-
-@njit_inline
-def grip_acceleration_k(pv: np.ndarray, m: float, sign: float, resist: float, grade: float) -> float:
-    """Acceleration at the grip limit, ``m a = σ μ N(a) − R`` solved for a (m/s²; σ = ±1 drive/brake)."""
-    mu = pv[V_MU]
-    static = normal_load_k(pv, m, 0.0, grade)  # N(a) = N(0) − (h/L) m a
-    return (sign * mu * static - resist) / (m * (1.0 + sign * mu * pv[V_CG_RATIO]))
-
-
 @njit
 def evaluate_k(
     P: np.ndarray,
@@ -323,11 +301,10 @@ def evaluate_k(
     is_cvpst = pp[P_STEP] == 0.0
     inertias = pv[V_INERTIA_MODEL] != 0.0
     grip_limited = inertias and math.isfinite(pv[V_MU])
-    wheel = speed
 
     holding = False
-    if is_cvpst and math.isfinite(hold_speed) and wheel > 0.0:
-        want = hold_speed * r / max(wheel, 1e-9)
+    if is_cvpst and math.isfinite(hold_speed) and speed > 0.0:
+        want = hold_speed * r / max(speed, 1e-9)
         rc_hold = variator_ratio_for_total_k(P, gear, want)
         rc_min, rc_max = pc[C_RC_MIN], pc[C_RC_MAX]
         # A held ratio beyond a stop is not held: that car stays in rate mode at the stop.
@@ -343,7 +320,7 @@ def evaluate_k(
         rtf_per_rc = 0.0
         rc_rate = 0.0
 
-    input_speed = rtf * wheel / r
+    input_speed = rtf * speed / r
     if pp[P_RIGID] == 1.0:
         slipping = False
         engine_speed = input_speed
@@ -387,12 +364,12 @@ def evaluate_k(
     # is the sign of ``(T − I_in V ṙtf / r) M0 + I_in (rtf / r) R`` whatever the efficiency used.
     if inertias:
         m0 = m + pv[V_IW] / (r * r)
-        q = input_torque - input_inertia * wheel * rtf_rate / r
+        q = input_torque - input_inertia * speed * rtf_rate / r
         eta_dir = eta if q * m0 + input_inertia * (rtf / r) * resist >= 0.0 else 1.0 / eta
     else:
         eta_dir = directional_efficiency_k(input_torque, eta)
     accel = acceleration_at_efficiency_k(
-        pv, input_torque, rtf, eta_dir, rtf_rate, input_inertia, wheel, resist, mass
+        pv, input_torque, rtf, eta_dir, rtf_rate, input_inertia, speed, resist, mass
     )  # fmt: skip
     static_hold = False
     if brake > 0.0 and not moving and accel > 0.0:
@@ -431,13 +408,13 @@ def evaluate_k(
                 wanted = (m_eff * accel + resist) * r / (rtf * eta_dir)
             else:
                 m_eff = effective_mass_k(pv, rtf, eta_dir, input_inertia, mass)
-                ratio_term = eta_dir * input_inertia * wheel * rtf_rate * rtf / (r * r)
+                ratio_term = eta_dir * input_inertia * speed * rtf_rate * rtf / (r * r)
                 wanted = (m_eff * accel + ratio_term + resist) * r / (rtf * eta_dir)
             traction_cut = input_torque - wanted
             input_torque = wanted
             engine_torque = engine_torque - traction_cut
     if holding:
-        rtf_rate = -rtf * accel / max(wheel, 1e-9)
+        rtf_rate = -rtf * accel / max(speed, 1e-9)
         rc_rate = rtf_rate / rtf_per_rc
 
     if disengaged:
@@ -449,7 +426,7 @@ def evaluate_k(
     if not inertias:
         net_input_power = input_torque * input_speed
     else:
-        input_accel = (rtf * accel + rtf_rate * wheel) / r
+        input_accel = (rtf * accel + rtf_rate * speed) / r
         net_input_power = (input_torque - input_inertia * input_accel) * input_speed
     out[O_ACCELERATION] = accel
     out[O_ENGINE_SPEED] = engine_speed

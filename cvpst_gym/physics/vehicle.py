@@ -202,18 +202,39 @@ def total_mass_k(p: np.ndarray, mass: float) -> float:
 
 
 @njit_inline
+def grade_cos_sin_k(p: np.ndarray, grade_percent: float) -> tuple[float, float]:
+    """``(cos θ, sin θ)`` of the road angle θ = atan(grade/100); ``grade_percent`` NaN = the vehicle's."""
+    grade = p[V_GRADE] if math.isnan(grade_percent) else grade_percent
+    if grade == 0.0:
+        return 1.0, 0.0
+    theta = math.atan(grade / 100.0)
+    return math.cos(theta), math.sin(theta)
+
+
+@njit_inline
 def road_load_k(p: np.ndarray, speed: float, grade_percent: float, wind: float, mass: float) -> float:
     """Total resistance ``Rx + DA + Rhx + W sin θ`` (eq. 3-17), N; NaN arguments = the vehicle's."""
     m = total_mass_k(p, mass)
-    grade = p[V_GRADE] if math.isnan(grade_percent) else grade_percent
     weight = m * G
-    if grade == 0.0:
-        cos_t, sin_t = 1.0, 0.0
-    else:
-        theta = math.atan(grade / 100.0)
-        cos_t, sin_t = math.cos(theta), math.sin(theta)
+    cos_t, sin_t = grade_cos_sin_k(p, grade_percent)
     rolling = rolling_coefficient_k(p, speed) * weight * cos_t
     return rolling + aerodynamic_drag_k(p, speed, wind) + p[V_HITCH] + weight * sin_t
+
+
+@njit_inline
+def normal_load_k(p: np.ndarray, m: float, accel: float, grade_percent: float) -> float:
+    """Normal load on the driven front axle, N: static share less the transfer ``(h/L) m (a + g sin θ)``."""
+    cos_t, sin_t = grade_cos_sin_k(p, grade_percent)
+    hl = p[V_CG_RATIO]
+    return max(m * (G * (p[V_FRONT_SHARE] * cos_t - hl * sin_t) - hl * accel), 0.0)
+
+
+@njit_inline
+def grip_acceleration_k(p: np.ndarray, m: float, sign: float, resist: float, grade_percent: float) -> float:
+    """Acceleration at the grip limit, ``m a = σ μ N(a) − R`` solved for a (m/s²; σ = ±1 drive/brake)."""
+    mu = p[V_MU]
+    static = normal_load_k(p, m, 0.0, grade_percent)  # N(a) = N(0) − (h/L) m a
+    return (sign * mu * static - resist) / (m * (1.0 + sign * mu * p[V_CG_RATIO]))
 
 
 @njit_inline
