@@ -56,6 +56,10 @@ from cvpst_gym.physics import vehicle as veh
 from cvpst_gym.schedules import TorqueLine, throttle_for_torque
 from cvpst_gym.units import RAD_S_PER_RPM
 
+REDLINE_MARGIN_RPM = 5.0
+"""Margin under the redline at which the controllers hold the engine, rpm (a discrete-time hold at
+the redline itself crosses it by < 1 rpm, which counts as a violation)."""
+
 
 class _ObservationController:
     """Shared pieces: unscaling the observation and the tracker's ratio law for a per-car speed."""
@@ -180,7 +184,9 @@ class RedlineHold(_ObservationController):
         """Build the controller for the env described by ``params``."""
         super().__init__(params)
         e = params.powertrain.engine
-        rpm = e.max_speed / RAD_S_PER_RPM - 5.0 if engine_speed_rpm is None else engine_speed_rpm
+        rpm = (
+            e.max_speed / RAD_S_PER_RPM - REDLINE_MARGIN_RPM if engine_speed_rpm is None else engine_speed_rpm
+        )
         self.hold_speed = rpm * RAD_S_PER_RPM
         if not e.idle_speed < self.hold_speed <= e.max_speed * (1 + 1e-9):
             raise ValueError(
@@ -198,7 +204,9 @@ class RedlineHold(_ObservationController):
         err = self.hold_speed - w
         c = self.params.powertrain.cvpst
         held = (x[:, 3] < c.rc_max - 1e-4) | (np.rint(x[:, 4]) > 0)
-        near = held & (np.abs(err) < 2.0 * self.feedback_limit)  # feedback only once the engine is held
+        # Feedback only once the engine is held: on the approach (error > half the limit) it would
+        # add to a target the feedforward already reaches, and overshoot the redline (3515 rpm).
+        near = held & (np.abs(err) < 0.5 * self.feedback_limit)
         corr = np.clip(self.feedback_gain * err, -self.feedback_limit, self.feedback_limit)
         return self.hold_speed + np.where(near, corr, 0.0)
 
@@ -271,7 +279,8 @@ class OptimalOperatingLine(_ObservationController):
     def _act(self, x: np.ndarray, observation: np.ndarray) -> np.ndarray:
         pt = self.params.powertrain
         power = self.power_demand(x)
-        w_line = np.clip(self.line.speed_for(power), pt.engine.idle_speed, pt.engine.max_speed)
+        cap = pt.engine.max_speed - REDLINE_MARGIN_RPM * RAD_S_PER_RPM  # the line ends at the redline
+        w_line = np.clip(self.line.speed_for(power), pt.engine.idle_speed, cap)
         a0 = self.ratio_action(observation, w_line)
         w = self.mid_step_engine_speed(x, pt.engine.max_speed)
         torque = power / np.maximum(w, 1e-6)

@@ -109,3 +109,27 @@ def plot_cycle_trajectories(
     axes[-1].set_xlim(float(first[t_key][0]), float(first[t_key][-1]))
     fig.suptitle(f"{env_id} on {cycle}: whole cycle, each agent against the trace (env step 0.1 s)")
     return fig
+
+
+def plot_front(
+    points: list[dict], env_id: str, baselines: dict[str, tuple[float, float]] | None = None
+) -> Figure:
+    """The EcoAccel fuel-vs-time front (one optimum per time budget), with baselines as markers."""
+    fig = _figure(figsize=(7.5, 5.0))
+    ax = fig.subplots()
+    ok = [p for p in points if p["time_s"] is not None]
+    ax.plot([p["time_s"] for p in ok], [p["fuel_g"] for p in ok], "o-", color="tab:blue", lw=1.6,
+            label="optimum per budget (shooting, replayed)")  # fmt: skip
+    for p in ok:
+        ax.annotate(f"{p['budget_s']:g} s", (p["time_s"], p["fuel_g"]), textcoords="offset points",
+                    xytext=(4, 4), fontsize=7.5, color="tab:blue")  # fmt: skip
+    for k, (name, (t, f)) in enumerate((baselines or {}).items()):
+        ax.plot(
+            [t], [f], marker="sD^v"[k % 4], ls="none", ms=7, color=COLORS[(k + 1) % len(COLORS)], label=name
+        )
+    ax.set_xlabel("Time to 100 km/h (s)")
+    ax.set_ylabel("Fuel to 100 km/h (g)")
+    ax.grid(True, lw=0.3, alpha=0.6)
+    ax.legend(fontsize=8)
+    ax.set_title(f"{env_id}: fuel-vs-time front (budget labels), nominal episode")
+    return fig

@@ -45,11 +45,12 @@ def test_deterministic_numbers():
     red = run("cvpst_gym/Accel-v0", RedlineHold)
     bfe = run("cvpst_gym/Accel-v0", ThesisBestFuel)
     ool = run("cvpst_gym/EcoAccel-v0", OptimalOperatingLine)
-    # Consistent variant (grip, accessories): the redline schedule is not grip-aware, so at the
-    # traction limit its ratio law overshoots to 3515 rpm inside 4 steps (issue 11 retunes the baselines).
+    # Consistent variant (grip, accessories). The hold's feedback acts only once the engine is held:
+    # on the approach it overshot to 3515 rpm at the traction limit (4 violation steps before).
     assert red["time_to_target_s"] == pytest.approx(8.830, abs=2e-3)
     assert red["fuel_g"] == pytest.approx(36.72, abs=0.02)
-    assert red["violation_steps"] == 4 and red["stop_steps"] == 0
+    assert red["violation_steps"] == 0 and red["stop_steps"] == 0
+    assert bfe["violation_steps"] == 0 and red["max_engine_speed_rpm"] < 3500.0
     assert bfe["time_to_target_s"] == pytest.approx(9.414, abs=2e-3)
     assert bfe["fuel_g"] == pytest.approx(35.70, abs=0.02)
     assert ool["time_to_target_s"] == pytest.approx(13.89, abs=0.01)

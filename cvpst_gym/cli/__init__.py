@@ -15,7 +15,7 @@ import importlib
 import os
 import sys
 
-SUBCOMMANDS = ("design", "simulate", "reproduce", "calibrate", "fuel_map", "evaluate", "train")
+SUBCOMMANDS = ("design", "simulate", "reproduce", "calibrate", "fuel_map", "evaluate", "train", "optimize")
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -1,0 +1,260 @@
+"""``cvpst optimize``: the optimum of a task's nominal episode, replayed, written to a folder.
+
+``optimize(env_id, cycle=None, budget_s=None, out=DIR)`` checks its inputs before any work (one
+``ValueError`` naming the field, the value and the rule; the command exits 2), runs the method of
+the task (:mod:`agents.optimize.shooting`, :mod:`agents.optimize.cycle_dp`), replays the sequence
+in the env (:func:`agents.optimize.replay.replay`) and writes :mod:`agents.optimize.result`'s
+folder. The value a user reads is always the replay's.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from agents.optimize import result as res
+from agents.optimize import shooting as sh
+from agents.optimize.bounds import accel_time_bound
+from agents.optimize.replay import replay
+
+FRONT_BUDGETS_S = (9.0, 10.0, 11.0, 12.0, 13.0, 14.0, 15.0)
+"""Time budgets of the EcoAccel fuel-vs-time front, s."""
+
+SHOOTING_ASSUMPTIONS = (
+    "nominal episode only (standstill, level road, the registered wind and payload): the env is "
+    "deterministic, so one action sequence is the whole policy",
+    "decision: one (ratio rate, pedal) action per 0.1 s step, held over the step, as any agent acts",
+    "method: cross-entropy shooting started from the best baseline's own sequence; the value is the "
+    "sequence replayed in the env, an upper bound on the true optimum",
+    "lower bound: Accel, the relaxation of agents.optimize.bounds (grip, best efficiency, full power, "
+    "all storable rotational energy free at the end), which no controller can beat; EcoAccel: none",
+    "a step with the engine over the redline or belt slip is penalised (1 s or 10 g each), so the "
+    "optimum has none",
+)
+ACCEL_ASSUMPTIONS = (
+    "Accel: wide-open throttle throughout (traction control trims torque at the grip limit)",
+)
+
+
+def task_name(env_id: str) -> str:
+    """The task of a registered cvpst_gym id (ValueError for any other id)."""
+    import gymnasium as gym
+
+    import cvpst_gym  # noqa: F401
+    from cvpst_gym.envs.registration import CYCLE_ENV_IDS, ENV_IDS
+
+    ids = {**ENV_IDS, **CYCLE_ENV_IDS}
+    if env_id not in ids:
+        raise ValueError(f"--env must be one of {sorted(ids)}, got {env_id!r}")
+    return str(gym.spec(env_id).kwargs["task"])
+
+
+def check_inputs(env_id: str, cycle: str | None, budget_s: float | None, out: str | Path | None) -> str:
+    """Validate every input before any work; returns the task."""
+    task = task_name(env_id)
+    if task == "cycle":
+        from cvpst_gym.cycles import CYCLES as CYCLE_NAMES
+
+        if cycle is None:
+            raise ValueError(f"--cycle is required on {env_id}: one of {list(CYCLE_NAMES)}")
+        if cycle not in CYCLE_NAMES:
+            raise ValueError(f"--cycle must be one of {list(CYCLE_NAMES)}, got {cycle!r}")
+    elif cycle is not None:
+        raise ValueError(f"--cycle applies to cvpst_gym/Cycle-v0 only, got --cycle {cycle} for {env_id}")
+    if budget_s is not None and not (math.isfinite(budget_s) and budget_s > 0):
+        raise ValueError(f"--budget-s must be a finite number > 0, got {budget_s}")
+    if out is not None:
+        from cvpst_gym.cli import checks
+
+        checks.output_folder("--out", out)
+    return task
+
+
+def _bar(total: int, desc: str, enabled: bool) -> Any:
+    if not enabled:
+        return None
+    from tqdm.auto import tqdm
+
+    return tqdm(total=total, desc=desc, unit="it")
+
+
+def _ticker(bar: Any) -> sh.Progress | None:
+    if bar is None:
+        return None
+
+    def tick(done: int, total: int) -> None:
+        bar.total = total
+        bar.n = done
+        bar.refresh()
+
+    return tick
+
+
+def optimize_shooting(
+    env_id: str, task: str, budget_s: float | None, progress: bool, effort: float = 1.0, population: int = 128
+) -> tuple[dict[str, Any], np.ndarray, dict[str, Any]]:
+    """Accel/EcoAccel: the optimum, its sequence and (EcoAccel) the front's files.
+
+    ``budget_s`` caps the wall time (EcoAccel: the nominal budget's optimum gets a quarter, the
+    front's budgets share the rest).
+    """
+    t0 = time.perf_counter()
+    bar = _bar(1, f"optimize {env_id}", progress)
+    share = None if budget_s is None else (budget_s if task == "accel" else budget_s / 4.0)
+    r = sh.optimize_reach(env_id, budget_s=share, effort=effort, population=population, progress=_ticker(bar))
+    if bar is not None:
+        bar.close()
+    metrics, _ = replay(env_id, r.actions)
+    metric = res.METRICS[task]
+    bound = None
+    if task == "accel":
+        bound = accel_time_bound(sh.make_vec(env_id, 1).unwrapped.params)
+    lb = None if bound is None else bound["time_s"]
+    optimum: dict[str, Any] = {
+        "env_id": env_id,
+        "task": task,
+        "metric": metric,
+        "lower_bound": lb,
+        "lower_bound_method": None if bound is None else {"relaxation (agents.optimize.bounds)": bound},
+        "replayed": metrics[metric],
+        "gap": None if lb is None else metrics[metric] / lb - 1.0,
+        "method": f"cross-entropy shooting from the {r.start!r} baseline ({r.evaluations} sequences scored)",
+        "start": {"agent": r.start, "objective": r.start_objective},
+        "objective": r.objective,
+        "assumptions": [*SHOOTING_ASSUMPTIONS, *(ACCEL_ASSUMPTIONS if task == "accel" else ())],
+        "metrics": metrics,
+        "env_kwargs": {},
+    }
+    extra: dict[str, Any] = {}
+    if task == "eco_accel":
+        each = None if budget_s is None else 0.75 * budget_s / len(FRONT_BUDGETS_S)
+        pts = front_points(env_id, each, progress, effort, population)
+        extra["front.json"] = res.strict_json.dumps(pts) + "\n"
+        from agents.plots import plot_front
+
+        base = {k: (v["time_to_target_s"], v["fuel_g"]) for k, v in baseline_metrics(env_id).items()}
+        extra["front.png"] = plot_front(pts, env_id, base)
+        optimum["front_file"] = "front.json"
+    optimum["wall_time_s"] = time.perf_counter() - t0
+    return optimum, r.actions, extra
+
+
+def baseline_metrics(env_id: str) -> dict[str, dict[str, float]]:
+    """Each reach-speed baseline's replayed metrics on the nominal episode."""
+    return {name: replay(env_id, seq)[0] for name, seq in sh.starts(env_id).items()}
+
+
+def front_points(
+    env_id: str, budget_s: float | None, progress: bool, effort: float = 1.0, population: int = 128
+) -> list[dict[str, Any]]:
+    """The EcoAccel front: for each budget of :data:`FRONT_BUDGETS_S`, the replayed optimum."""
+    bar = _bar(len(FRONT_BUDGETS_S), f"front {env_id}", progress)
+    pts = []
+    for b in FRONT_BUDGETS_S:
+        kw = {"time_limit_s": b}
+        r = sh.optimize_reach(env_id, env_kwargs=kw, budget_s=budget_s, effort=effort, population=population)
+        m, _ = replay(env_id, r.actions, kw)
+        ok = m["success"] > 0 and m["violation_steps"] == 0
+        pts.append({
+            "budget_s": b,
+            "time_s": m["time_to_target_s"] if ok else None,
+            "fuel_g": m["fuel_g"] if ok else None,
+            "start": r.start,
+            "violation_steps": m["violation_steps"],
+        })  # fmt: skip
+        if bar is not None:
+            bar.update(1)
+    if bar is not None:
+        bar.close()
+    return pts
+
+
+def optimize_cycle(
+    env_id: str, cycle: str, budget_s: float | None, progress: bool
+) -> tuple[dict[str, Any], np.ndarray, dict[str, Any]]:
+    """Cycle-v0: the DP optimum of one whole cycle, replayed."""
+    from agents.optimize import cycle_dp
+
+    t0 = time.perf_counter()
+    bar = _bar(1, f"optimize {env_id} {cycle}", progress)
+    r = cycle_dp.optimize_cycle(cycle, progress=_ticker(bar))
+    if bar is not None:
+        bar.close()
+    kw = {"cycle": cycle}
+    metrics, _ = replay(env_id, r["actions"], kw)
+    lb = float(r["lower_bound"])
+    optimum = {
+        "env_id": env_id,
+        "task": "cycle",
+        "cycle": cycle,
+        "metric": "fuel_g",
+        "lower_bound": lb,
+        "replayed": metrics["fuel_g"],
+        "gap": metrics["fuel_g"] / lb - 1.0 if lb > 0 else None,
+        "method": "dynamic programming with the trace imposed (agents.optimize.cycle_dp)",
+        "assumptions": list(r["assumptions"]),
+        "metrics": metrics,
+        "env_kwargs": kw,
+        "dp": {k: v for k, v in r.items() if k not in ("actions", "lower_bound", "assumptions")},
+        "wall_time_s": time.perf_counter() - t0,
+    }
+    return optimum, np.asarray(r["actions"], dtype=np.float32), {}
+
+
+def optimize(
+    env_id: str,
+    cycle: str | None = None,
+    budget_s: float | None = None,
+    out: str | Path | None = None,
+    progress: bool = False,
+    effort: float = 1.0,
+    population: int = 128,
+) -> dict[str, Any]:
+    """Optimise, replay and (with ``out``) write the folder; returns ``optimum.json``'s content.
+
+    ``effort`` scales the shooting's iterations and ``population`` is its batch (tests use small
+    ones); ``budget_s`` caps the
+    wall time (None: no cap, and the result is the same on every machine).
+    """
+    task = check_inputs(env_id, cycle, budget_s, out)
+    if not (math.isfinite(effort) and effort > 0):
+        raise ValueError(f"effort must be a finite number > 0, got effort={effort}")
+    if task == "cycle":
+        assert cycle is not None
+        optimum, actions, extra = optimize_cycle(env_id, cycle, budget_s, progress)
+    else:
+        optimum, actions, extra = optimize_shooting(env_id, task, budget_s, progress, effort, population)
+    if out is not None:
+        res.write(out, optimum, actions, extra)
+    return {**optimum, "actions_file": res.ACTIONS_FILE}
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """The arguments of ``cvpst optimize``."""
+    p.add_argument(
+        "--env", required=True, help="cvpst_gym/Accel-v0, cvpst_gym/EcoAccel-v0 or cvpst_gym/Cycle-v0"
+    )
+    p.add_argument("--cycle", default=None, help="drive cycle (Cycle-v0 only): udds, hwfet, us06, wltc_3b")
+    p.add_argument(
+        "--budget-s",
+        type=float,
+        default=None,
+        help="cap on the search's wall time, s (default: none; the result is then machine-independent)",
+    )
+    p.add_argument("--out", required=True, help="output folder (replaced atomically when done)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def run_from_args(args: argparse.Namespace) -> int:
+    """Run ``cvpst optimize``; print the optimum's line; return the exit code."""
+    opt = optimize(args.env, args.cycle, args.budget_s, args.out, progress=not args.no_progress)
+    what = opt["metric"]
+    lb = "none" if opt["lower_bound"] is None else f"{opt['lower_bound']:.4g}"
+    print(f"{opt['env_id']}{' ' + opt['cycle'] if opt.get('cycle') else ''}: {what} replayed "
+          f"{opt['replayed']:.4g}, lower bound {lb}; wrote {args.out}")  # fmt: skip
+    return 0

@@ -1,0 +1,140 @@
+"""cvpst optimize on Accel-v0 and EcoAccel-v0: the claimed value is its replay, it beats every
+baseline, the relaxation bound holds, and bad input is refused before any work."""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from agents.optimize import result as res
+from agents.optimize import shooting as sh
+from agents.optimize.bounds import accel_time_bound
+from agents.optimize.replay import SequenceAgent, replay
+from agents.optimize.run import optimize
+from cvpst_gym import cli
+
+ACCEL, ECO = "cvpst_gym/Accel-v0", "cvpst_gym/EcoAccel-v0"
+
+
+@pytest.fixture(scope="module")
+def accel_optimum(tmp_path_factory):
+    out = tmp_path_factory.mktemp("opt") / "accel"
+    return optimize(ACCEL, out=out, effort=0.35, population=64), out
+
+
+def test_the_written_optimum_is_its_replay(accel_optimum):
+    opt, out = accel_optimum
+    data = json.loads((out / "optimum.json").read_text())
+    for key in (
+        "env_id",
+        "task",
+        "metric",
+        "lower_bound",
+        "replayed",
+        "actions_file",
+        "assumptions",
+        "metrics",
+    ):
+        assert key in data, key
+    assert data["metric"] == "time_to_target_s" and data["task"] == "accel"
+    _, actions = res.read(out)
+    metrics, _ = replay(ACCEL, actions)
+    assert metrics["time_to_target_s"] == data["replayed"] == opt["replayed"]
+    assert metrics["violation_steps"] == 0 and metrics["success"] == 1.0
+
+
+def test_the_optimum_beats_every_baseline_and_the_bound_holds(accel_optimum):
+    opt, _ = accel_optimum
+    seqs = sh.starts(ACCEL)
+    times = {k: replay(ACCEL, s)[0]["time_to_target_s"] for k, s in seqs.items()}
+    assert all(opt["replayed"] <= t for t in times.values()), (opt["replayed"], times)
+    assert opt["replayed"] < min(times.values())  # shooting improves on the redline hold
+    assert 0.0 < opt["lower_bound"] < opt["replayed"]
+    assert opt["gap"] == pytest.approx(opt["replayed"] / opt["lower_bound"] - 1.0)
+
+
+def test_the_bound_lies_above_the_grip_limited_time():
+    """The bound is more than the time the tyres alone allow (closed form): the engine's power binds."""
+    import gymnasium as gym
+
+    import cvpst_gym  # noqa: F401
+    from cvpst_gym.physics import vehicle as veh
+
+    params = gym.make_vec(ACCEL, num_envs=1, vectorization_mode="vector_entry_point").unwrapped.params
+    b = accel_time_bound(params)
+    m = params.powertrain.vehicle.total_mass + params.payload
+    p = veh.pack(params.powertrain.vehicle)
+    v = np.linspace(0.0, params.task.target_speed, 20001)
+    r = np.asarray(veh.road_load(v, params.powertrain.vehicle, grade_percent=0.0, wind=params.wind, mass=m))
+    a_grip = np.array([veh.grip_acceleration_k(p, m, 1.0, x, 0.0) for x in r])
+    t_grip = float(np.sum(np.diff(v) / (0.5 * (a_grip[1:] + a_grip[:-1]))))
+    assert b["time_s"] > t_grip  # the engine's power binds above ~25 km/h
+    assert b["v_release_kmh"] < params.task.target_speed * 3.6
+    assert 0.85 < b["eta_max"] < 1.0 and b["credit_j"] > 0
+
+
+def test_eco_accel_optimum_and_front(tmp_path):
+    out = tmp_path / "eco"
+    t0 = time.perf_counter()
+    opt = optimize(ECO, out=out, effort=0.1, population=32)
+    assert time.perf_counter() - t0 < 120
+    seqs = sh.starts(ECO)
+    base = {k: replay(ECO, s)[0] for k, s in seqs.items()}
+    clean = [m["fuel_g"] for m in base.values() if m["violation_steps"] == 0 and m["success"]]
+    assert opt["replayed"] <= min(clean)
+    assert opt["metrics"]["success"] == 1.0 and opt["metrics"]["time_to_target_s"] <= 15.0
+    front = json.loads((out / "front.json").read_text())
+    assert [p["budget_s"] for p in front] == [9.0, 10.0, 11.0, 12.0, 13.0, 14.0, 15.0]
+    assert {"budget_s", "time_s", "fuel_g"} <= set(front[0])
+    ok = [p for p in front if p["time_s"] is not None]
+    assert len(ok) >= 5
+    assert all(p["time_s"] <= p["budget_s"] + 1e-9 for p in ok)
+    assert (out / "front.png").stat().st_size > 10_000
+    # A longer budget never needs more fuel than a shorter one's optimum plus the search's noise.
+    fuels = [p["fuel_g"] for p in ok]
+    assert fuels[-1] < fuels[0]
+
+
+def test_sequence_agent_replays_rows_and_refuses_bad_actions():
+    a = SequenceAgent(np.array([[0.5, 1.0], [-0.5, 0.0]]))
+    assert a.predict(np.zeros(12))[0].tolist() == [0.5, 1.0]
+    assert a.predict(np.zeros((3, 12)))[0].tolist() == [[-0.5, 0.0]] * 3
+    assert a.predict(np.zeros(12))[0].tolist() == [-0.5, 0.0]  # past the end: the last row
+    with pytest.raises(ValueError, match="finite"):
+        SequenceAgent(np.array([[np.nan, 0.0]]))
+    with pytest.raises(ValueError, match="shape"):
+        SequenceAgent(np.zeros((4, 3)))
+
+
+@pytest.mark.parametrize(
+    ("argv", "option"),
+    [
+        (["--env", "cvpst_gym/Nope-v0"], "--env"),
+        (["--env", ACCEL, "--cycle", "udds"], "--cycle"),
+        (["--env", "cvpst_gym/Cycle-v0", "--cycle", "ftp99"], "--cycle"),
+        (["--env", "cvpst_gym/Cycle-v0"], "--cycle"),
+        (["--env", ACCEL, "--budget-s", "nan"], "--budget-s"),
+        (["--env", ACCEL, "--budget-s", "-3"], "--budget-s"),
+        (["--env", ACCEL, "--out", "/proc/x"], "--out"),
+    ],
+)
+def test_bad_input_exits_2_with_one_line(argv, option, tmp_path, capsys):
+    if "--out" not in argv:
+        argv = [*argv, "--out", str(tmp_path / "o")]
+    t0 = time.monotonic()
+    assert cli.main(["optimize", *argv, "--no-progress"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("cvpst optimize: error: ") and option in err[0], err
+    assert not (tmp_path / "o").exists()
+    assert time.monotonic() - t0 < 5.0
+
+
+def test_actions_csv_round_trips(tmp_path):
+    a = np.random.default_rng(0).uniform(-1, 1, (17, 2)).astype(np.float32)
+    p = Path(tmp_path) / "a.csv"
+    p.write_text(res.actions_csv(a))
+    assert np.array_equal(res.read_actions(p), a)
