@@ -170,6 +170,9 @@ class RedlineHold(_ObservationController):
         feedback_gain: Proportional gain on the measured engine-speed error (rad/s per rad/s),
             added to the held speed of the feedforward law.
         feedback_limit_rpm: Largest correction of the feedforward target, rpm.
+        dump_time_s: End-of-run energy dump: once the target is less than this far ahead at the
+            observed acceleration, the ratio falls at the full rate; the engine and shafts slow
+            down and hand their kinetic energy to the car (0: hold to the end, as the thesis).
     """
 
     name = "redline"
@@ -180,6 +183,7 @@ class RedlineHold(_ObservationController):
         engine_speed_rpm: float | None = None,
         feedback_gain: float = 0.5,
         feedback_limit_rpm: float = 50.0,
+        dump_time_s: float = 0.4,
     ) -> None:
         """Build the controller for the env described by ``params``."""
         super().__init__(params)
@@ -197,6 +201,9 @@ class RedlineHold(_ObservationController):
             raise ValueError(f"feedback_gain must be >= 0, got feedback_gain={feedback_gain}")
         self.feedback_gain = feedback_gain
         self.feedback_limit = feedback_limit_rpm * RAD_S_PER_RPM
+        if not dump_time_s >= 0:
+            raise ValueError(f"dump_time_s must be >= 0, got dump_time_s={dump_time_s}")
+        self.dump_time = dump_time_s
 
     def hold_target(self, x: np.ndarray) -> np.ndarray:
         """Feedforward target of the ratio law: the held speed corrected by the measured error."""
@@ -216,6 +223,10 @@ class RedlineHold(_ObservationController):
 
     def _act(self, x: np.ndarray, observation: np.ndarray) -> np.ndarray:
         a0 = self.ratio_action(observation, self.hold_target(x))
+        if self.dump_time > 0:
+            speed, accel, target = x[:, 0], x[:, 1], x[:, 7]
+            near = (target - speed) < self.dump_time * np.maximum(accel, 0.1)
+            a0 = np.where(near, -1.0, a0)
         return np.stack([a0, 2.0 * self.throttle(x) - 1.0], axis=1)
 
 
@@ -225,7 +236,8 @@ class ThesisBestFuel(RedlineHold):
     name = "thesis-bfe"
 
     def __init__(self, params: EnvParams, line: TorqueLine | None = None, **kwargs: Any) -> None:
-        """Build the controller; ``kwargs`` as :class:`RedlineHold`."""
+        """Build the controller; ``kwargs`` as :class:`RedlineHold` (no end-of-run dump: the thesis's)."""
+        kwargs.setdefault("dump_time_s", 0.0)
         super().__init__(params, **kwargs)
         self.line = TorqueLine() if line is None else line
 

@@ -86,7 +86,7 @@ class CycleTracker:
         ki: float = 0.3,
         integral_limit: float = 2.0,
         shift_hysteresis: float = 0.03,
-        idle_margin: float = 0.02,
+        idle_margin: float = 0.08,
     ) -> None:
         """Drive the env described by ``params`` (``env.unwrapped.params``; a drive-cycle task).
 
@@ -97,7 +97,10 @@ class CycleTracker:
             integral_limit: Bound on the integral of the speed error, m.
             shift_hysteresis: Relative margin on the target ratio before asking for a shift.
             idle_margin: Least engine speed aimed at, relative margin above the clutch's lock-up
-                (idle) speed.
+                (idle) speed. It must clear the overrun fuel cut's threshold (1.02 × idle: at or
+                below it the engine burns idle fuel with the throttle closed). Whole cycles, L/100 km
+                (``cvpst evaluate``): 0.02 → 0.08 took UDDS 4.99 → 4.68, HWFET 4.23 → 4.18, US06
+                6.13 → 6.03, WLTC 3b 5.26 → 5.04; 0.05–0.12 is a plateau on UDDS (4.70–4.68).
         """
         if not isinstance(params.task, FollowCycle):
             raise ValueError(f"CycleTracker needs a drive-cycle env (task='cycle'), got {params.task.name!r}")

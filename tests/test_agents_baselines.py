@@ -46,9 +46,13 @@ def test_deterministic_numbers():
     bfe = run("cvpst_gym/Accel-v0", ThesisBestFuel)
     ool = run("cvpst_gym/EcoAccel-v0", OptimalOperatingLine)
     # Consistent variant (grip, accessories). The hold's feedback acts only once the engine is held:
-    # on the approach it overshot to 3515 rpm at the traction limit (4 violation steps before).
-    assert red["time_to_target_s"] == pytest.approx(8.830, abs=2e-3)
-    assert red["fuel_g"] == pytest.approx(36.72, abs=0.02)
+    # on the approach it overshot to 3515 rpm at the traction limit (4 violation steps before). The
+    # end-of-run dump (the last 0.4 s) is worth 0.10 s: 8.830 s without it.
+    assert red["time_to_target_s"] == pytest.approx(8.732, abs=2e-3)
+    assert red["fuel_g"] == pytest.approx(35.76, abs=0.02)
+    hold = run("cvpst_gym/Accel-v0", lambda p: RedlineHold(p, dump_time_s=0.0))
+    assert hold["time_to_target_s"] == pytest.approx(8.830, abs=2e-3)
+    assert hold["time_to_target_s"] - red["time_to_target_s"] > 0.05
     assert red["violation_steps"] == 0 and red["stop_steps"] == 0
     assert bfe["violation_steps"] == 0 and red["max_engine_speed_rpm"] < 3500.0
     assert bfe["time_to_target_s"] == pytest.approx(9.414, abs=2e-3)
@@ -60,8 +64,8 @@ def test_deterministic_numbers():
 
 
 def test_ool_is_redline_hold_on_accel():
-    """Accel asks for the maximum power: the E-line ends at the redline at WOT."""
-    red = run("cvpst_gym/Accel-v0", RedlineHold)
+    """Accel asks for the maximum power: the E-line ends at the redline at WOT (no dump)."""
+    red = run("cvpst_gym/Accel-v0", lambda p: RedlineHold(p, dump_time_s=0.0))
     ool = run("cvpst_gym/Accel-v0", OptimalOperatingLine)
     assert ool["time_to_target_s"] == pytest.approx(red["time_to_target_s"], rel=2e-3)
 

@@ -19,7 +19,7 @@ def test_evaluate_cli_tiny(tmp_path, capsys):
     res = json.loads((tmp_path / "ev" / "results.json").read_text())
     nominal = res["sets"]["nominal"]["agents"]
     assert set(nominal) == {"redline", "thesis-bfe", "ool"}
-    assert nominal["redline"]["summary"]["time_to_target_s"]["mean"] == pytest.approx(8.830, abs=2e-3)
+    assert nominal["redline"]["summary"]["time_to_target_s"]["mean"] == pytest.approx(8.732, abs=2e-3)
     assert len(res["sets"]["randomized"]["agents"]["redline"]["episodes"]) == 2
     for png in ("trajectories.png", "operating_points.png"):
         assert (tmp_path / "ev" / png).stat().st_size > 10_000

@@ -30,7 +30,7 @@ def unscale(params, obs):
     return {e.name: float(v) for e, v in zip(table, x, strict=True)}
 
 
-def by_hand(params, line, x, integral, seen, kp=1.5, ki=0.3, limit=2.0, h=0.03, idle_margin=0.02):
+def by_hand(params, line, x, integral, seen, kp=1.5, ki=0.3, limit=2.0, h=0.03, idle_margin=0.08):
     """One car's action and new PI integral; ``seen`` counts the branches taken."""
     p, pt = params, params.powertrain
     v_p, e_p, c = pt.vehicle, pt.engine, pt.cvpst
@@ -137,9 +137,10 @@ def test_whole_udds_equals_the_law_by_hand():
         seen
     )  # no "down" on UDDS
     # and the metrics of docs/results.md (cvpst evaluate, UDDS, cycle-tracker; since the standstill
-    # rules, issue 10: the gearbox returns to first at each stop, 16 upshifts + 16 returns)
-    assert round(float(info["fuel_l_per_100km"]), 2) == 4.99 and info["shift_count"] == 32
-    assert round(float(info["tracking_rms_kmh"]), 3) == 0.281
+    # rules, issue 10: the gearbox returns to first at each stop). Since the idle margin cleared the
+    # overrun fuel-cut threshold (issue 11; 1.02 → 1.08 × idle): 4.99 → 4.68 L/100 km, 32 → 38 shifts.
+    assert round(float(info["fuel_l_per_100km"]), 2) == 4.68 and info["shift_count"] == 38
+    assert round(float(info["tracking_rms_kmh"]), 3) == 0.300
 
 
 def test_random_batch_equals_the_law_by_hand():

@@ -52,9 +52,29 @@ def test_the_optimum_beats_every_baseline_and_the_bound_holds(accel_optimum):
     seqs = sh.starts(ACCEL)
     times = {k: replay(ACCEL, s)[0]["time_to_target_s"] for k, s in seqs.items()}
     assert all(opt["replayed"] <= t for t in times.values()), (opt["replayed"], times)
-    assert opt["replayed"] < min(times.values())  # shooting improves on the redline hold
     assert 0.0 < opt["lower_bound"] < opt["replayed"]
     assert opt["gap"] == pytest.approx(opt["replayed"] / opt["lower_bound"] - 1.0)
+
+
+def test_shooting_finds_the_end_of_run_dump_from_a_plain_hold():
+    """From the redline hold without its dump rule, CEM on the last steps finds a faster ending."""
+    import gymnasium as gym
+
+    import cvpst_gym  # noqa: F401
+    from agents.baselines import RedlineHold
+
+    params = gym.make_vec(ACCEL, num_envs=1, vectorization_mode="vector_entry_point").unwrapped.params
+    hold = sh.record_controller(ACCEL, RedlineHold(params, dump_time_s=0.0))
+    t_hold = replay(ACCEL, hold)[0]["time_to_target_s"]
+    best, obj, history, _ = sh.cem(
+        ACCEL, "accel", hold, free=(True, False), knot_steps=1, sigma=0.6, population=128, iterations=30,
+        window=(len(hold) - 15, len(hold)),
+    )  # fmt: skip
+    metrics = replay(ACCEL, best)[0]
+    assert metrics["time_to_target_s"] == obj < t_hold - 0.03 and metrics["violation_steps"] == 0
+    assert history == sorted(history, reverse=True)  # the best so far never gets worse
+    assert np.all(best[-15:, 0] <= hold[-15:, 0] + 1.0)  # only the window moved
+    assert np.array_equal(best[:-15], hold[:-15])
 
 
 def test_the_bound_lies_above_the_grip_limited_time():
