@@ -47,9 +47,9 @@ from typing import Any
 import numpy as np
 
 from agents.cycle_baselines import CycleTracker
-from cvpst_gym.envs import observation as obs_mod
 from cvpst_gym.envs.baselines import EngineSpeedTracker
 from cvpst_gym.envs.params import EnvParams
+from cvpst_gym.envs.policy import ObservationPolicy
 from cvpst_gym.envs.tasks import FollowCycle
 from cvpst_gym.physics import engine as eng
 from cvpst_gym.physics import vehicle as veh
@@ -57,8 +57,13 @@ from cvpst_gym.schedules import TorqueLine, throttle_for_torque
 from cvpst_gym.units import RAD_S_PER_RPM
 
 
-class _ObservationController:
-    """Shared pieces: unscaling the observation and the tracker's ratio law for a per-car speed."""
+class _ObservationController(ObservationPolicy):
+    """Shared pieces of the reach-speed baselines: the tracker's ratio law for a per-car speed.
+
+    SB3's ``predict`` and the unscaling are :class:`~cvpst_gym.envs.policy.ObservationPolicy`'s; a
+    subclass writes ``_act(x, observation)``, its stateless law on the physical values ``x`` and
+    the scaled observation, both ``(n, 12)``.
+    """
 
     name = "controller"
 
@@ -68,15 +73,8 @@ class _ObservationController:
                 f"{self.name} drives a reach-speed env (Accel, EcoAccel), got the drive-cycle task; "
                 f"use one of {sorted(CYCLE_BASELINES)}"
             )
-        self.params = params
-        s = obs_mod.scaling(params.observation_table())
-        self._centre, self._half = s.centre, 1.0 / s.inv_half
+        super().__init__(params)
         self._tracker = EngineSpeedTracker(params, params.powertrain.engine.max_speed / RAD_S_PER_RPM, 1.0)
-
-    def physical(self, observation: np.ndarray) -> np.ndarray:
-        """The observation ``(n, 12)`` in physical SI units (speeds m/s, engine speed rad/s)."""
-        o = np.atleast_2d(np.asarray(observation, dtype=np.float64))
-        return o * self._half + self._centre
 
     def ratio_action(self, observation: np.ndarray, engine_speed: np.ndarray) -> np.ndarray:
         """Ratio-rate action a₀ that brings the engine to ``engine_speed`` (rad/s, per car).
@@ -109,9 +107,10 @@ class _ObservationController:
             t_cross = np.clip((v_cross - speed) / np.maximum(accel, 1e-9), 0.0, dt)
             v_next = v_cross + k * accel * (dt - t_cross)
             a_eff = np.where(crossing, (v_next - speed) / dt, accel)
-            obs[:, 1] = (a_eff - self._centre[1]) / self._half[1]  # unclipped: the tracker unscales it
+            s = self.scaling
+            obs[:, 1] = (a_eff - s.centre[1]) / s.half[1]  # unclipped: the tracker unscales it
         self._tracker.engine_speed = engine_speed  # the tracker's law is array-safe in its target
-        a, _ = self._tracker.predict(obs)
+        a, _ = self._tracker.predict(obs)  # float32, as the env would receive it
         a0 = a[:, 0].astype(np.float64)
         # Through the step-up shift: rc runs down to rc_min, the gearbox shifts (rc jumps so that the
         # total ratio is continuous, eq. 5-13) and rc keeps falling at the same rate in the new gear,
@@ -141,19 +140,14 @@ class _ObservationController:
         return np.clip(w, pt.clutch_speed, cap)
 
     def _act(self, x: np.ndarray, observation: np.ndarray) -> np.ndarray:
+        """The controller's law: actions ``(n, 2)`` from physical values and observations ``(n, 12)``."""
         raise NotImplementedError
 
-    def predict(
-        self,
-        observation: np.ndarray,
-        state: Any = None,
-        episode_start: np.ndarray | None = None,
-        deterministic: bool = False,
+    def batch_predict(
+        self, observation: np.ndarray, state: Any, episode_start: np.ndarray | None, deterministic: bool
     ) -> tuple[np.ndarray, Any]:
-        """Actions for one observation ``(12,)`` or a batch ``(n, 12)`` (SB3's signature)."""
-        obs2 = np.atleast_2d(np.asarray(observation, dtype=np.float32))
-        a = np.clip(self._act(self.physical(obs2), obs2), -1.0, 1.0).astype(np.float32)
-        return (a[0] if np.ndim(observation) == 1 else a), state
+        """Actions for a batch ``(n, 12)``; no controller state (``state`` is passed through)."""
+        return self._act(self.physical(observation), observation), state
 
 
 class RedlineHold(_ObservationController):
@@ -291,11 +285,11 @@ CYCLE_BASELINES: dict[str, type[CycleTracker]] = {
 }
 """Drive-cycle baselines (Cycle-v0, :mod:`agents.cycle_baselines`): name → class."""
 
-AGENTS: dict[str, type[Any]] = {**BASELINES, **CYCLE_BASELINES}
+AGENTS: dict[str, type[ObservationPolicy]] = {**BASELINES, **CYCLE_BASELINES}
 """Every baseline name ``cvpst evaluate --agents`` and the residual PPO (:mod:`agents.residual`) accept."""
 
 
-def make_baseline(name: str, params: EnvParams, **kwargs: Any) -> Any:
+def make_baseline(name: str, params: EnvParams, **kwargs: Any) -> ObservationPolicy:
     """The baseline called ``name`` (a key of :data:`AGENTS`) for the env described by ``params``."""
     if name not in AGENTS:
         raise ValueError(f"baseline must be one of {sorted(AGENTS)}, got {name!r}")

@@ -38,7 +38,8 @@ from typing import Any
 
 import numpy as np
 
-from cvpst_gym.envs.params import EnvParams, observation_table
+from cvpst_gym.envs.params import EnvParams
+from cvpst_gym.envs.policy import ObservationPolicy
 from cvpst_gym.envs.tasks import FollowCycle
 from cvpst_gym.physics import engine as eng
 from cvpst_gym.physics.cvpst import C_RC_MAX, C_RC_MIN, C_RCG, C_RG, cvpst_ratio_derivative_k
@@ -71,13 +72,17 @@ T_RATE_STEP, T_MASS, T_WIND, T_FULL_BRAKE, T_INPUT_INERTIA, T_SLIP_SPEED = range
 N_T = 14
 
 
-class CycleTracker:
+class CycleTracker(ObservationPolicy):
     """PI + feedforward speed tracker on the pedal, best-efficiency line on the ratio.
 
     The control law runs compiled, one car at a time (:func:`tracker_k`), on the physics kernels
     the env steps with (ratios, efficiency, effective mass, road load, engine torques): one
-    implementation of every formula, and no per-call NumPy work on one-element arrays.
+    implementation of every formula, and no per-call NumPy work on one-element arrays. SB3's
+    ``predict`` is :class:`~cvpst_gym.envs.policy.ObservationPolicy`'s; the kernel unscales the
+    observation entries it reads with the same :attr:`scaling`.
     """
+
+    name = "cycle-tracker"
 
     def __init__(
         self,
@@ -104,16 +109,12 @@ class CycleTracker:
         for name, value in (("kp", kp), ("ki", ki), ("integral_limit", integral_limit)):
             if not (np.isfinite(value) and value >= 0):
                 raise ValueError(f"{name} must be a finite number >= 0, got {name}={value}")
-        self.params = params
+        super().__init__(params)
         self.kp, self.ki, self.integral_limit = kp, ki, integral_limit
         self.shift_hysteresis = shift_hysteresis
         self.idle_margin = idle_margin
-        table = observation_table(params)
-        names = [e.name for e in table]
+        names = [e.name for e in self.observation_entries]
         self._cols = np.array([names.index(v) for v in _NAMES.values()], dtype=np.int64)
-        lo = np.array([e.low for e in table])
-        hi = np.array([e.high for e in table])
-        self._centre, self._half = 0.5 * (lo + hi), 0.5 * (hi - lo)
         self.line = eng.best_efficiency_line(params.powertrain.engine)
         self._P = params.powertrain.packed
         self._T = self._vector()
@@ -145,16 +146,11 @@ class CycleTracker:
         """Forget the internal PI state (for callers that do not pass ``state``)."""
         self._integral = None
 
-    def predict(
-        self,
-        observation: np.ndarray,
-        state: Any = None,
-        episode_start: np.ndarray | None = None,
-        deterministic: bool = False,
+    def batch_predict(
+        self, observation: np.ndarray, state: Any, episode_start: np.ndarray | None, deterministic: bool
     ) -> tuple[np.ndarray, Any]:
-        """Actions for one observation ``(18,)`` or a batch ``(n, 18)``; the state is the PI integral."""
-        single = np.ndim(observation) == 1
-        o = np.ascontiguousarray(np.atleast_2d(np.asarray(observation, dtype=np.float64)))
+        """Actions for a batch ``(n, 18)``; the state is the PI integral, ``(integral,)`` one row per env."""
+        o = observation
         n = o.shape[0]
         integral = state[0] if isinstance(state, tuple) else (state if state is not None else self._integral)
         if integral is None or np.shape(integral) != (n,):
@@ -163,12 +159,10 @@ class CycleTracker:
         if episode_start is not None:
             integral[np.asarray(episode_start, dtype=bool).reshape(-1)] = 0.0
         a = np.empty((n, 2), dtype=np.float32)
-        line = self.line
-        tracker_k(
-            self._P, self._T, line.power, line.speed, self._cols, self._half, self._centre, o, integral, a
-        )
+        line, sc = self.line, self.scaling
+        tracker_k(self._P, self._T, line.power, line.speed, self._cols, sc.half, sc.centre, o, integral, a)
         self._integral = integral
-        return (a[0] if single else a), (integral,)
+        return a, (integral,)
 
 
 # ---------------------------------------------------------------------------------------------

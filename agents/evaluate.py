@@ -24,6 +24,12 @@ agents' speed, tracking error, engine speed and total ratio against time). ``--r
 writes/updates this env's section of a Markdown file (``docs/results.md``) between markers,
 leaving the rest of the file alone.
 
+The pieces live in their own modules, re-exported here: :mod:`agents.load` (the ``--agents``
+list, trained models and :class:`~agents.load.PPOAgent`), :mod:`agents.runner` (the episodes:
+:func:`~agents.runner.run_episodes`, :func:`~agents.runner.run_agent`,
+:func:`~agents.runner.aggregate`) and :mod:`agents.report` (tables, JSON, plots). This module is the
+command: the episode sets, the checks of its input, and the loop over sets and agents.
+
 The ``--out`` folder is assembled beside its target and swapped in whole
 (:func:`cvpst_gym.atomic.output_dir`), so a killed run leaves the previous complete output or
 none, and a rerun never mixes new tables with old plots; ``results.json`` is strict JSON (a
@@ -33,17 +39,22 @@ metric that is NaN, e.g. the time to target of a miss, is ``null`` with a ``<key
 from __future__ import annotations
 
 import argparse
-import operator
 import sys
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from agents.metrics import CYCLE_SUMMARY_KEYS, SUMMARY_KEYS, TRACE_KEYS, EpisodeRecorder
-from agents.model_meta import ModelMeta, check_compatible, read_model_meta
-from cvpst_gym import strict_json
-from cvpst_gym.atomic import write_text
+from agents.load import PPOAgent, load_models, make_agent, parse_agents
+from agents.metrics import CYCLE_SUMMARY_KEYS, SUMMARY_KEYS
+from agents.report import JSON_REASONS, LABELS, format_markdown, update_markdown, write_outputs
+from agents.runner import aggregate, run_agent, run_episodes
+
+__all__ = [
+    "DEFAULT_AGENTS", "JSON_REASONS", "LABELS", "RANDOMIZE", "PPOAgent", "aggregate", "evaluate",
+    "format_markdown", "load_models", "main", "make_agent", "parse_agents", "run_agent", "run_episodes",
+    "update_markdown", "write_outputs",
+]  # fmt: skip
 
 RANDOMIZE: dict[str, list[float]] = {
     "grade_percent": [-3.0, 5.0],
@@ -54,238 +65,8 @@ RANDOMIZE: dict[str, list[float]] = {
 """Ranges of the randomised episodes (reset options of the env, drawn uniformly). Rolling starts
 below ~6 km/h begin at rc_max in first gear (``cvpst_gym.envs.state.initial_ratio``)."""
 
-LABELS = {
-    "time_to_target_s": ("time to target", "s", 2),
-    "success": ("success", "—", 2),
-    "fuel_g": ("fuel", "g", 2),
-    "fuel_l_per_100km": ("fuel", "L/100 km", 1),
-    "engine_efficiency": ("engine eff.", "—", 3),
-    "rms_jerk": ("RMS jerk", "m/s³", 2),
-    "violation_steps": ("violations", "steps", 1),
-    "belt_zone_steps": ("belt > 90 %", "steps", 1),
-    "stop_steps": ("stop cmds", "steps", 1),
-    "max_engine_speed_rpm": ("max engine", "rpm", 0),
-    "belt_power_share": ("belt power", "share", 3),
-    "fuel_mpg": ("fuel economy", "mpg US", 1),
-    "tracking_rms_kmh": ("tracking RMS", "km/h", 3),
-    "time_in_band": ("in ±2 km/h band", "%", 2),
-    "shift_count": ("step-up shifts", "—", 0),
-    "distance_km": ("distance", "km", 2),
-}
-"""Column label, unit and decimals per metric."""
-CYCLE_DECIMALS = {"fuel_l_per_100km": 2, "fuel_g": 1}
-"""Decimals of the drive-cycle tables where they differ from :data:`LABELS` (agents differ by ~1 %)."""
-PERCENT = ("time_in_band",)
-"""Metrics stored as fractions and shown in %."""
-JSON_REASONS = {
-    "time_to_target_s": "target speed not reached",
-    "fuel_l_per_100km": "no distance driven",
-    "engine_efficiency": "no fuel burnt",
-    "belt_power_share": "engine never delivered power",
-    "mean": "no episode has a finite value (n = 0)",
-    "std": "no episode has a finite value (n = 0)",
-}
-"""Why a metric of results.json can be ``null`` (strict JSON: :mod:`cvpst_gym.strict_json`)."""
 DEFAULT_AGENTS = {"reach": "redline,thesis-bfe,ool", "cycle": "cycle-tracker"}
 """``--agents`` when not given, per kind of env."""
-
-
-class PPOAgent:
-    """A trained PPO model with its observation normalisation (and residual baseline, if any).
-
-    The metadata (:mod:`agents.model_meta`) comes from the ``<model>.json`` sidecar written by
-    :func:`agents.train.export_model` or from the model's run directory (``config.yml``,
-    ``best_vecnormalize.pkl``); a model with neither is refused.
-    """
-
-    def __init__(
-        self, path: str | Path, params: Any, model: Any = None, meta: ModelMeta | None = None
-    ) -> None:
-        """Load ``path`` (.zip or run directory) for the env described by ``params``.
-
-        ``model`` and ``meta``, if given, are the loaded model and its metadata (not read again).
-        The policy sees the observation on its training env's scaling (:mod:`agents.obs_map`:
-        a Cycle-v0 model trained on windows, evaluated on whole cycles); the residual baseline
-        acts on the env's own observation.
-        """
-        from agents.obs_map import ObservationMap, training_params
-
-        self.meta = meta or read_model_meta(path)
-        if model is None:
-            from stable_baselines3 import PPO
-
-            model = PPO.load(str(self.meta.path), device="cpu")
-        self.model = model
-        self._map = ObservationMap(params, training_params(self.meta.env_id, self.meta.env_kwargs))
-        norm = self.meta.obs_normalization
-        self._norm = None
-        if norm:
-            self._norm = (
-                np.asarray(norm["obs_mean"]),
-                np.sqrt(np.asarray(norm["obs_var"]) + norm["epsilon"]),
-                norm["clip_obs"],
-            )
-        self.residual = None
-        if self.meta.residual:
-            from agents.residual import Residual
-
-            self.residual = Residual(self.meta.residual, params, self.meta.residual_scale)
-        self.name = "ppo"
-
-    def normalize(self, observation: np.ndarray) -> np.ndarray:
-        """The observation as the policy saw it in training (VecNormalize statistics)."""
-        if self._norm is None:
-            return observation
-        mean, std, clip = self._norm
-        return np.clip((observation - mean) / std, -clip, clip).astype(np.float32)
-
-    def predict(
-        self,
-        observation: np.ndarray,
-        state: Any = None,
-        episode_start: np.ndarray | None = None,
-        deterministic: bool = True,
-    ) -> tuple[np.ndarray, Any]:
-        """Env actions for raw observations (SB3's signature)."""
-        obs = np.atleast_2d(np.asarray(observation, dtype=np.float32))
-        seen = obs if self._map is None else self._map(obs)
-        a, state = self.model.predict(self.normalize(seen), state, episode_start, deterministic)
-        if self.residual is not None:
-            a = self.residual.compose(obs, a, episode_start)
-        a = np.clip(a, -1.0, 1.0).astype(np.float32)
-        return (a[0] if np.ndim(observation) == 1 else a), state
-
-
-def parse_agents(spec: str) -> list[tuple[str, str | None]]:
-    """``"redline,ool,ppo:PATH"`` → ``[("redline", None), ("ool", None), ("ppo", "PATH")]``."""
-    from agents.baselines import AGENTS as BASELINES
-
-    out: list[tuple[str, str | None]] = []
-    for item in (s.strip() for s in spec.split(",")):
-        if not item:
-            continue
-        if item.startswith("ppo:"):
-            out.append(("ppo", item[4:]))
-        elif item in BASELINES:
-            out.append((item, None))
-        else:
-            raise ValueError(f"agent must be one of {sorted(BASELINES)} or ppo:PATH, got {item!r}")
-    if not out:
-        raise ValueError("--agents must name at least one agent")
-    return out
-
-
-def make_agent(name: str, arg: str | None, params: Any, loaded: dict[str, Any] | None = None) -> Any:
-    """The agent object for a parsed ``--agents`` entry (``loaded``: :func:`load_models`'s result)."""
-    from agents.baselines import make_baseline
-
-    if name != "ppo":
-        return make_baseline(name, params)
-    model, meta = (loaded or {}).get(arg, (None, None))
-    return PPOAgent(arg, params, model, meta)
-
-
-def load_models(
-    env_id: str, parsed: list[tuple[str, str | None]], env_kwargs: dict[str, Any] | None = None
-) -> dict[str, Any]:
-    """Load every PPO model of ``parsed`` with its metadata, checked against ``env_id``'s spaces.
-
-    Returns ``{PATH: (model, meta)}``; raises ``ValueError`` before any episode runs if a model
-    has no metadata or was trained for another env id or other spaces.
-    """
-    paths = [arg for name, arg in parsed if name == "ppo" and arg is not None]
-    if not paths:
-        return {}
-    metas = {p: read_model_meta(p) for p in paths}  # no metadata → refused before torch loads
-    import gymnasium as gym
-    from stable_baselines3 import PPO
-
-    import cvpst_gym  # noqa: F401
-
-    venv = gym.make_vec(env_id, num_envs=1, vectorization_mode="vector_entry_point", **(env_kwargs or {}))
-    obs_space, act_space = venv.single_observation_space, venv.single_action_space
-    venv.close()
-    loaded = {}
-    for p, meta in metas.items():
-        model = PPO.load(str(meta.path), device="cpu")
-        check_compatible(meta, model, env_id, obs_space, act_space)
-        loaded[p] = (model, meta)
-    return loaded
-
-
-def run_episodes(
-    env_id: str, agent_factory: Any, episodes: int, seed: int, env_kwargs: dict[str, Any] | None = None
-) -> list[EpisodeRecorder]:
-    """Run ``episodes`` episodes (one car each, seeds ``seed + i``) and record every step's info.
-
-    ``agent_factory(params)`` builds the agent from the env's parameters. Each step copies only
-    the quantities the recorders keep (:data:`agents.metrics.TRACE_KEYS`) into one preallocated
-    array, so the loop costs little beside the env's step and the agent's ``predict``.
-    """
-    import gymnasium as gym
-
-    import cvpst_gym  # noqa: F401
-
-    venv = gym.make_vec(
-        env_id, num_envs=episodes, vectorization_mode="vector_entry_point", **(env_kwargs or {})
-    )
-    params = venv.unwrapped.params
-    agent = agent_factory(params)
-    obs, info = venv.reset(seed=seed)
-    keys = [k for k in TRACE_KEYS if k in info]
-    values = operator.itemgetter(*keys)
-    limit = params.max_episode_steps + 1
-    trace = np.empty((limit + 1, len(keys), episodes))  # step (the reset first), quantity, episode
-    trace[0] = values(info)
-    length = np.ones(episodes, dtype=np.int64)  # rows of each episode: up to and with its last step
-    done = np.zeros(episodes, dtype=bool)
-    for t in range(1, limit + 1):
-        action, _ = agent.predict(obs, deterministic=True)
-        obs, _, term, trunc, info = venv.step(action)
-        trace[t] = values(info)
-        length += ~done
-        done |= term | trunc
-        if done.all():
-            break
-    venv.close()
-    return [
-        EpisodeRecorder.from_arrays(dict(zip(keys, trace[: length[i], :, i].T, strict=True)))
-        for i in range(episodes)
-    ]
-
-
-def run_agent(
-    env_id: str,
-    name: str,
-    arg: str | None,
-    episodes: int,
-    seed: int,
-    env_kwargs: dict[str, Any] | None = None,
-    loaded: dict[str, Any] | None = None,
-) -> tuple[list[EpisodeRecorder], list[dict[str, float]]]:
-    """One agent of ``--agents`` on one episode set: its episodes and their metrics.
-
-    What :func:`evaluate` does for each row of its tables (``benchmarks/bench_cycle.py`` times it).
-    ``name``/``arg`` are an entry of :func:`parse_agents`, ``loaded`` :func:`load_models`'s result.
-    """
-    recs = run_episodes(env_id, lambda p: make_agent(name, arg, p, loaded), episodes, seed, env_kwargs)
-    return recs, [r.summary() for r in recs]
-
-
-def aggregate(
-    summaries: list[dict[str, float]], keys: tuple[str, ...] = SUMMARY_KEYS
-) -> dict[str, dict[str, float]]:
-    """Mean and standard deviation of each metric over episodes (NaNs, e.g. misses, left out)."""
-    out = {}
-    for k in keys:
-        v = np.array([s[k] for s in summaries], dtype=float)
-        f = v[np.isfinite(v)]
-        out[k] = {
-            "mean": float(f.mean()) if f.size else float("nan"),
-            "std": float(f.std()) if f.size else float("nan"),
-            "n": int(f.size),
-        }
-    return out
 
 
 def is_cycle_env(env_id: str) -> bool:
@@ -403,108 +184,6 @@ def evaluate(
         update_markdown(Path(results_md), env_id, md)
     results["markdown"] = md
     return results
-
-
-def write_outputs(
-    out: Path,
-    results: dict[str, Any],
-    md: str,
-    traces: dict[str, dict[str, dict[str, np.ndarray]]] | None,
-    cycle_env: bool,
-) -> None:
-    """Write results.json/.md and the plots into a staging folder swapped in as ``out`` when done."""
-    from cvpst_gym.atomic import output_dir, save_figure
-
-    env_id = results["env_id"]
-    with output_dir(out, "cvpst evaluate") as staging:
-        (staging / "results.json").write_text(strict_json.dumps(results, JSON_REASONS) + "\n")
-        (staging / "results.md").write_text(md + "\n")
-        if traces is not None and cycle_env:
-            from agents.plots import plot_cycle_trajectories
-
-            for cycle, tr in traces.items():
-                fig = plot_cycle_trajectories(tr, env_id, cycle, results["cycle_band_kmh"])
-                save_figure(fig, staging / f"trajectories_{cycle}.png", dpi=110)
-        elif traces is not None:
-            from agents.plots import plot_operating_points, plot_trajectories
-
-            save_figure(plot_trajectories(traces["nominal"], env_id), staging / "trajectories.png", dpi=110)
-            save_figure(
-                plot_operating_points(traces["nominal"], env_id), staging / "operating_points.png", dpi=110
-            )
-
-
-def _cell(stat: dict[str, float], decimals: int, factor: float = 1.0) -> str:
-    if not np.isfinite(stat["mean"]):
-        return "—"
-    mean, std = factor * stat["mean"], factor * stat["std"]
-    if std > 0.5 * 10 ** (-decimals):
-        return f"{mean:.{decimals}f} ± {std:.{decimals}f}"
-    return f"{mean:.{decimals}f}"
-
-
-def _table(entry: dict[str, Any], keys: tuple[str, ...], decimals: dict[str, int] | None = None) -> list[str]:
-    head = "| agent | " + " | ".join(f"{LABELS[k][0]} ({LABELS[k][1]})" for k in keys) + " |"
-    lines = [head, "|---|" + "---|" * len(keys)]
-    digits = {k: LABELS[k][2] for k in keys} | (decimals or {})
-    for label, res in entry["agents"].items():
-        s = res["summary"]
-        cells = [_cell(s[k], digits[k], 100.0 if k in PERCENT else 1.0) for k in keys]
-        lines.append(f"| {label} | " + " | ".join(cells) + " |")
-    return lines
-
-
-def format_cycle_markdown(results: dict[str, Any]) -> str:
-    """The drive-cycle tables of ``results`` (one per cycle)."""
-    band = results["cycle_band_kmh"]
-    lines = [f"### {results['env_id']}", ""]
-    for cycle, entry in results["sets"].items():
-        n = entry["episodes"]
-        runs = "1 run" if n == 1 else f"{n} runs, seeds {results['seed']}…{results['seed'] + n - 1}"
-        lines += [
-            f"**{cycle}** — the whole cycle from its start, {runs} (registered car and road). "
-            f"Band ±{band:g} km/h at every 0.1 s step end; violations are steps over a hard limit.",
-            "",
-            *_table(entry, CYCLE_SUMMARY_KEYS, CYCLE_DECIMALS),
-            "",
-        ]
-    return "\n".join(lines).rstrip()
-
-
-def format_markdown(results: dict[str, Any]) -> str:
-    """The tables of ``results`` (one per episode set or cycle), mean ± std over episodes."""
-    if "cycle_band_kmh" in results:
-        return format_cycle_markdown(results)
-    lines = [f"### {results['env_id']}", ""]
-    for set_name, entry in results["sets"].items():
-        what = "registered default task" if set_name == "nominal" else (
-            "default task, start randomised: "
-            + ", ".join(f"{k} ∈ [{lo:g}, {hi:g}]" for k, (lo, hi) in results["randomize"].items())
-        )  # fmt: skip
-        lines += [
-            f"**{set_name}** — {entry['episodes']} episodes, seeds {results['seed']}…"
-            f"{results['seed'] + entry['episodes'] - 1} ({what}). Time to target over the episodes "
-            "that reached it; success is the fraction that did.",
-            "",
-        ]
-        lines += _table(entry, SUMMARY_KEYS)
-        lines.append("")
-    return "\n".join(lines).rstrip()
-
-
-def update_markdown(path: Path, env_id: str, md: str) -> None:
-    """Write ``md`` between this env's markers in ``path`` (created if missing), keeping the rest."""
-    begin, end = f"<!-- cvpst evaluate {env_id}: begin -->", f"<!-- cvpst evaluate {env_id}: end -->"
-    block = f"{begin}\n{md}\n{end}"
-    text = path.read_text() if path.exists() else "# Results\n\nGenerated by `cvpst evaluate --results-md`.\n"
-    if begin in text and end in text:
-        pre, rest = text.split(begin, 1)
-        _, post = rest.split(end, 1)
-        text = pre + block + post
-    else:
-        text = text.rstrip() + "\n\n" + block + "\n"
-    path.parent.mkdir(parents=True, exist_ok=True)
-    write_text(path, text)
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:

@@ -73,7 +73,7 @@ class EpisodeRecorder:
     """Per-step info of one episode (the reset info first, if available).
 
     Filled step by step (:meth:`add`: one info dict per step, as a callback sees them) or at once
-    (:meth:`from_arrays`: one array per quantity, as :func:`agents.evaluate.run_episodes` records).
+    (:meth:`from_arrays`: one array per quantity, as :func:`agents.runner.run_episodes` records).
     """
 
     rows: list[dict[str, float]] = field(default_factory=list)

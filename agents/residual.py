@@ -6,7 +6,7 @@ the baseline (SB3 initialises the action head near zero) and learns where to dep
 env, its reward and its action interface are unchanged. A baseline with controller state (the
 drive-cycle tracker's PI integral) keeps it here, one row per env, restarted where
 ``episode_start`` is True. :class:`ResidualVecEnv` does this inside training (between the SB3
-adapter and ``VecNormalize``); :class:`~agents.evaluate.PPOAgent` does the same at evaluation.
+adapter and ``VecNormalize``); :class:`~agents.load.PPOAgent` does the same at evaluation.
 """
 
 from __future__ import annotations

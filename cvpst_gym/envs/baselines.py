@@ -13,35 +13,29 @@ from typing import Any
 
 import numpy as np
 
-from cvpst_gym.envs import observation as obs_mod
 from cvpst_gym.envs.params import EnvParams
+from cvpst_gym.envs.policy import ObservationPolicy
 from cvpst_gym.units import RAD_S_PER_RPM
 
 
-class EngineSpeedTracker:
+class EngineSpeedTracker(ObservationPolicy):
     """Hold the engine at ``engine_speed_rpm`` through the variator, throttle fixed."""
+
+    name = "engine-speed-tracker"
 
     def __init__(self, params: EnvParams, engine_speed_rpm: float = 3450.0, throttle: float = 1.0) -> None:
         """Track ``engine_speed_rpm`` at ``throttle`` ∈ [0, 1] on the env described by ``params``."""
         if not 0.0 <= throttle <= 1.0:
             raise ValueError(f"throttle must be in [0, 1], got throttle={throttle}")
-        self.params = params
+        super().__init__(params)
         self.engine_speed = engine_speed_rpm * RAD_S_PER_RPM
         self.throttle = throttle
-        table = params.observation_table()
-        s = obs_mod.scaling(table)
-        self._centre, self._half = s.centre, 1.0 / s.inv_half
 
-    def predict(
-        self,
-        observation: np.ndarray,
-        state: Any = None,
-        episode_start: np.ndarray | None = None,
-        deterministic: bool = False,
+    def batch_predict(
+        self, observation: np.ndarray, state: Any, episode_start: np.ndarray | None, deterministic: bool
     ) -> tuple[np.ndarray, Any]:
-        """Actions for a single observation ``(12,)`` or a batch ``(n, 12)``."""
-        o = np.atleast_2d(np.asarray(observation, dtype=np.float64))
-        x = o * self._half + self._centre
+        """Actions for a batch ``(n, 12)``: the dead-beat ratio rate, the fixed throttle."""
+        x = self.physical(observation)
         p = self.params
         pt = p.powertrain
         v_next = x[:, 0] + x[:, 1] * p.dt
@@ -57,5 +51,4 @@ class EngineSpeedTracker:
             (rc <= c.rc_min + 1e-6) & (gear == pt.n_gears - 1) & (a0 < 0)
         )
         a0 = np.where(into_stop, 0.0, a0)  # never push the variator into a stop
-        a = np.stack([a0, np.full_like(a0, 2.0 * self.throttle - 1.0)], axis=1).astype(np.float32)
-        return (a[0] if np.ndim(observation) == 1 else a), state
+        return np.stack([a0, np.full_like(a0, 2.0 * self.throttle - 1.0)], axis=1), state

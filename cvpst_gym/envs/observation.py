@@ -177,22 +177,40 @@ def cycle_entries(preview: tuple[float, ...]) -> tuple[Entry, ...]:
 
 
 class Scaling(NamedTuple):
-    """Affine map physical → [-1, 1]: ``o = (x − centre) · inv_half``."""
+    """Affine map physical → [-1, 1]: ``o = (x − centre) · inv_half``; back: ``x = o · half + centre``."""
 
     centre: np.ndarray
     inv_half: np.ndarray
+    half: np.ndarray
+    """Half of each range, ``(high − low) / 2`` (computed from the range, not as ``1 / inv_half``)."""
 
 
 def scaling(entries: tuple[Entry, ...]) -> Scaling:
     """The affine scaling of a table."""
     lo = np.array([e.low for e in entries])
     hi = np.array([e.high for e in entries])
-    return Scaling(0.5 * (lo + hi), 2.0 / (hi - lo))
+    return Scaling(0.5 * (lo + hi), 2.0 / (hi - lo), 0.5 * (hi - lo))
 
 
-def unscale(s: Scaling, obs: np.ndarray) -> np.ndarray:
-    """Physical values ``(n, n_entries)`` from scaled observations (exact inside the ranges)."""
-    return np.asarray(obs, dtype=float) / s.inv_half + s.centre
+def scale(s: Scaling | tuple[Entry, ...], x: np.ndarray) -> np.ndarray:
+    """Scaled observations from physical values ``(..., n_entries)``, clipped to [-1, 1], float32.
+
+    The map of the compiled step (:mod:`cvpst_gym.envs.kernel`), for one observation or a batch.
+    """
+    s = s if isinstance(s, Scaling) else scaling(s)
+    o = (np.asarray(x, dtype=np.float64) - s.centre) * s.inv_half
+    return np.clip(o, -1.0, 1.0).astype(np.float32)
+
+
+def unscale(s: Scaling | tuple[Entry, ...], obs: np.ndarray) -> np.ndarray:
+    """Physical values (SI, float64) from scaled observations, ``(n_entries,)`` or ``(n, n_entries)``.
+
+    The inverse of :func:`scale` inside the ranges (to the float32 rounding of the observation);
+    a value clipped at ±1 comes back as its range's bound. ``s`` is a table's :func:`scaling` or
+    the table itself (``EnvParams.observation_table()``).
+    """
+    s = s if isinstance(s, Scaling) else scaling(s)
+    return np.asarray(obs, dtype=np.float64) * s.half + s.centre
 
 
 INFO_KEYS = (
