@@ -1,4 +1,4 @@
-"""``cvpst train``: PPO on the native vector env (:mod:`agents.train`)."""
+"""``cvpst train``: PPO on the native vector env (:mod:`agents.train`); entry point ``cvpst.commands``."""
 
 from __future__ import annotations
 

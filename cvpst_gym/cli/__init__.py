@@ -1,11 +1,22 @@
-"""The ``cvpst`` command line: one sub-command per module in this package.
+"""The ``cvpst`` command line: the core sub-commands of this package, and those other packages add.
 
-Each sub-command module defines ``add_parser(subparsers)`` (which registers its arguments and sets
-``func``) and returns an exit code from ``func(args)``. Errors in user input are printed to stderr
-as ``cvpst <command>: error: ...`` and exit with status 2; nothing is written to stdout then.
-Ctrl-C (SIGINT) prints one line, ``cvpst <command>: interrupted``, and exits with status 130 (as a
-shell reports a process killed by SIGINT); a closed stdout (``cvpst ... | head``) ends the command
-quietly with status 141 (128 + SIGPIPE, as ``cat`` ends).
+Each sub-command defines ``add_parser(subparsers)`` (which registers its arguments and sets
+``func``) and returns an exit code from ``func(args)``. The core commands (:data:`SUBCOMMANDS`:
+design, simulate, reproduce, calibrate, fuel-map) are modules of this package. Commands that need
+more than the core (``cvpst train``, ``cvpst evaluate`` and the other agent commands, with the
+``[rl]`` extra) are found through the Python entry-point group :data:`ENTRY_POINT_GROUP`: a
+distribution declares ``name = "module:add_parser"`` under ``[project.entry-points."cvpst.commands"]``
+(this project's pyproject.toml does for the ``agents`` package), and the installed metadata lists
+it. This package imports none of them by name; an entry point's module is imported only when its
+command is invoked, or when the whole command list is shown (``cvpst --help``, an unknown command).
+A new entry point appears once the distribution is (re)installed (``pip install -e .``;
+``python3 dev.py`` reinstalls whenever pyproject.toml changes).
+
+Errors in user input are printed to stderr as ``cvpst <command>: error: ...`` and exit with
+status 2; nothing is written to stdout then. Ctrl-C (SIGINT) prints one line, ``cvpst <command>:
+interrupted``, and exits with status 130 (as a shell reports a process killed by SIGINT); a closed
+stdout (``cvpst ... | head``) ends the command quietly with status 141 (128 + SIGPIPE, as ``cat``
+ends).
 """
 
 from __future__ import annotations
@@ -14,30 +25,61 @@ import argparse
 import importlib
 import os
 import sys
+from collections.abc import Iterable, Sequence
+from importlib import metadata
 
-SUBCOMMANDS = ("design", "simulate", "reproduce", "calibrate", "fuel_map", "evaluate", "train")
+SUBCOMMANDS = ("design", "simulate", "reproduce", "calibrate", "fuel_map")
+"""The core sub-commands: modules of this package."""
+CORE_NAMES = ("design", "simulate", "reproduce", "calibrate", "fuel-map")
+"""Their names on the command line (``fuel_map`` is ``cvpst fuel-map``)."""
+ENTRY_POINT_GROUP = "cvpst.commands"
+"""Entry-point group of the sub-commands other packages add: ``name = "module:add_parser"``."""
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """Build the top-level parser with every sub-command that is installed."""
+def command_entry_points() -> dict[str, metadata.EntryPoint]:
+    """The installed sub-commands of :data:`ENTRY_POINT_GROUP` by name (a core name is never replaced)."""
+    found = metadata.entry_points(group=ENTRY_POINT_GROUP)
+    return {ep.name: ep for ep in sorted(found, key=lambda ep: ep.name) if ep.name not in CORE_NAMES}
+
+
+def build_parser(extra: Iterable[str] | None = None) -> argparse.ArgumentParser:
+    """Build the top-level parser: every core sub-command, and the installed ones named in ``extra``.
+
+    ``extra`` None adds every installed entry-point command (:func:`command_entry_points`); an empty
+    ``extra`` builds the core parser only, importing nothing outside this package's core.
+    """
     parser = argparse.ArgumentParser(
         prog="cvpst",
         description="CVPST vehicle: design, simulate, reproduce the thesis, train and evaluate.",
     )
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name in SUBCOMMANDS:
-        try:
-            module = importlib.import_module(f"cvpst_gym.cli.{name}")
-        except ModuleNotFoundError as exc:  # sub-command not written yet
-            if exc.name == f"cvpst_gym.cli.{name}":
-                continue
-            raise
-        module.add_parser(sub)
+        importlib.import_module(f"cvpst_gym.cli.{name}").add_parser(sub)
+    installed = command_entry_points()
+    for name in installed if extra is None else extra:
+        if name in installed:
+            installed[name].load()(sub)
     return parser
 
 
+def _command_in(argv: Sequence[str]) -> str | None:
+    """The sub-command ``argv`` names: its first argument that is not an option (None if none)."""
+    return next((a for a in argv if not a.startswith("-")), None)
+
+
+def _parser_for(argv: Sequence[str]) -> argparse.ArgumentParser:
+    """The parser ``argv`` needs: a core command's skips the entry points, an added one loads only itself."""
+    command = _command_in(argv)
+    if command in CORE_NAMES:
+        return build_parser(extra=())
+    if command is not None and command in command_entry_points():
+        return build_parser(extra=(command,))
+    return build_parser()  # help, no command or an unknown one: list them all
+
+
 RL_MODULES = ("stable_baselines3", "torch", "tensorboard", "tqdm", "rich")
-"""Modules of the ``[rl]`` extra (``cvpst train``, ``cvpst evaluate``); the core needs none of them."""
+"""Modules of the ``[rl]`` extra (the entry-point commands: ``cvpst train``, ``cvpst evaluate``); the
+core needs none of them."""
 EXIT_USAGE, EXIT_SIGINT, EXIT_SIGPIPE = 2, 130, 141
 """Exit statuses: bad input; interrupted by Ctrl-C; stdout closed by its reader."""
 
@@ -57,8 +99,8 @@ def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``cvpst`` console script."""
     command = "?"
     try:
-        parser = build_parser()
-        args = parser.parse_args(argv)
+        argv = sys.argv[1:] if argv is None else list(argv)
+        args = _parser_for(argv).parse_args(argv)
         command = args.command
         code = int(args.func(args) or 0)
         sys.stdout.flush()
