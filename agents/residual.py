@@ -5,14 +5,20 @@
 the baseline (SB3 initialises the action head near zero) and learns where to depart from it; the
 env, its reward and its action interface are unchanged. A baseline with controller state (the
 drive-cycle tracker's PI integral) keeps it here, one row per env, restarted where
-``episode_start`` is True. :class:`ResidualVecEnv` does this inside training (between the SB3
-adapter and ``VecNormalize``); :class:`~agents.load.PPOAgent` does the same at evaluation.
+``episode_start`` is True. :class:`ResidualVecEnv` does this inside ``cvpst train`` (between the
+SB3 adapter and ``VecNormalize``); :class:`ResidualWrapper` does it on one Gymnasium env, which is
+how rl-zoo3 (and plain SB3's ``make_vec_env(wrapper_class=...)``) trains the same agent: the
+configs' ``env_wrapper: [agents.residual.ResidualWrapper: {base: redline, scale: [0.5, 0.5]}]``
+selects it, and ``cvpst train`` reads the same key (:func:`agents.train.load_config`).
+:class:`~agents.load.PPOAgent` composes the same way at evaluation.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Any, SupportsFloat
 
+import gymnasium as gym
 import numpy as np
 from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvObs, VecEnvStepReturn
@@ -33,6 +39,8 @@ class Residual:
             raise ValueError(f"residual scale must be two numbers > 0, got scale={list(scale)}")
 
         self._state: object = None
+        self.last_base: np.ndarray | None = None
+        """The baseline's actions ``(n, 2)`` of the last :meth:`compose`."""
 
     def compose(
         self, raw_obs: np.ndarray, action: np.ndarray, episode_start: np.ndarray | None = None
@@ -42,6 +50,7 @@ class Residual:
         ``episode_start`` (one bool per row) restarts the baseline's state in those rows.
         """
         base, self._state = self.base.predict(np.atleast_2d(raw_obs), self._state, episode_start)
+        self.last_base = base
         a = np.clip(np.atleast_2d(action), -1.0, 1.0)
         return np.clip(base + self.scale * a, -1.0, 1.0).astype(np.float32)
 
@@ -74,3 +83,46 @@ class ResidualVecEnv(VecEnvWrapper):
         self._obs = np.asarray(obs)
         self._start = np.asarray(done, dtype=bool).copy()
         return obs, reward, done, infos
+
+
+class ResidualWrapper(gym.Wrapper[np.ndarray, np.ndarray, np.ndarray, np.ndarray]):
+    """One env whose actions are residuals on a baseline (module docstring): rl-zoo3's ``env_wrapper``.
+
+    The observation, reward and action space are the env's; the action the policy gives is the
+    correction, the env receives ``clip(base(o) + scale · clip(a, −1, 1), −1, 1)`` with ``o`` the
+    raw observation of the previous step (of the reset on the first step, which restarts the
+    baseline's state). :attr:`base_action` and :attr:`env_action` are the last step's.
+
+    Args:
+        env: A cvpst env (its ``unwrapped.params`` build the baseline).
+        base: The baseline's name (a key of :data:`agents.baselines.AGENTS`).
+        scale: Scale of the policy's action per action entry (two numbers > 0).
+    """
+
+    def __init__(self, env: gym.Env, base: str, scale: Sequence[float] = (0.5, 0.5)) -> None:
+        """Wrap ``env`` with the residual on ``base``."""
+        super().__init__(env)
+        self.residual = Residual(base, env.unwrapped.params, scale)  # type: ignore[attr-defined]
+        self._obs: np.ndarray | None = None
+        self._start = True
+        self.base_action: np.ndarray | None = None
+        self.env_action: np.ndarray | None = None
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        """Reset the env; the next step restarts the baseline's state."""
+        obs, info = self.env.reset(seed=seed, options=options)
+        self._obs, self._start = np.asarray(obs), True
+        return obs, info
+
+    def step(self, action: np.ndarray) -> tuple[np.ndarray, SupportsFloat, bool, bool, dict[str, Any]]:
+        """Step the env with the baseline's action plus the scaled correction ``action``."""
+        if self._obs is None:
+            raise RuntimeError("ResidualWrapper: reset() before step()")
+        start = np.array([self._start])
+        self.env_action = self.residual.compose(self._obs[None], np.asarray(action)[None], start)[0]
+        self.base_action = np.asarray(self.residual.last_base)[0]
+        obs, reward, terminated, truncated, info = self.env.step(self.env_action)
+        self._obs, self._start = np.asarray(obs), False
+        return obs, reward, terminated, truncated, info

@@ -2,9 +2,13 @@
 
 The configuration is rl-zoo3's YAML (default: the shipped ``ppo.yml``, :data:`DEFAULT_CONFIG`): one
 section per env id, a ``default:`` section merged under it, ``n_timesteps``, ``n_envs``, ``policy``,
-``normalize``, ``env_kwargs`` and PPO's keyword arguments. The cars of one run step together in
+``normalize``, ``env_kwargs``, ``env_wrapper`` (the residual: :data:`RESIDUAL_WRAPPER`), ``callback``
+and PPO's keyword arguments; rl-zoo3 trains the same agent from the same file (README). The cars
+of one run step together in
 :class:`~cvpst_gym.envs.vector_env.CVPSTVectorEnv` behind :class:`~cvpst_gym.wrappers.sb3.SB3VecEnv`,
-with SB3's ``VecNormalize`` (observation and reward). During training:
+with SB3's ``VecNormalize`` (observation and reward), and PPO's action as a residual on the
+configured baseline (:class:`~agents.residual.ResidualVecEnv`, the vector form of the zoo's
+:class:`~agents.residual.ResidualWrapper`). During training:
 
 * ``EvalCallback`` on the registered env's *default* task (no ``env_kwargs``; or the config's
   ``agents: {env: {eval_env_kwargs: ...}}``), deterministic, saving ``best_model.zip``
@@ -43,13 +47,20 @@ PPO_KEYS = (
     "target_kl", "learning_rate", "policy_kwargs",
 )  # fmt: skip
 """PPO keyword arguments a config section may set."""
-RUN_KEYS = ("n_timesteps", "n_envs", "policy", "normalize", "env_kwargs")
-"""rl-zoo3's run keys (not passed to PPO)."""
+RUN_KEYS = ("n_timesteps", "n_envs", "policy", "normalize", "env_kwargs", "env_wrapper", "callback")
+"""rl-zoo3's run keys (not passed to PPO). ``env_wrapper`` may name only :data:`RESIDUAL_WRAPPER`
+(applied here as :class:`~agents.residual.ResidualVecEnv` on the native vector env), ``callback``
+only :data:`PHYSICS_CALLBACK` (which ``cvpst train`` always adds)."""
+RESIDUAL_WRAPPER = "agents.residual.ResidualWrapper"
+"""rl-zoo3's ``env_wrapper`` that makes PPO a residual on a baseline: ``{base: NAME, scale: [s0, s1]}``."""
+PHYSICS_CALLBACK = "agents.callbacks.PhysicsMetricsCallback"
+"""rl-zoo3's ``callback`` that logs the ``cvpst/*`` physics metrics."""
 AGENT_KEYS = ("residual", "residual_scale", "eval_env_kwargs")
-"""Keys of the top-level ``agents:`` section (per env id; rl-zoo3 ignores it): PPO acts as a
-residual on this baseline (:mod:`agents.residual`); ``eval_env_kwargs`` are the keywords of the
-``EvalCallback``'s env (default none: the registered task), e.g. whole training cycles for
-Cycle-v0, whose registered default (all four whole cycles) would select the model on held-out ones."""
+"""Keys of the top-level ``agents:`` section (per env id; rl-zoo3 ignores it): ``eval_env_kwargs``
+are the keywords of the ``EvalCallback``'s env (default none: the registered task), e.g. whole
+training cycles for Cycle-v0, whose registered default (all four whole cycles) would select the
+model on held-out ones. ``residual``/``residual_scale`` are the residual's former place (configs
+written before ``env_wrapper``); a section may not set both."""
 DEFAULT_CONFIG = configs_dir() / "ppo.yml"
 """The shipped configuration (package data): ``--config ppo.yml`` from any working directory."""
 
@@ -71,6 +82,15 @@ def load_config(path: str | Path, env_id: str) -> dict[str, Any]:
     if unknown:
         raise ValueError(f"{path}: unknown keys in section {env_id!r}: {unknown}")
     check_section(cfg, f"{path}: section {env_id!r}")
+    residual = _residual_wrapper(cfg.get("env_wrapper"), f"{path}: section {env_id!r}")
+    _check_callback(cfg.get("callback"), f"{path}: section {env_id!r}")
+    if residual is not None and "residual" in agent:
+        raise ValueError(
+            f"{path}: the residual of {env_id!r} must be set once, in env_wrapper, got env_wrapper and "
+            f"agents[{env_id!r}].residual"
+        )
+    if residual is not None:
+        agent = {**agent, "residual": residual["base"], "residual_scale": residual.get("scale", [0.5, 0.5])}
     cfg.setdefault("n_timesteps", 1e5)
     cfg.setdefault("n_envs", 16)
     cfg.setdefault("policy", "MlpPolicy")
@@ -84,6 +104,47 @@ def load_config(path: str | Path, env_id: str) -> dict[str, Any]:
     if not isinstance(cfg["env_kwargs"], dict):
         raise ValueError(f"env_kwargs must be a mapping, got {cfg['env_kwargs']!r}")
     return cfg
+
+
+def _zoo_entries(value: Any, key: str, where: str) -> list[tuple[str, dict[str, Any]]]:
+    """rl-zoo3's ``env_wrapper``/``callback`` forms (a name, ``{name: kwargs}``, or a list) as pairs."""
+    items = value if isinstance(value, list) else [value]
+    out = []
+    for item in items:
+        if isinstance(item, str):
+            out.append((item, {}))
+        elif isinstance(item, dict) and len(item) == 1 and isinstance(next(iter(item)), str):
+            name, kwargs = next(iter(item.items()))
+            if not isinstance(kwargs, dict | None):
+                raise ValueError(f"{where}: {key} {name} takes a mapping of keywords, got {kwargs!r}")
+            out.append((name, dict(kwargs or {})))
+        else:
+            rule = "a name, {name: keywords} or a list of them"
+            raise ValueError(f"{where}: {key} must be {rule}, got {item!r}")
+    return out
+
+
+def _residual_wrapper(value: Any, where: str) -> dict[str, Any] | None:
+    """The keywords of the residual ``env_wrapper`` (None: no wrapper); any other wrapper is refused."""
+    if value is None:
+        return None
+    entries = _zoo_entries(value, "env_wrapper", where)
+    if len(entries) != 1 or entries[0][0] != RESIDUAL_WRAPPER:
+        names = [name for name, _ in entries]
+        raise ValueError(f"{where}: env_wrapper must be {RESIDUAL_WRAPPER} alone, got {names}")
+    kwargs = entries[0][1]
+    if "base" not in kwargs or not set(kwargs) <= {"base", "scale"}:
+        raise ValueError(f"{where}: {RESIDUAL_WRAPPER} takes base (and scale), got {sorted(kwargs)}")
+    return kwargs
+
+
+def _check_callback(value: Any, where: str) -> None:
+    """``callback`` may name only the physics-metrics callback (``cvpst train`` always adds it)."""
+    if value is None:
+        return
+    names = [name for name, _ in _zoo_entries(value, "callback", where)]
+    if set(names) != {PHYSICS_CALLBACK}:
+        raise ValueError(f"{where}: callback must be {PHYSICS_CALLBACK}, got {names}")
 
 
 def learning_rate(value: Any) -> Any:

@@ -1,7 +1,7 @@
 # Plain PPO from scratch on Accel-v0 (no residual baseline), rl-zoo3's format as ppo.yml.
 #   cvpst train --config ppo_scratch.yml --env cvpst_gym/Accel-v0 --out runs/scratch-accel
 #   python -m rl_zoo3.train --algo ppo --env cvpst_gym/Accel-v0 --gym-packages cvpst_gym --conf-file cvpst_gym/configs/ppo_scratch.yml
-# No `agents:` section: the policy's action is the env action. Evaluation (agents.evaluate, the
+# No `env_wrapper`: the policy's action is the env action. Evaluation (agents.evaluate, the
 # EvalCallback) uses the registered default task; `env_kwargs` only change the training episodes.
 # Results and the runs that were tried: docs/results.md, "PPO from scratch (Accel-v0)".
 default: &default
@@ -20,6 +20,7 @@ default: &default
   policy_kwargs:
     net_arch: [64, 64]
     log_std_init: -0.5          # exploration std 0.61 on the [-1, 1] actions
+  callback: agents.callbacks.PhysicsMetricsCallback   # cvpst/* metrics (cvpst train always adds it)
 
 cvpst_gym/Accel-v0:
   <<: *default
