@@ -57,6 +57,9 @@ class CVPSTAccelEnv(gym.Env[np.ndarray, np.ndarray]):
     ``rc_rate_max = 4 /s`` sweeps the whole 2.5 → 0.5 span in 0.5 s, the fast end of hydraulic pulley
     actuation in production metal-belt CVTs (``cvpst.rc_rate_max``).
 
+    By keyboard, ``gymnasium.utils.play.play(env)`` (``render_mode="rgb_array"``, pygame installed):
+    ↑/↓ pedal, ←/→ variator ratio up/down (:meth:`get_keys_to_action`).
+
     ## Observation Space
 
     ``Box(-1, 1, (12,), float32)``: each quantity is mapped affinely from its physical range to
@@ -186,6 +189,15 @@ class CVPSTAccelEnv(gym.Env[np.ndarray, np.ndarray]):
         if self._dashboard is None:
             self._dashboard = Dashboard(self.params)
         return self._dashboard.draw(self._info)
+
+    def get_keys_to_action(self) -> dict[tuple[int, ...], np.ndarray]:
+        """Arrow keys → actions for :func:`gymnasium.utils.play.play` (:mod:`cvpst_gym.envs.keys`).
+
+        ``play(gym.make(id, render_mode="rgb_array"))``: ↑/↓ pedal, ←/→ variator ratio up/down.
+        """
+        from cvpst_gym.envs.keys import keys_to_action
+
+        return keys_to_action()
 
     def close(self) -> None:
         """Release the dashboard figure."""
