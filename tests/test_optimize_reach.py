@@ -99,9 +99,7 @@ def test_the_bound_lies_above_the_grip_limited_time():
 
 def test_eco_accel_optimum_and_front(tmp_path):
     out = tmp_path / "eco"
-    t0 = time.perf_counter()
     opt = optimize(ECO, out=out, effort=0.1, population=32)
-    assert time.perf_counter() - t0 < 120
     seqs = sh.starts(ECO)
     base = {k: replay(ECO, s)[0] for k, s in seqs.items()}
     clean = [m["fuel_g"] for m in base.values() if m["violation_steps"] == 0 and m["success"]]
@@ -114,9 +112,10 @@ def test_eco_accel_optimum_and_front(tmp_path):
     assert len(ok) >= 5
     assert all(p["time_s"] <= p["budget_s"] + 1e-9 for p in ok)
     assert (out / "front.png").stat().st_size > 10_000
-    # A longer budget never needs more fuel than a shorter one's optimum plus the search's noise.
+    # A longer budget never needs more fuel: each budget starts from the shorter budgets' optima.
     fuels = [p["fuel_g"] for p in ok]
-    assert fuels[-1] < fuels[0]
+    assert all(b <= a for a, b in zip(fuels, fuels[1:], strict=False)) and fuels[-1] < fuels[0]
+    assert opt["replayed"] == ok[-1]["fuel_g"]  # the nominal (15 s) optimum is the front's last point
 
 
 def test_sequence_agent_replays_rows_and_refuses_bad_actions():

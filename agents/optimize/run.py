@@ -100,15 +100,31 @@ def optimize_shooting(
 ) -> tuple[dict[str, Any], np.ndarray, dict[str, Any]]:
     """Accel/EcoAccel: the optimum, its sequence and (EcoAccel) the front's files.
 
-    ``budget_s`` caps the wall time (EcoAccel: the nominal budget's optimum gets a quarter, the
-    front's budgets share the rest).
+    EcoAccel's optimum is the front's point at the registered budget (15 s). ``budget_s`` caps the
+    wall time (EcoAccel: shared by the front's budgets).
     """
     t0 = time.perf_counter()
-    bar = _bar(1, f"optimize {env_id}", progress)
-    share = None if budget_s is None else (budget_s if task == "accel" else budget_s / 4.0)
-    r = sh.optimize_reach(env_id, budget_s=share, effort=effort, population=population, progress=_ticker(bar))
-    if bar is not None:
-        bar.close()
+    extra: dict[str, Any] = {}
+    if task == "eco_accel":
+        each = None if budget_s is None else budget_s / len(FRONT_BUDGETS_S)
+        pts, results = front_points(env_id, each, progress, effort, population)
+        nominal = sh.make_vec(env_id, 1).unwrapped.params.task.time_limit
+        if nominal in results:
+            r = results[nominal]
+        else:
+            r = sh.optimize_reach(env_id, budget_s=each, effort=effort, population=population)
+        extra["front.json"] = res.strict_json.dumps(pts) + "\n"
+        from agents.plots import plot_front
+
+        base = {k: (v["time_to_target_s"], v["fuel_g"]) for k, v in baseline_metrics(env_id).items()}
+        extra["front.png"] = plot_front(pts, env_id, base)
+    else:
+        bar = _bar(1, f"optimize {env_id}", progress)
+        r = sh.optimize_reach(
+            env_id, budget_s=budget_s, effort=effort, population=population, progress=_ticker(bar)
+        )
+        if bar is not None:
+            bar.close()
     metrics, _ = replay(env_id, r.actions)
     metric = res.METRICS[task]
     bound = None
@@ -123,22 +139,14 @@ def optimize_shooting(
         "lower_bound_method": None if bound is None else {"relaxation (agents.optimize.bounds)": bound},
         "replayed": metrics[metric],
         "gap": None if lb is None else metrics[metric] / lb - 1.0,
-        "method": f"cross-entropy shooting from the {r.start!r} baseline ({r.evaluations} sequences scored)",
+        "method": f"cross-entropy shooting from the {r.start!r} start ({r.evaluations} sequences scored)",
         "start": {"agent": r.start, "objective": r.start_objective},
         "objective": r.objective,
         "assumptions": [*SHOOTING_ASSUMPTIONS, *(ACCEL_ASSUMPTIONS if task == "accel" else ())],
         "metrics": metrics,
         "env_kwargs": {},
     }
-    extra: dict[str, Any] = {}
     if task == "eco_accel":
-        each = None if budget_s is None else 0.75 * budget_s / len(FRONT_BUDGETS_S)
-        pts = front_points(env_id, each, progress, effort, population)
-        extra["front.json"] = res.strict_json.dumps(pts) + "\n"
-        from agents.plots import plot_front
-
-        base = {k: (v["time_to_target_s"], v["fuel_g"]) for k, v in baseline_metrics(env_id).items()}
-        extra["front.png"] = plot_front(pts, env_id, base)
         optimum["front_file"] = "front.json"
     optimum["wall_time_s"] = time.perf_counter() - t0
     return optimum, r.actions, extra
@@ -151,15 +159,25 @@ def baseline_metrics(env_id: str) -> dict[str, dict[str, float]]:
 
 def front_points(
     env_id: str, budget_s: float | None, progress: bool, effort: float = 1.0, population: int = 128
-) -> list[dict[str, Any]]:
-    """The EcoAccel front: for each budget of :data:`FRONT_BUDGETS_S`, the replayed optimum."""
+) -> tuple[list[dict[str, Any]], dict[float, sh.ShootingResult]]:
+    """The EcoAccel front: for each budget of :data:`FRONT_BUDGETS_S`, the replayed optimum.
+
+    Budgets run from the shortest; each also starts from the optima of the shorter ones (feasible
+    for it), so a longer budget never ends with more fuel. Returns the points and the results.
+    """
     bar = _bar(len(FRONT_BUDGETS_S), f"front {env_id}", progress)
-    pts = []
+    pts, results = [], {}
+    found: dict[str, np.ndarray] = {}
     for b in FRONT_BUDGETS_S:
         kw = {"time_limit_s": b}
-        r = sh.optimize_reach(env_id, env_kwargs=kw, budget_s=budget_s, effort=effort, population=population)
+        r = sh.optimize_reach(
+            env_id, env_kwargs=kw, budget_s=budget_s, effort=effort, population=population, extra_starts=found
+        )
         m, _ = replay(env_id, r.actions, kw)
         ok = m["success"] > 0 and m["violation_steps"] == 0
+        if ok:
+            found[f"front {b:g} s"] = r.actions
+        results[b] = r
         pts.append({
             "budget_s": b,
             "time_s": m["time_to_target_s"] if ok else None,
@@ -171,7 +189,7 @@ def front_points(
             bar.update(1)
     if bar is not None:
         bar.close()
-    return pts
+    return pts, results
 
 
 def optimize_cycle(

@@ -241,8 +241,12 @@ def optimize_reach(
     population: int = 128,
     seed: int = 0,
     progress: Progress | None = None,
+    extra_starts: dict[str, np.ndarray] | None = None,
 ) -> ShootingResult:
     """The nominal episode's optimum of Accel-v0 or EcoAccel-v0 (module docstring).
+
+    ``extra_starts`` are further candidate starts beside the baselines (e.g. the optima of shorter
+    EcoAccel budgets, feasible for a longer one).
 
     Starts from the baseline with the best score and runs the CEM passes of :data:`PASSES` (their
     iterations times ``effort``, at least 4 each). The result depends only on the inputs and
@@ -250,7 +254,7 @@ def optimize_reach(
     result depends on the machine's speed).
     """
     task = task_of(env_id, env_kwargs)
-    seqs = starts(env_id, env_kwargs)
+    seqs = {**starts(env_id, env_kwargs), **(extra_starts or {})}
     venv = make_vec(env_id, population, env_kwargs)
     if task == "accel":
         for seq in seqs.values():
