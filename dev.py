@@ -59,19 +59,20 @@ def demo() -> None:
             ppo += f",ppo:{models / 'ppo_scratch_accel.zip'}"
         run(
             cvpst, "evaluate", "--env", "cvpst_gym/Accel-v0",
-            "--agents", f"redline,thesis-bfe,ool,{ppo}",
+            "--agents", f"redline,thesis-bfe,ool,optimal,{ppo}",
             "--episodes", "10", "--out", "out/evaluate-accel",
         )  # fmt: skip
     if (models / "ppo_ecoaccel.zip").exists():
         run(
             cvpst, "evaluate", "--env", "cvpst_gym/EcoAccel-v0",
-            "--agents", f"redline,thesis-bfe,ool,ppo:{models / 'ppo_ecoaccel.zip'}",
+            "--agents", f"redline,thesis-bfe,ool,optimal,ppo:{models / 'ppo_ecoaccel.zip'}",
             "--episodes", "10", "--out", "out/evaluate-ecoaccel",
         )  # fmt: skip
     if (models / "ppo_cycle.zip").exists():  # one held-out cycle, ~25 s; all four: ~3 min
+        optimal = "optimal," if (ROOT / "agents" / "optima" / "cycle_us06").exists() else ""
         run(
             cvpst, "evaluate", "--env", "cvpst_gym/Cycle-v0",
-            "--agents", f"cycle-tracker,ppo:{models / 'ppo_cycle.zip'}",
+            "--agents", f"cycle-tracker,{optimal}ppo:{models / 'ppo_cycle.zip'}",
             "--cycles", "us06", "--out", "out/evaluate-cycle",
         )  # fmt: skip
 

@@ -47,8 +47,13 @@ import numpy as np
 
 from agents.load import PPOAgent, load_models, make_agent, parse_agents
 from agents.metrics import CYCLE_SUMMARY_KEYS, SUMMARY_KEYS
+from agents.optimize.reference import fraction_of_optimum
 from agents.report import JSON_REASONS, LABELS, format_markdown, update_markdown, write_outputs
 from agents.runner import aggregate, run_agent, run_episodes
+
+FRACTION = "fraction_of_optimum"
+"""The column every agent gets (:func:`agents.optimize.reference.fraction_of_optimum`): 1 is the
+optimum; null (—) where none is defined (randomised starts, a missed target, no shipped optimum)."""
 
 __all__ = [
     "DEFAULT_AGENTS", "JSON_REASONS", "LABELS", "RANDOMIZE", "PPOAgent", "aggregate", "evaluate",
@@ -67,6 +72,15 @@ below ~6 km/h begin at rc_max in first gear (``cvpst_gym.envs.state.initial_rati
 
 DEFAULT_AGENTS = {"reach": "redline,thesis-bfe,ool", "cycle": "cycle-tracker"}
 """``--agents`` when not given, per kind of env."""
+
+
+def gym_task(env_id: str) -> str:
+    """The task keyword ``env_id`` is registered with (``accel``, ``eco_accel``, ``cycle``)."""
+    import gymnasium as gym
+
+    import cvpst_gym  # noqa: F401
+
+    return str(gym.spec(env_id).kwargs.get("task"))
 
 
 def is_cycle_env(env_id: str) -> bool:
@@ -150,7 +164,10 @@ def evaluate(
         if n_rand > 0:
             sets["randomized"] = ({"randomize": RANDOMIZE}, n_rand)
     loaded = load_models(env_id, parsed, env_kwargs)
-    jobs = [(s, name, arg) for s in sets for name, arg in parsed]
+    # The optimum is one sequence for the episode it was optimised on: none for randomised starts.
+    jobs = [
+        (s, name, arg) for s in sets for name, arg in parsed if not (s == "randomized" and name == "optimal")
+    ]
     bar = None
     if progress:
         from tqdm.auto import tqdm
@@ -163,12 +180,17 @@ def evaluate(
         results["cycle_band_kmh"] = training_params(env_id, {}).task.band * 3.6
     else:
         results["randomize"] = RANDOMIZE
-    keys = CYCLE_SUMMARY_KEYS if cycle_env else SUMMARY_KEYS
+    keys = (*(CYCLE_SUMMARY_KEYS if cycle_env else SUMMARY_KEYS), FRACTION)
+    task = gym_task(env_id)
     traces: dict[str, dict[str, dict[str, np.ndarray]]] = {}
     for set_name, name, arg in jobs:
         kwargs, n = sets[set_name]
         label = name if arg is None else f"ppo ({Path(arg).name})"
         recs, summaries = run_agent(env_id, name, arg, n, seed, {**(env_kwargs or {}), **kwargs}, loaded)
+        for s in summaries:  # of the optimum: nominal episodes and whole cycles as registered only
+            nominal = set_name != "randomized" and not env_kwargs
+            f = fraction_of_optimum(task, s, set_name if cycle_env else None) if nominal else None
+            s[FRACTION] = float("nan") if f is None else f
         entry = results["sets"].setdefault(set_name, {"episodes": n, "agents": {}})
         entry["agents"][label] = {"summary": aggregate(summaries, keys), "episodes": summaries}
         if set_name != "randomized":
@@ -193,7 +215,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--agents",
         default=None,
         help="comma list of redline, thesis-bfe, ool (reach-speed envs), cycle-tracker (Cycle-v0), "
-        "ppo:PATH (default: the env's baselines)",
+        "optimal (the shipped optimum, nominal episodes and whole cycles), ppo:PATH (default: the "
+        "env's baselines)",
     )
     p.add_argument(
         "--episodes", type=int, default=None, help="nominal episodes per agent (default 10; 1 per cycle)"

@@ -104,10 +104,12 @@ def parse_agents(spec: str) -> list[tuple[str, str | None]]:
             continue
         if item.startswith("ppo:"):
             out.append(("ppo", item[4:]))
-        elif item in BASELINES:
+        elif item in BASELINES or item == "optimal":
             out.append((item, None))
         else:
-            raise ValueError(f"agent must be one of {sorted(BASELINES)} or ppo:PATH, got {item!r}")
+            raise ValueError(
+                f"agent must be one of {sorted([*BASELINES, 'optimal'])} or ppo:PATH, got {item!r}"
+            )
     if not out:
         raise ValueError("--agents must name at least one agent")
     return out
@@ -119,6 +121,10 @@ def make_agent(
     """The agent object for a parsed ``--agents`` entry (``loaded``: :func:`load_models`'s result)."""
     from agents.baselines import make_baseline
 
+    if name == "optimal":
+        from agents.optimize.reference import OptimalAgent
+
+        return OptimalAgent(params)  # type: ignore[return-value]  # replays a sequence (SB3's predict)
     if name != "ppo":
         return make_baseline(name, params)
     if arg is None:

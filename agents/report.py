@@ -39,6 +39,7 @@ LABELS = {
     "time_in_band": ("in ±2 km/h band", "%", 2),
     "shift_count": ("step-up shifts", "—", 0),
     "distance_km": ("distance", "km", 2),
+    "fraction_of_optimum": ("of optimum", "—", 3),
 }
 """Column label, unit and decimals per metric."""
 CYCLE_DECIMALS = {"fuel_l_per_100km": 2, "fuel_g": 1}
@@ -50,6 +51,7 @@ JSON_REASONS = {
     "fuel_l_per_100km": "no distance driven",
     "engine_efficiency": "no fuel burnt",
     "belt_power_share": "engine never delivered power",
+    "fraction_of_optimum": "no optimum for this episode (randomised start, missed target or none shipped)",
     "mean": "no episode has a finite value (n = 0)",
     "std": "no episode has a finite value (n = 0)",
 }
@@ -116,7 +118,7 @@ def format_cycle_markdown(results: dict[str, Any]) -> str:
             f"**{cycle}** — the whole cycle from its start, {runs} (registered car and road). "
             f"Band ±{band:g} km/h at every 0.1 s step end; violations are steps over a hard limit.",
             "",
-            *_table(entry, CYCLE_SUMMARY_KEYS, CYCLE_DECIMALS),
+            *_table(entry, (*CYCLE_SUMMARY_KEYS, "fraction_of_optimum"), CYCLE_DECIMALS),
             "",
         ]
     return "\n".join(lines).rstrip()
@@ -135,10 +137,12 @@ def format_markdown(results: dict[str, Any]) -> str:
         lines += [
             f"**{set_name}** — {entry['episodes']} episodes, seeds {results['seed']}…"
             f"{results['seed'] + entry['episodes'] - 1} ({what}). Time to target over the episodes "
-            "that reached it; success is the fraction that did.",
+            "that reached it; success is the fraction that did."
+            + ("" if set_name == "nominal" else " The optimum (and the optimal agent) is one action "
+               "sequence for the nominal episode: undefined here (—)."),
             "",
-        ]
-        lines += _table(entry, SUMMARY_KEYS)
+        ]  # fmt: skip
+        lines += _table(entry, (*SUMMARY_KEYS, "fraction_of_optimum"))
         lines.append("")
     return "\n".join(lines).rstrip()
 

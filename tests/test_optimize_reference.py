@@ -72,3 +72,20 @@ def test_fractions_by_hand(tmp_path):
     assert f("eco_accel", {**eco, "time_to_target_s": 7.0}, root=tmp_path) is None  # faster than the optimum
     assert f("cycle", {"fuel_g": 400.0}, "udds", root=tmp_path) == pytest.approx(0.95)
     assert f("cycle", {"fuel_g": 400.0}, "hwfet", root=tmp_path) is None
+
+
+def test_evaluate_reports_the_optimal_agent_and_every_fraction(tmp_path):
+    from agents.evaluate import evaluate
+
+    res_ = evaluate(ACCEL, "redline,thesis-bfe,optimal", episodes=1, random_episodes=1, plots=False,
+                    progress=False, out=tmp_path / "ev")  # fmt: skip
+    nominal = res_["sets"]["nominal"]["agents"]
+    frac = {k: v["summary"]["fraction_of_optimum"]["mean"] for k, v in nominal.items()}
+    t = {k: v["summary"]["time_to_target_s"]["mean"] for k, v in nominal.items()}
+    assert frac["optimal"] == 1.0
+    assert frac["thesis-bfe"] == pytest.approx(t["optimal"] / t["thesis-bfe"])
+    assert set(res_["sets"]["randomized"]["agents"]) == {"redline", "thesis-bfe"}  # undefined there
+    data = json.loads((tmp_path / "ev" / "results.json").read_text())
+    rnd = data["sets"]["randomized"]["agents"]["redline"]["episodes"][0]
+    assert rnd["fraction_of_optimum"] is None and "randomised" in rnd["fraction_of_optimum_reason"]
+    assert "| optimal | 8.73 |" in res_["markdown"] and "of optimum" in res_["markdown"]

@@ -1,0 +1,197 @@
+"""Learning curves and seed statistics of training runs: ``python -m agents.curves RUN [RUN ...]``.
+
+Each run directory of ``cvpst train`` holds its checkpoints (``checkpoints/ppo_<steps>_steps.zip``
+with the VecNormalize statistics beside them) and ``config.yml``, written when the run started.
+For every checkpoint this module drives the task's **nominal episode** with the checkpoint's
+deterministic policy (observations normalised with that checkpoint's statistics) and scores it with
+:mod:`agents.metrics` — the same numbers ``cvpst evaluate`` reports — and, where a shipped optimum
+exists, as a fraction of it (:mod:`agents.optimize.reference`). Wall-clock time is the checkpoint
+file's modification time less ``config.yml``'s.
+
+Outputs (``--out DIR``): ``curves.json`` (per run: steps, wall time, metric, success, violation steps,
+fraction of optimum; and the final checkpoint's statistics over seeds: mean, standard deviation,
+IQM and a 95 % bootstrap interval of the mean) and ``learning_curves.png`` (the metric against env
+steps and against wall-clock time, one line per seed, the optimum dashed).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import pickle
+import re
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from cvpst_gym import strict_json
+
+CHECKPOINT = re.compile(r"^(?P<algo>[a-z]+)_(?P<steps>\d+)_steps\.zip$")
+
+
+def checkpoints(run: Path) -> list[tuple[int, Path, Path | None]]:
+    """The run's checkpoints by step: ``(steps, model.zip, vecnormalize.pkl or None)``."""
+    out = []
+    for p in (run / "checkpoints").glob("*_steps.zip"):
+        m = CHECKPOINT.match(p.name)
+        if m is None:
+            continue
+        norm = p.with_name(f"{m['algo']}_vecnormalize_{m['steps']}_steps.pkl")
+        out.append((int(m["steps"]), p, norm if norm.is_file() else None))
+    return sorted(out)
+
+
+class CheckpointPolicy:
+    """A checkpoint's deterministic policy on raw observations (SB3's ``predict``)."""
+
+    def __init__(self, model_path: Path, norm_path: Path | None) -> None:
+        """Load the model (any SB3 algorithm saved by ``cvpst train``) and its VecNormalize statistics."""
+        import zipfile
+
+        import stable_baselines3 as sb3
+
+        with zipfile.ZipFile(model_path) as zf:
+            data = json.loads(zf.read("data"))
+        algo = data.get("policy_class", {}).get("__module__", "")
+        cls = sb3.SAC if ".sac." in algo else sb3.TD3 if ".td3." in algo else sb3.PPO
+        self.model = cls.load(str(model_path), device="cpu")
+        self.norm = None
+        if norm_path is not None:
+            with norm_path.open("rb") as fh:
+                vn = pickle.load(fh)  # noqa: S301  # our own training output
+            self.norm = (vn.obs_rms.mean, np.sqrt(vn.obs_rms.var + vn.epsilon), vn.clip_obs)
+
+    def predict(self, observation: np.ndarray, state: Any = None, episode_start: Any = None,
+                deterministic: bool = True) -> tuple[np.ndarray, Any]:  # fmt: skip
+        """Actions for raw observations."""
+        obs = np.asarray(observation, dtype=np.float32)
+        if self.norm is not None:
+            mean, std, clip = self.norm
+            obs = np.clip((obs - mean) / std, -clip, clip).astype(np.float32)
+        a, _ = self.model.predict(obs, deterministic=True)
+        return np.clip(a, -1.0, 1.0).astype(np.float32), state
+
+
+def run_curve(run: Path, env_id: str) -> dict[str, Any]:
+    """Every checkpoint of ``run`` on the nominal episode of ``env_id`` (module docstring)."""
+    from agents.optimize.reference import fraction_of_optimum
+    from agents.runner import run_episodes
+
+    task = _task(env_id)
+    start = (run / "config.yml").stat().st_mtime
+    rows = []
+    for steps, model, norm in checkpoints(run):
+        policy = CheckpointPolicy(model, norm)
+        (rec,) = run_episodes(env_id, lambda _p, policy=policy: policy, 1, 0)
+        s = rec.summary()
+        rows.append({
+            "steps": steps,
+            "wall_s": model.stat().st_mtime - start,
+            "time_to_target_s": s.get("time_to_target_s"),
+            "fuel_g": s.get("fuel_g"),
+            "success": s.get("success"),
+            "violation_steps": s.get("violation_steps"),
+            "fraction_of_optimum": fraction_of_optimum(task, s),
+        })  # fmt: skip
+    return {"run": str(run), "checkpoints": rows}
+
+
+def _task(env_id: str) -> str:
+    import gymnasium as gym
+
+    import cvpst_gym  # noqa: F401
+
+    return str(gym.spec(env_id).kwargs["task"])
+
+
+def iqm(values: np.ndarray) -> float:
+    """Interquartile mean: the mean after dropping the lowest and highest quarter (⌊n/4⌋ each side)."""
+    v = np.sort(np.asarray(values, dtype=float))
+    if v.size == 0:
+        return float("nan")
+    k = v.size // 4
+    return float(v[k : v.size - k].mean())
+
+
+def bootstrap_ci(values: np.ndarray, n: int = 10_000, seed: int = 0) -> tuple[float, float]:
+    """95 % percentile-bootstrap interval of the mean."""
+    v = np.asarray(values, dtype=float)
+    if v.size == 0:
+        return float("nan"), float("nan")
+    rng = np.random.default_rng(seed)
+    means = rng.choice(v, (n, v.size), replace=True).mean(axis=1)
+    lo, hi = np.percentile(means, [2.5, 97.5])
+    return float(lo), float(hi)
+
+
+def seed_statistics(values: list[float]) -> dict[str, Any]:
+    """Mean, standard deviation, IQM and the bootstrap interval over seeds (finite values only)."""
+    v = np.array([x for x in values if x is not None and np.isfinite(x)], dtype=float)
+    lo, hi = bootstrap_ci(v)
+    return {
+        "n": int(v.size),
+        "mean": float(v.mean()) if v.size else float("nan"),
+        "std": float(v.std(ddof=1)) if v.size > 1 else float("nan"),
+        "iqm": iqm(v),
+        "ci95": [lo, hi],
+        "values": v.tolist(),
+    }
+
+
+def plot_curves(curves: list[dict[str, Any]], env_id: str, metric: str, optimum: float | None) -> Any:
+    """The metric against env steps and against wall-clock time, one line per run."""
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(11.0, 4.5), layout="constrained")
+    ax_s, ax_w = fig.subplots(1, 2, sharey=True)
+    for c in curves:
+        rows = [r for r in c["checkpoints"] if r[metric] is not None and np.isfinite(r[metric])]
+        name = Path(c["run"]).name
+        ax_s.plot([r["steps"] for r in rows], [r[metric] for r in rows], "o-", ms=3, lw=1.2, label=name)
+        ax_w.plot([r["wall_s"] / 60 for r in rows], [r[metric] for r in rows], "o-", ms=3, lw=1.2, label=name)
+    for ax in (ax_s, ax_w):
+        if optimum is not None:
+            ax.axhline(optimum, color="k", ls="--", lw=1.0, label=f"optimum {optimum:.3f}")
+        ax.grid(True, lw=0.3, alpha=0.6)
+    ax_s.set_xlabel("env steps")
+    ax_w.set_xlabel("wall-clock time (min, 2 shared cores)")
+    ax_s.set_ylabel(f"{metric} on the nominal episode (reached only)")
+    ax_s.legend(fontsize=8)
+    fig.suptitle(f"{env_id}: learning curves of each seed (every checkpoint, deterministic policy)")
+    return fig
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Curves and seed statistics of the given runs."""
+    p = argparse.ArgumentParser(prog="python -m agents.curves", description=__doc__.splitlines()[0])
+    p.add_argument("runs", nargs="+", help="run directories of cvpst train (one per seed)")
+    p.add_argument("--env", required=True)
+    p.add_argument("--out", required=True)
+    args = p.parse_args(argv)
+    from agents.optimize.reference import load
+    from cvpst_gym.atomic import output_dir, save_figure
+
+    task = _task(args.env)
+    metric = "time_to_target_s" if task == "accel" else "fuel_g"
+    curves = [run_curve(Path(r), args.env) for r in args.runs]
+    finals = [c["checkpoints"][-1] for c in curves if c["checkpoints"]]
+    summary = {
+        "env_id": args.env,
+        "metric": metric,
+        "final": {k: seed_statistics([f[k] for f in finals]) for k in (metric, "fraction_of_optimum")},
+        "final_success": [f["success"] for f in finals],
+        "final_violation_steps": [f["violation_steps"] for f in finals],
+        "runs": curves,
+    }
+    opt = load(task)
+    with output_dir(Path(args.out), "python -m agents.curves") as staging:
+        (staging / "curves.json").write_text(strict_json.dumps(summary) + "\n")
+        fig = plot_curves(curves, args.env, metric, None if opt is None else float(opt[0]["replayed"]))
+        save_figure(fig, staging / "learning_curves.png", dpi=110)
+    print(json.dumps(summary["final"], indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
