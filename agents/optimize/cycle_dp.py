@@ -3,27 +3,34 @@
 The speed trace is imposed: at every 0.1 s stage the car must end on the trace. What is left to
 choose is the variator ratio (and with it the step-up gear): the DP state is
 
-    step-up gear × variator ratio on a grid (``n_ratio`` points, rc_min … rc_max) × shift-dwell bucket,
+    step-up gear × variator ratio on a grid (``n_ratio`` points, rc_min … rc_max) × shift dwell
+    (still running, or passed),
 
 and a stage's decision is a constant ratio rate (the env's action ``a₀``) that ends the step on a
 grid point of the same gear, or, through a step-up shift at a variator stop, of the other gear
 (the env shifts by itself at the stops once the dwell has passed: eq. 5-13 resets the ratio so
-that the total ratio is continuous, and the rate carries on in the new gear). For each (state,
-rate) the pedal ``a₁`` that ends the step on the trace is solved (a safeguarded Newton/secant
-iteration on a batch, :func:`solve_pedal`). The stage cost is the fuel of the step.
+that the total ratio is continuous, and the rate carries on in the new gear). Moves of up to
+:data:`FINE_MOVES` grid points are all decisions, longer ones a geometric ladder up to the most
+one step reaches (:func:`move_ladder`). For each (state, rate) the pedal ``a₁`` that ends the step
+on the trace is solved (a safeguarded Newton/secant iteration, :func:`solve_pedal`). The stage
+cost is the fuel of the step.
 
-**The stage model is the env's own compiled step** (:func:`cvpst_gym.envs.state.step_batch`, on
-a batch of :class:`~cvpst_gym.envs.state.EnvState` cars), so clutch lock-up, shifts, the idle
-floor, the overrun fuel cut and every located event are the env's. And the DP never snaps a
-state onto its grid: each grid node carries the **actual** env state of the best path that
-reached it (ratio, dwell clock, clutch, rev limiter, distance, fuel), and the next stage's rates
-are computed from that actual ratio to the grid targets. Nodes are only the bins in which paths
-compete. Hence the DP's value is the fuel of a real trajectory of the env under float32 actions
-(the replay's precision): replaying the returned actions from reset reproduces it to round-off
-(the pitfall of the earlier study, a stage model that errs on steps straddling clutch lock-up or
-a shift, cannot occur). The price is that two paths in one bin are not quite the same state (a
-ratio off the grid after a shift, a dwell clock inside its 0.1 s bucket); the one with less fuel
-so far wins, as in any DP on a grid.
+**The stage model is the env's own compiled step** (the per-car kernel of
+:func:`cvpst_gym.envs.state.step_batch`, on :class:`~cvpst_gym.envs.state.EnvState` cars), so
+clutch lock-up, shifts, the idle floor, the overrun fuel cut and every located event are the
+env's. And the DP never snaps a state onto its grid: each grid node carries the **actual** env
+state of the best path that reached it (ratio, dwell clock, clutch, rev limiter, distance, fuel),
+and the next stage's rates are computed from that actual ratio to the grid targets. Nodes are
+only the bins in which paths compete. Hence the DP's value is the fuel of a real trajectory of
+the env under float32 actions (the replay's precision): replaying the returned actions from
+reset reproduces it to round-off (the pitfall of the earlier study, a stage model that errs on
+steps straddling clutch lock-up or a shift, cannot occur). The price is that two paths in one bin
+are not quite the same state (a ratio off the grid after a shift, a dwell clock that has run for
+a different time); the one with less fuel so far wins, as in any DP on a grid.
+
+Each stage is solved in two passes (:func:`stage`): every decision's pedal to
+:data:`SCREEN_TOLERANCE`, its fuel extrapolated to the trace, picks each node's winner; only the
+winners are solved to :data:`SPEED_TOLERANCE`, and their exact fuel is what the DP carries.
 
 Constraints, read from the env's own constraint monitor at each step: the engine never above the
 redline inside a step (overspeed degree 0, judged on the located largest engine speed), the belt
@@ -595,11 +602,16 @@ def decisions(params: EnvParams, grid: Grid, nodes: EnvState) -> tuple[np.ndarra
 
 
 def stage(
-    params: EnvParams, grid: Grid, frontier: Frontier, target: float, dv_change: float
+    params: EnvParams,
+    grid: Grid,
+    frontier: Frontier,
+    target: float,
+    dv_change: float,
+    screen_tolerance: float = SCREEN_TOLERANCE,
 ) -> tuple[_Stage, Frontier, dict[str, int]]:
     """One DP stage: every decision from every node, the cheapest arrival kept per node.
 
-    Screening: each decision's pedal is solved to :data:`SCREEN_TOLERANCE` and its fuel
+    Screening: each decision's pedal is solved to ``screen_tolerance`` and its fuel
     extrapolated to the trace; per node the decision of least such fuel wins, and only the winners
     are solved to :data:`SPEED_TOLERANCE` (their fuel, exactly the env's, is what the DP carries).
     If no decision tracks the trace within the constraints, every decision is solved fully and
@@ -609,10 +621,10 @@ def stage(
     parent, a0 = decisions(params, grid, frontier.state)
     start = _cars(frontier.state, parent)
     screen = solve_pedal(
-        params, start, a0, target, frontier.pedal[parent], SCREEN_TOLERANCE, None, frontier.rate[parent],
+        params, start, a0, target, frontier.pedal[parent], screen_tolerance, None, frontier.rate[parent],
         dv_change,
     )  # fmt: skip
-    win = np.flatnonzero(~screen.violated & (np.abs(screen.error) <= SCREEN_TOLERANCE))
+    win = np.flatnonzero(~screen.violated & (np.abs(screen.error) <= screen_tolerance))
     win = win[_best_per_key(bucket_keys(grid, _cars(screen.state, win), dwell), screen.fuel_estimate[win])]
     slope = screen.slope[win]
     newton = np.where(np.isfinite(slope) & (slope > 0), slope, np.inf)  # one step on the measured slope
@@ -638,8 +650,12 @@ def run_dp(
     params: EnvParams,
     grid: Grid,
     progress: Callable[[int, int], None] | None = None,
+    screen_tolerance: float = SCREEN_TOLERANCE,
 ) -> dict[str, Any]:
     """Forward DP from the env's reset over the whole episode (module docstring); the best path.
+
+    ``screen_tolerance`` is the screening pass's (:func:`stage`); at :data:`SPEED_TOLERANCE` every
+    decision competes on its fully solved fuel.
 
     Returns a dict with the actions ``(T, 2)`` float32, the fuel (g), the end state of the path,
     and counters (nodes, decisions, car-steps, stages where no decision tracked the trace).
@@ -655,7 +671,8 @@ def run_dp(
     totals = {"car_steps": 0, "candidates": 0, "untracked": 0}
     for t in range(n_steps):
         v = float(v_target[t])
-        record, frontier, counts = stage(params, grid, frontier, v, v - 2.0 * v_before[t + 1] + v_before[t])
+        dv_change = v - 2.0 * v_before[t + 1] + v_before[t]
+        record, frontier, counts = stage(params, grid, frontier, v, dv_change, screen_tolerance)
         stages.append(record)
         for key, value in counts.items():
             totals[key] += value
@@ -723,15 +740,18 @@ def optimize_cycle(
     Returns:
         ``actions`` ``(T, 2)`` float32 (replay them from reset with
         :func:`agents.optimize.replay.replay`), ``lower_bound`` (the DP's fuel, g), ``fuel_g``
-        (the same), ``assumptions``, ``grid``, ``timings`` and DP counters.
+        (the same), ``assumptions``, ``grid``, ``timings`` (wall and CPU seconds over all threads;
+        the CPU time is what other work on a shared machine does not inflate) and DP counters.
     """
     kwargs = {"cycle": cycle, **(env_kwargs or {})}
     kwargs.pop("render_mode", None)
-    params = make_params(task="cycle", **kwargs)
+    if kwargs.setdefault("task", "cycle") != "cycle":
+        raise ValueError(f"optimize_cycle needs task='cycle' (Cycle-v0), got task={kwargs['task']!r}")
+    params = make_params(**kwargs)
     grid = Grid.build(params, n_ratio)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     out = run_dp(params, grid, progress)
-    wall = time.perf_counter() - t0
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     end = out.pop("end_state")
     return {
         "actions": out.pop("actions"),
@@ -747,5 +767,5 @@ def optimize_cycle(
             "dwell_buckets": grid.n_buckets,
             "dt_s": params.dt,
         },
-        "timings": {"dp_s": wall},
+        "timings": {"dp_s": wall, "dp_cpu_s": cpu},
     }
