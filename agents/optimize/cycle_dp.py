@@ -718,6 +718,8 @@ ASSUMPTIONS = (
     "capacity; throttle <= 1",
     "standstill and launch from rest: ratio rate 0 (the ratio cannot move at rest), the env's clutch launch",
     "not optimised: anything off the trace (no speed deviation within the band), the start state (env reset)",
+    "lower_bound is the DP's value on its grid (up to screening); being the fuel of an actual env "
+    "trajectory it bounds the true optimum from above, not below",
 )
 """What the DP imposes and what it leaves out (also in the result's ``assumptions``)."""
 
@@ -764,6 +766,7 @@ def optimize_cycle(
             "rc_min": float(grid.ratios[0]),
             "rc_max": float(grid.ratios[-1]),
             "n_gears": int(params.powertrain.n_gears),
+            "moves": grid.moves.tolist(),
             "dwell_buckets": grid.n_buckets,
             "dt_s": params.dt,
         },
