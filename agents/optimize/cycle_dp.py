@@ -399,8 +399,8 @@ def pedal_car_k(
             pa, pf = a_last, f
         f = S[itg.SPEED, i] - target
         a_last = a
-        if abs(f) <= tol or (target <= 0.0 and f <= tol):
-            break
+        if abs(f) <= tol or (target <= 0.0 and f <= tol) or n == MAX_PEDAL_ITERATIONS:
+            break  # (at the cap: stop on the pedal just stepped, so the state is the pedal's)
         if f < 0.0:
             lo = max(lo, a)
             if a >= 1.0:
