@@ -48,6 +48,7 @@ import numpy as np
 from agents.load import PPOAgent, load_models, make_agent, parse_agents
 from agents.metrics import CYCLE_SUMMARY_KEYS, SUMMARY_KEYS
 from agents.optimize.reference import fraction_of_optimum
+from agents.optimize.reference import load as load_optimum
 from agents.report import JSON_REASONS, LABELS, format_markdown, update_markdown, write_outputs
 from agents.runner import aggregate, run_agent, run_episodes
 
@@ -164,10 +165,18 @@ def evaluate(
         if n_rand > 0:
             sets["randomized"] = ({"randomize": RANDOMIZE}, n_rand)
     loaded = load_models(env_id, parsed, env_kwargs)
-    # The optimum is one sequence for the episode it was optimised on: none for randomised starts.
-    jobs = [
-        (s, name, arg) for s in sets for name, arg in parsed if not (s == "randomized" and name == "optimal")
-    ]
+    # The optimum is one sequence for the episode it was optimised on: none for randomised starts,
+    # none for a cycle without a shipped optimum (the table says so instead of a row).
+    task = gym_task(env_id)
+
+    def defined(set_name: str, name: str) -> bool:
+        if name != "optimal":
+            return True
+        if set_name == "randomized" or env_kwargs:  # another episode than the optimised one
+            return False
+        return load_optimum(task, set_name if cycle_env else None) is not None
+
+    jobs = [(s, name, arg) for s in sets for name, arg in parsed if defined(s, name)]
     bar = None
     if progress:
         from tqdm.auto import tqdm
@@ -181,7 +190,6 @@ def evaluate(
     else:
         results["randomize"] = RANDOMIZE
     keys = (*(CYCLE_SUMMARY_KEYS if cycle_env else SUMMARY_KEYS), FRACTION)
-    task = gym_task(env_id)
     traces: dict[str, dict[str, dict[str, np.ndarray]]] = {}
     for set_name, name, arg in jobs:
         kwargs, n = sets[set_name]

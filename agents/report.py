@@ -116,7 +116,13 @@ def format_cycle_markdown(results: dict[str, Any]) -> str:
         runs = "1 run" if n == 1 else f"{n} runs, seeds {results['seed']}…{results['seed'] + n - 1}"
         lines += [
             f"**{cycle}** — the whole cycle from its start, {runs} (registered car and road). "
-            f"Band ±{band:g} km/h at every 0.1 s step end; violations are steps over a hard limit.",
+            f"Band ±{band:g} km/h at every 0.1 s step end; violations are steps over a hard limit."
+            + (
+                ""
+                if "optimal" in entry["agents"]
+                else " No optimum is shipped for this cycle "
+                "(`cvpst optimize --cycle`): the optimal agent and the fractions are undefined (—)."
+            ),
             "",
             *_table(entry, (*CYCLE_SUMMARY_KEYS, "fraction_of_optimum"), CYCLE_DECIMALS),
             "",

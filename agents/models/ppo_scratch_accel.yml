@@ -1,5 +1,5 @@
 env_id: cvpst_gym/Accel-v0
-seed: 0
+seed: 2
 policy: MlpPolicy
 n_envs: 16
 normalize: true
@@ -17,6 +17,7 @@ policy_kwargs:
   - 64
   - 64
   log_std_init: -0.5
+callback: agents.callbacks.PhysicsMetricsCallback
 n_timesteps: 1000000
 env_kwargs:
   randomize:
@@ -37,6 +38,4 @@ residual_scale:
 - 0.5
 - 0.5
 eval_env_kwargs: {}
-config_file: configs/ppo_scratch.yml  # trained from an identical copy (run dir runs/scratch-accel-c), seed 0
-wall_time_s: 251.9
-timesteps_done: 1003520
+config_file: /work/main/cvpst_gym/configs/ppo_scratch.yml

@@ -205,20 +205,24 @@ def optimize_cycle(
         bar.close()
     kw = {"cycle": cycle}
     metrics, _ = replay(env_id, r["actions"], kw)
-    lb = float(r["lower_bound"])
+    dp_value = float(r["fuel_g"])
     optimum = {
         "env_id": env_id,
         "task": "cycle",
         "cycle": cycle,
         "metric": "fuel_g",
-        "lower_bound": lb,
+        "lower_bound": None,
+        "dp_value": dp_value,
+        "dp_replay_difference": metrics["fuel_g"] / dp_value - 1.0 if dp_value > 0 else None,
         "replayed": metrics["fuel_g"],
-        "gap": metrics["fuel_g"] / lb - 1.0 if lb > 0 else None,
-        "method": "dynamic programming with the trace imposed (agents.optimize.cycle_dp)",
+        "gap": None,
+        "method": "dynamic programming with the trace imposed, the env's own step as stage model "
+        "(agents.optimize.cycle_dp); its value is a real trajectory's fuel, an upper bound on the "
+        "true optimum, so there is no lower bound",
         "assumptions": list(r["assumptions"]),
         "metrics": metrics,
         "env_kwargs": kw,
-        "dp": {k: v for k, v in r.items() if k not in ("actions", "lower_bound", "assumptions")},
+        "dp": {k: v for k, v in r.items() if k not in ("actions", "lower_bound", "fuel_g", "assumptions")},
         "wall_time_s": time.perf_counter() - t0,
     }
     return optimum, np.asarray(r["actions"], dtype=np.float32), {}
