@@ -30,6 +30,16 @@ def test_the_shipped_optimum_replays_to_its_value_on_todays_physics(task):
     assert ref.fraction_of_optimum(task, rec.summary()) == pytest.approx(1.0, abs=1e-12)
 
 
+def test_the_shipped_cycle_optimum_replays_to_its_value():
+    """The DP's sequence for US06 driven by the optimal agent gives the shipped fuel (whole cycle)."""
+    opt, _ = ref.load("cycle", "us06")
+    (rec,) = run_episodes("cvpst_gym/Cycle-v0", ref.OptimalAgent, 1, 0, {"cycle": "us06"})
+    s = rec.summary()
+    assert s["fuel_g"] == opt["replayed"] == opt["dp_value"] and s["violation_steps"] == 0
+    assert ref.fraction_of_optimum("cycle", s, "us06") == 1.0
+    assert opt["lower_bound"] is None  # the DP's value is a trajectory's: an upper bound
+
+
 def test_optimal_is_undefined_off_its_episode():
     with pytest.raises(ValueError, match="undefined"):
         ref.OptimalAgent(params_of(ACCEL, randomize={"grade_percent": [-1.0, 1.0]}))

@@ -94,8 +94,9 @@ def episode_of(params: Any) -> tuple[str, str | None]:
     """``(task, cycle)`` of the episode an env's parameters describe (cycle None off Cycle-v0)."""
     task = params.task
     if task.name == "cycle":
-        names = task.names
-        return "cycle", (names[0] if len(names) == 1 else None)
+        chosen = {task.names[i] for i in task.choices}
+        whole = task.window is None and not task.random_offset
+        return "cycle", (chosen.pop() if len(chosen) == 1 and whole else None)
     return str(task.name), None
 
 
