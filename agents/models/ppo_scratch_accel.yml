@@ -38,4 +38,4 @@ residual_scale:
 - 0.5
 - 0.5
 eval_env_kwargs: {}
-config_file: /work/main/cvpst_gym/configs/ppo_scratch.yml
+config_file: configs/ppo_scratch.yml  # the shipped config; trained at commit 48a8f5d, run dir runs/scratch-accel-s2, seed 2, stopped at 600 k steps
