@@ -3,7 +3,8 @@
 Each run directory of ``cvpst train`` holds its checkpoints (``checkpoints/ppo_<steps>_steps.zip``
 with the VecNormalize statistics beside them) and ``config.yml``, written when the run started.
 For every checkpoint this module drives the task's **nominal episode** with the checkpoint's
-deterministic policy (observations normalised with that checkpoint's statistics) and scores it with
+deterministic policy (loaded as ``cvpst evaluate`` loads it: :class:`agents.load.PPOAgent`,
+with that checkpoint's VecNormalize statistics) and scores it with
 :mod:`agents.metrics` — the same numbers ``cvpst evaluate`` reports — and, where a shipped optimum
 exists, as a fraction of it (:mod:`agents.optimize.reference`). Wall-clock time is the checkpoint
 file's modification time less ``config.yml``'s.
@@ -18,7 +19,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import pickle
 import re
 from pathlib import Path
 from typing import Any
@@ -30,60 +30,29 @@ from cvpst_gym import strict_json
 CHECKPOINT = re.compile(r"^(?P<algo>[a-z]+)_(?P<steps>\d+)_steps\.zip$")
 
 
-def checkpoints(run: Path) -> list[tuple[int, Path, Path | None]]:
-    """The run's checkpoints by step: ``(steps, model.zip, vecnormalize.pkl or None)``."""
-    out = []
-    for p in (run / "checkpoints").glob("*_steps.zip"):
-        m = CHECKPOINT.match(p.name)
-        if m is None:
-            continue
-        norm = p.with_name(f"{m['algo']}_vecnormalize_{m['steps']}_steps.pkl")
-        out.append((int(m["steps"]), p, norm if norm.is_file() else None))
-    return sorted(out)
-
-
-class CheckpointPolicy:
-    """A checkpoint's deterministic policy on raw observations (SB3's ``predict``)."""
-
-    def __init__(self, model_path: Path, norm_path: Path | None) -> None:
-        """Load the model (any SB3 algorithm saved by ``cvpst train``) and its VecNormalize statistics."""
-        import zipfile
-
-        import stable_baselines3 as sb3
-
-        with zipfile.ZipFile(model_path) as zf:
-            data = json.loads(zf.read("data"))
-        algo = data.get("policy_class", {}).get("__module__", "")
-        cls = sb3.SAC if ".sac." in algo else sb3.TD3 if ".td3." in algo else sb3.PPO
-        self.model = cls.load(str(model_path), device="cpu")
-        self.norm = None
-        if norm_path is not None:
-            with norm_path.open("rb") as fh:
-                vn = pickle.load(fh)  # noqa: S301  # our own training output
-            self.norm = (vn.obs_rms.mean, np.sqrt(vn.obs_rms.var + vn.epsilon), vn.clip_obs)
-
-    def predict(self, observation: np.ndarray, state: Any = None, episode_start: Any = None,
-                deterministic: bool = True) -> tuple[np.ndarray, Any]:  # fmt: skip
-        """Actions for raw observations."""
-        obs = np.asarray(observation, dtype=np.float32)
-        if self.norm is not None:
-            mean, std, clip = self.norm
-            obs = np.clip((obs - mean) / std, -clip, clip).astype(np.float32)
-        a, _ = self.model.predict(obs, deterministic=True)
-        return np.clip(a, -1.0, 1.0).astype(np.float32), state
+def checkpoints(run: Path) -> list[tuple[int, Path]]:
+    """The run's checkpoints by step: ``(steps, model.zip)``."""
+    found = ((CHECKPOINT.match(p.name), p) for p in (run / "checkpoints").glob("*_steps.zip"))
+    return sorted((int(m["steps"]), p) for m, p in found if m is not None)
 
 
 def run_curve(run: Path, env_id: str) -> dict[str, Any]:
-    """Every checkpoint of ``run`` on the nominal episode of ``env_id`` (module docstring)."""
+    """Every checkpoint of ``run`` on the nominal episode of ``env_id`` (module docstring).
+
+    Each checkpoint is evaluated as ``cvpst evaluate --agents ppo:CHECKPOINT`` would:
+    :class:`agents.load.PPOAgent` reads its metadata from the run directory (the checkpoint's own
+    VecNormalize statistics, the residual if any, :mod:`agents.model_meta`).
+    """
+    from agents.evaluate import gym_task
+    from agents.load import PPOAgent
     from agents.optimize.reference import fraction_of_optimum
     from agents.runner import run_episodes
 
-    task = _task(env_id)
+    task = gym_task(env_id)
     start = (run / "config.yml").stat().st_mtime
     rows = []
-    for steps, model, norm in checkpoints(run):
-        policy = CheckpointPolicy(model, norm)
-        (rec,) = run_episodes(env_id, lambda _p, policy=policy: policy, 1, 0)
+    for steps, model in checkpoints(run):
+        (rec,) = run_episodes(env_id, lambda p, model=model: PPOAgent(model, p), 1, 0)
         s = rec.summary()
         rows.append({
             "steps": steps,
@@ -95,14 +64,6 @@ def run_curve(run: Path, env_id: str) -> dict[str, Any]:
             "fraction_of_optimum": fraction_of_optimum(task, s),
         })  # fmt: skip
     return {"run": str(run), "checkpoints": rows}
-
-
-def _task(env_id: str) -> str:
-    import gymnasium as gym
-
-    import cvpst_gym  # noqa: F401
-
-    return str(gym.spec(env_id).kwargs["task"])
 
 
 def iqm(values: np.ndarray) -> float:
@@ -169,10 +130,11 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--env", required=True)
     p.add_argument("--out", required=True)
     args = p.parse_args(argv)
+    from agents.evaluate import gym_task
     from agents.optimize.reference import load
     from cvpst_gym.atomic import output_dir, save_figure
 
-    task = _task(args.env)
+    task = gym_task(args.env)
     metric = "time_to_target_s" if task == "accel" else "fuel_g"
     curves = [run_curve(Path(r), args.env) for r in args.runs]
     finals = [c["checkpoints"][-1] for c in curves if c["checkpoints"]]

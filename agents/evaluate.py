@@ -46,15 +46,19 @@ from typing import Any
 import numpy as np
 
 from agents.load import PPOAgent, load_models, make_agent, parse_agents
-from agents.metrics import CYCLE_SUMMARY_KEYS, SUMMARY_KEYS
 from agents.optimize.reference import fraction_of_optimum
 from agents.optimize.reference import load as load_optimum
-from agents.report import JSON_REASONS, LABELS, format_markdown, update_markdown, write_outputs
+from agents.report import (
+    CYCLE_TABLE_KEYS,
+    FRACTION,
+    JSON_REASONS,
+    LABELS,
+    TABLE_KEYS,
+    format_markdown,
+    update_markdown,
+    write_outputs,
+)  # fmt: skip
 from agents.runner import aggregate, run_agent, run_episodes
-
-FRACTION = "fraction_of_optimum"
-"""The column every agent gets (:func:`agents.optimize.reference.fraction_of_optimum`): 1 is the
-optimum; null (—) where none is defined (randomised starts, a missed target, no shipped optimum)."""
 
 __all__ = [
     "DEFAULT_AGENTS", "JSON_REASONS", "LABELS", "RANDOMIZE", "PPOAgent", "aggregate", "evaluate",
@@ -86,11 +90,7 @@ def gym_task(env_id: str) -> str:
 
 def is_cycle_env(env_id: str) -> bool:
     """True if ``env_id`` is registered with the drive-cycle task."""
-    import gymnasium as gym
-
-    import cvpst_gym  # noqa: F401
-
-    return gym.spec(env_id).kwargs.get("task") == "cycle"
+    return gym_task(env_id) == "cycle"
 
 
 def parse_cycles(spec: str | None) -> list[str]:
@@ -169,12 +169,14 @@ def evaluate(
     # none for a cycle without a shipped optimum (the table says so instead of a row).
     task = gym_task(env_id)
 
+    def optimised(set_name: str) -> bool:
+        """True if the set's episodes are those an optimum is for (registered, not randomised)."""
+        return set_name != "randomized" and not env_kwargs
+
     def defined(set_name: str, name: str) -> bool:
         if name != "optimal":
             return True
-        if set_name == "randomized" or env_kwargs:  # another episode than the optimised one
-            return False
-        return load_optimum(task, set_name if cycle_env else None) is not None
+        return optimised(set_name) and load_optimum(task, set_name if cycle_env else None) is not None
 
     jobs = [(s, name, arg) for s in sets for name, arg in parsed if defined(s, name)]
     bar = None
@@ -189,15 +191,14 @@ def evaluate(
         results["cycle_band_kmh"] = training_params(env_id, {}).task.band * 3.6
     else:
         results["randomize"] = RANDOMIZE
-    keys = (*(CYCLE_SUMMARY_KEYS if cycle_env else SUMMARY_KEYS), FRACTION)
+    keys = CYCLE_TABLE_KEYS if cycle_env else TABLE_KEYS
     traces: dict[str, dict[str, dict[str, np.ndarray]]] = {}
     for set_name, name, arg in jobs:
         kwargs, n = sets[set_name]
         label = name if arg is None else f"ppo ({Path(arg).name})"
         recs, summaries = run_agent(env_id, name, arg, n, seed, {**(env_kwargs or {}), **kwargs}, loaded)
         for s in summaries:  # of the optimum: nominal episodes and whole cycles as registered only
-            nominal = set_name != "randomized" and not env_kwargs
-            f = fraction_of_optimum(task, s, set_name if cycle_env else None) if nominal else None
+            f = fraction_of_optimum(task, s, set_name if cycle_env else None) if optimised(set_name) else None
             s[FRACTION] = float("nan") if f is None else f
         entry = results["sets"].setdefault(set_name, {"episodes": n, "agents": {}})
         entry["agents"][label] = {"summary": aggregate(summaries, keys), "episodes": summaries}

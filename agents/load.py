@@ -124,7 +124,7 @@ def make_agent(
     if name == "optimal":
         from agents.optimize.reference import OptimalAgent
 
-        return OptimalAgent(params)  # type: ignore[return-value]  # replays a sequence (SB3's predict)
+        return OptimalAgent(params)
     if name != "ppo":
         return make_baseline(name, params)
     if arg is None:

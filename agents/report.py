@@ -19,8 +19,17 @@ from cvpst_gym import strict_json
 from cvpst_gym.atomic import write_text
 
 __all__ = [
-    "JSON_REASONS", "LABELS", "format_cycle_markdown", "format_markdown", "update_markdown", "write_outputs",
+    "CYCLE_TABLE_KEYS", "FRACTION", "JSON_REASONS", "LABELS", "TABLE_KEYS", "format_cycle_markdown",
+    "format_markdown", "update_markdown", "write_outputs",
 ]  # fmt: skip
+
+FRACTION = "fraction_of_optimum"
+"""The column every agent gets (:func:`agents.optimize.reference.fraction_of_optimum`): 1 is the
+optimum; null (—) where none is defined (randomised starts, a missed target, no shipped optimum)."""
+TABLE_KEYS = (*SUMMARY_KEYS, FRACTION)
+"""Columns of the reach-speed tables (and the metrics aggregated per agent)."""
+CYCLE_TABLE_KEYS = (*CYCLE_SUMMARY_KEYS, FRACTION)
+"""Columns of the drive-cycle tables."""
 
 LABELS = {
     "time_to_target_s": ("time to target", "s", 2),
@@ -124,7 +133,7 @@ def format_cycle_markdown(results: dict[str, Any]) -> str:
                 "(`cvpst optimize --cycle`): the optimal agent and the fractions are undefined (—)."
             ),
             "",
-            *_table(entry, (*CYCLE_SUMMARY_KEYS, "fraction_of_optimum"), CYCLE_DECIMALS),
+            *_table(entry, CYCLE_TABLE_KEYS, CYCLE_DECIMALS),
             "",
         ]
     return "\n".join(lines).rstrip()
@@ -148,7 +157,7 @@ def format_markdown(results: dict[str, Any]) -> str:
                "sequence for the nominal episode: undefined here (—)."),
             "",
         ]  # fmt: skip
-        lines += _table(entry, (*SUMMARY_KEYS, "fraction_of_optimum"))
+        lines += _table(entry, TABLE_KEYS)
         lines.append("")
     return "\n".join(lines).rstrip()
 

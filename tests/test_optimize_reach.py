@@ -119,14 +119,17 @@ def test_eco_accel_optimum_and_front(tmp_path):
 
 
 def test_sequence_agent_replays_rows_and_refuses_bad_actions():
-    a = SequenceAgent(np.array([[0.5, 1.0], [-0.5, 0.0]]))
+    import gymnasium as gym
+
+    params = gym.make_vec(ACCEL, num_envs=1, vectorization_mode="vector_entry_point").unwrapped.params
+    a = SequenceAgent(params, np.array([[0.5, 1.0], [-0.5, 0.0]]))
     assert a.predict(np.zeros(12))[0].tolist() == [0.5, 1.0]
     assert a.predict(np.zeros((3, 12)))[0].tolist() == [[-0.5, 0.0]] * 3
     assert a.predict(np.zeros(12))[0].tolist() == [-0.5, 0.0]  # past the end: the last row
     with pytest.raises(ValueError, match="finite"):
-        SequenceAgent(np.array([[np.nan, 0.0]]))
+        SequenceAgent(params, np.array([[np.nan, 0.0]]))
     with pytest.raises(ValueError, match="shape"):
-        SequenceAgent(np.zeros((4, 3)))
+        SequenceAgent(params, np.zeros((4, 3)))
 
 
 @pytest.mark.parametrize(

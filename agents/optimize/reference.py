@@ -156,4 +156,4 @@ class OptimalAgent(SequenceAgent):
                 f"is for the nominal episode of {self.optimum['env_id']} with {kw}, and this env "
                 "differs (other keywords or randomised starts)"
             )
-        super().__init__(actions)
+        super().__init__(params, actions)

@@ -6,16 +6,21 @@ from typing import Any
 
 import numpy as np
 
+from cvpst_gym.envs.params import EnvParams
+from cvpst_gym.envs.policy import ObservationPolicy
 
-class SequenceAgent:
+
+class SequenceAgent(ObservationPolicy):
     """Replays a fixed action sequence ``(T, 2)`` (or one per car, ``(T, n, 2)``), one row per step.
 
-    SB3's ``predict`` signature; the step counter starts at the first call. Past the end of the
-    sequence it repeats the last row (an episode that runs longer than the optimised one).
+    An :class:`~cvpst_gym.envs.policy.ObservationPolicy` whose law ignores the observation; the step
+    counter starts at the first call. Past the end of the sequence it repeats the last row (an
+    episode that runs longer than the optimised one).
     """
 
-    def __init__(self, actions: np.ndarray) -> None:
+    def __init__(self, params: EnvParams, actions: np.ndarray) -> None:
         """Keep ``actions`` (clipped to the action space); raises ValueError on a bad shape or value."""
+        super().__init__(params)
         a = np.asarray(actions, dtype=np.float32)
         if a.ndim not in (2, 3) or a.shape[-1] != 2 or a.shape[0] == 0:
             raise ValueError(f"actions must have shape (T, 2) or (T, n, 2) with T >= 1, got {a.shape}")
@@ -24,20 +29,13 @@ class SequenceAgent:
         self.actions = np.clip(a, -1.0, 1.0)
         self.t = 0
 
-    def predict(
-        self,
-        observation: np.ndarray,
-        state: Any = None,
-        episode_start: np.ndarray | None = None,
-        deterministic: bool = True,
+    def batch_predict(
+        self, observation: np.ndarray, state: Any, episode_start: np.ndarray | None, deterministic: bool
     ) -> tuple[np.ndarray, Any]:
-        """The sequence's next row (for a batch: the same row, or row ``t`` of each car)."""
+        """The sequence's next row, for every car of the batch (or row ``t`` of each car)."""
         row = self.actions[min(self.t, len(self.actions) - 1)]
         self.t += 1
-        if np.ndim(observation) == 1:
-            return (row if row.ndim == 1 else row[0]).copy(), state
-        n = np.shape(observation)[0]
-        return (np.broadcast_to(row, (n, 2)) if row.ndim == 1 else row).copy(), state
+        return np.broadcast_to(row, (observation.shape[0], 2)), state
 
 
 def replay(
@@ -50,5 +48,5 @@ def replay(
     """
     from agents.evaluate import run_episodes
 
-    (rec,) = run_episodes(env_id, lambda _p: SequenceAgent(actions), 1, seed, env_kwargs)
+    (rec,) = run_episodes(env_id, lambda p: SequenceAgent(p, actions), 1, seed, env_kwargs)
     return rec.summary(), rec.trace()

@@ -43,15 +43,13 @@ ACCEL_ASSUMPTIONS = (
 
 def task_name(env_id: str) -> str:
     """The task of a registered cvpst_gym id (ValueError for any other id)."""
-    import gymnasium as gym
-
-    import cvpst_gym  # noqa: F401
+    from agents.evaluate import gym_task
     from cvpst_gym.envs.registration import CYCLE_ENV_IDS, ENV_IDS
 
     ids = {**ENV_IDS, **CYCLE_ENV_IDS}
     if env_id not in ids:
         raise ValueError(f"--env must be one of {sorted(ids)}, got {env_id!r}")
-    return str(gym.spec(env_id).kwargs["task"])
+    return gym_task(env_id)
 
 
 def check_inputs(env_id: str, cycle: str | None, budget_s: float | None, out: str | Path | None) -> str:
@@ -104,13 +102,13 @@ def optimize_shooting(
     wall time (EcoAccel: shared by the front's budgets).
     """
     t0 = time.perf_counter()
+    params = sh.make_vec(env_id, 1).unwrapped.params  # the registered (nominal) task's
     extra: dict[str, Any] = {}
     if task == "eco_accel":
         each = None if budget_s is None else budget_s / len(FRONT_BUDGETS_S)
         pts, results = front_points(env_id, each, progress, effort, population)
-        nominal = sh.make_vec(env_id, 1).unwrapped.params.task.time_limit
-        if nominal in results:
-            r = results[nominal]
+        if params.task.time_limit in results:
+            r = results[params.task.time_limit]
         else:
             r = sh.optimize_reach(env_id, budget_s=each, effort=effort, population=population)
         extra["front.json"] = res.strict_json.dumps(pts) + "\n"
@@ -129,7 +127,7 @@ def optimize_shooting(
     metric = res.METRICS[task]
     bound = None
     if task == "accel":
-        bound = accel_time_bound(sh.make_vec(env_id, 1).unwrapped.params)
+        bound = accel_time_bound(params)
     lb = None if bound is None else bound["time_s"]
     optimum: dict[str, Any] = {
         "env_id": env_id,

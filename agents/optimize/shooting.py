@@ -201,16 +201,6 @@ def cem(
     return best.astype(np.float32), best_obj, history, scored
 
 
-def task_of(env_id: str, env_kwargs: dict[str, Any] | None = None) -> str:
-    """``"accel"`` or ``"eco_accel"`` for a reach-speed env id (ValueError otherwise)."""
-    venv = make_vec(env_id, 1, env_kwargs)
-    name = venv.unwrapped.params.task.name
-    venv.close()
-    if name not in VIOLATION_COST:
-        raise ValueError(f"shooting optimises Accel-v0 and EcoAccel-v0, got {env_id!r} (task {name!r})")
-    return str(name)
-
-
 def starts(env_id: str, env_kwargs: dict[str, Any] | None = None) -> dict[str, np.ndarray]:
     """Every reach-speed baseline's recorded sequence on the nominal episode, by name."""
     from agents.baselines import BASELINES
@@ -253,9 +243,12 @@ def optimize_reach(
     ``seed``; ``budget_s``, if given, caps the wall time (each pass gets its share; then the
     result depends on the machine's speed).
     """
-    task = task_of(env_id, env_kwargs)
-    seqs = {**starts(env_id, env_kwargs), **(extra_starts or {})}
     venv = make_vec(env_id, population, env_kwargs)
+    task = str(venv.unwrapped.params.task.name)
+    if task not in VIOLATION_COST:
+        venv.close()
+        raise ValueError(f"shooting optimises Accel-v0 and EcoAccel-v0, got {env_id!r} (task {task!r})")
+    seqs = {**starts(env_id, env_kwargs), **(extra_starts or {})}
     if task == "accel":
         for seq in seqs.values():
             seq[:, 1] = 1.0  # wide open throttle throughout: traction control trims the torque
