@@ -6,7 +6,7 @@
 
 Installation goes into ``.venv/`` next to this file: the CPU build of PyTorch first
 (``torch==2.13.0``; a bare ``torch`` requirement would pull a multi-GB CUDA build), then this
-project in editable mode with its test extras. It is skipped when ``pyproject.toml`` has not
+project in editable mode with its test and ray extras. It is skipped when ``pyproject.toml`` has not
 changed since the last install. Extra arguments after the job name go to pytest (``test``).
 """
 
@@ -36,7 +36,7 @@ def run(*cmd: str | Path) -> None:
 
 
 def install() -> None:
-    """Create .venv and install CPU torch, then the project with its test extras."""
+    """Create .venv and install CPU torch, then the project with its test and ray extras."""
     digest = hashlib.sha256((ROOT / "pyproject.toml").read_bytes() + TORCH.encode()).hexdigest()
     if STAMP.exists() and STAMP.read_text() == digest and PY.exists():
         return
@@ -44,7 +44,7 @@ def install() -> None:
         print(f"+ python -m venv {VENV}", flush=True)
         venv.EnvBuilder(with_pip=True).create(VENV)
     run(PY, "-m", "pip", "install", "--quiet", "--disable-pip-version-check", TORCH)
-    run(PY, "-m", "pip", "install", "--quiet", "--disable-pip-version-check", "-e", ".[test]")
+    run(PY, "-m", "pip", "install", "--quiet", "--disable-pip-version-check", "-e", ".[test,ray]")
     STAMP.write_text(digest)
 
 

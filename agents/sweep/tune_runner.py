@@ -1,0 +1,192 @@
+"""Run a sweep's trials on Ray Tune: embedded on this machine, or on a cluster; resumable.
+
+:func:`run_sweep` is ``cvpst sweep``:
+
+* **Ray.** Without ``address`` a local Ray starts inside the command with ``num_cpus`` = this
+  machine's cores (nothing to set up, no dashboard, no usage report); ``address="auto"`` or
+  ``"HOST:PORT"`` joins a running cluster (``ray start --head`` on its head node). Each trial takes
+  one CPU, so as many trials run at once as the cluster has CPUs (or ``max_concurrent_trials``).
+* **Trials.** The sweep file's trials (:mod:`agents.sweep.config`) are one grid over their index;
+  a trial runs :func:`agents.sweep.design_trial.run_design_trial` or
+  :func:`agents.sweep.train_trial.run_train_trial` in a Tune worker and returns its record. A
+  rejected design is a result, not an error; an exception inside a trial marks that trial
+  ``"error"`` with its message and the sweep goes on.
+* **Where things go.** Tune's experiment state in ``DIR/tune``; each finished trial's record in
+  ``DIR/trials/<index>.json``, written by the driver (so it works on a cluster too) as the trial
+  ends; at the end the reports of :mod:`agents.sweep.report`. Every file is written atomically.
+* **Interrupted, resumed.** Ctrl-C stops the sweep; Tune saves its state, and the command exits
+  130 naming ``--resume``. ``--resume`` restores the experiment with Tune's ``Tuner.restore``:
+  finished trials are not run again, unfinished and errored ones are.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from pathlib import Path
+from typing import Any
+
+from cvpst_gym import atomic, strict_json
+
+__all__ = ["run_sweep"]
+
+EXPERIMENT = "tune"
+"""Tune's experiment folder inside the sweep's ``DIR``."""
+TRIALS = "trials"
+"""The per-trial records' folder inside ``DIR``."""
+PLAN = "sweep_plan.json"
+"""The expanded trials of the sweep, written at the start; ``--resume`` must find the same plan."""
+
+
+def _ray() -> Any:
+    try:
+        import ray
+        from ray import tune
+    except ModuleNotFoundError as exc:
+        raise ValueError(
+            f"cvpst sweep needs Ray Tune: pip install 'cvpst-gym[ray]' (module {exc.name!r} is missing)"
+        ) from None
+    return ray, tune
+
+
+def run_trial(trial: dict[str, Any], out: str | Path, index: int) -> dict[str, Any]:
+    """The record of trial ``index`` of a sweep into ``out`` (a design or a training trial)."""
+    if trial["kind"] == "design":
+        from agents.sweep.design_trial import run_design_trial
+
+        return run_design_trial(trial)
+    from agents.sweep.train_trial import run_train_trial
+
+    return run_train_trial(trial, out, index)
+
+
+def _trainable(trials: list[dict[str, Any]], out: Path) -> Any:
+    def trainable(config: dict[str, Any]) -> dict[str, Any]:
+        index = int(config["index"])
+        record = run_trial(trials[index], out, index)
+        return {"record_json": strict_json.dumps({"index": index, **record})}
+
+    return trainable
+
+
+def read_records(out: Path, n: int) -> list[dict[str, Any] | None]:
+    """The records of trials ``0 … n-1`` found in ``out/trials`` (None where a trial has none yet)."""
+    found: list[dict[str, Any] | None] = []
+    for i in range(n):
+        p = out / TRIALS / f"{i:05d}.json"
+        found.append(json.loads(p.read_text()) if p.exists() else None)
+    return found
+
+
+def check_inputs(config: str | Path, out: str | Path, resume: bool, num_samples: int | None) -> Any:
+    """Validate everything before Ray starts; return the loaded sweep (:func:`load_sweep`)."""
+    from agents.sweep.config import load_sweep
+    from cvpst_gym.cli import checks
+
+    sweep = load_sweep(config, num_samples)
+    out = checks.writable_folder("--out", out)
+    state = Path(out) / EXPERIMENT
+    if resume:
+        if not state.exists() or not (Path(out) / PLAN).exists():
+            raise ValueError(
+                f"--resume needs an interrupted sweep in --out, got --out={out} (no {EXPERIMENT}/ and {PLAN})"
+            )
+        plan = json.loads((Path(out) / PLAN).read_text())
+        if plan["trials"] != strict_json.to_strict(sweep.trials):
+            raise ValueError(
+                f"--resume must be given the sweep that was interrupted: {out}/{PLAN} holds "
+                f"{len(plan['trials'])} other trials than --config {config} (with --num-samples) expands to "
+                f"({len(sweep.trials)})"
+            )
+    elif state.exists():
+        raise ValueError(
+            f"--out must be a new folder or an interrupted sweep to --resume, got --out={out} "
+            f"(it holds a sweep already: {state})"
+        )
+    return sweep
+
+
+def run_sweep(
+    config: str | Path,
+    out: str | Path,
+    address: str | None = None,
+    num_samples: int | None = None,
+    resume: bool = False,
+    progress: bool = True,
+) -> list[dict[str, Any]]:
+    """Run (or resume) a sweep; write its records and reports into ``out``; return the records."""
+    sweep = check_inputs(config, out, resume, num_samples)
+    ray, tune = _ray()
+    out = Path(out).absolute()
+    trials = sweep.trials
+    os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
+    os.environ.setdefault("TUNE_DISABLE_AUTO_CALLBACK_LOGGERS", "1")  # no per-trial CSV/JSON/TB loggers
+    os.environ.setdefault("RAY_AIR_NEW_OUTPUT", "0")
+    t0 = time.perf_counter()
+    if address is None:
+        ray.init(num_cpus=os.cpu_count(), include_dashboard=False, log_to_driver=False, logging_level="ERROR")
+    else:
+        try:
+            ray.init(address=address, log_to_driver=False, logging_level="ERROR")
+        except (ConnectionError, RuntimeError, ValueError) as exc:
+            raise ValueError(
+                f"--address must name a running Ray cluster (ray start --head), got --address={address}: "
+                f"{str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__}"
+            ) from None
+    started = time.perf_counter() - t0
+    if not resume:  # only once Ray runs: a sweep that cannot start leaves nothing behind
+        plan = {"config_file": str(sweep.path), "kind": sweep.kind, "trials": trials}
+        atomic.write_text(out / PLAN, strict_json.dumps(plan, indent=2) + "\n")
+    done_before = sum(r is not None for r in read_records(out, len(trials)))
+    from agents.sweep import records as rec
+
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(total=len(trials), initial=done_before, desc=f"sweep {sweep.path.name}", unit="trial")
+        rec.PROGRESS.append(bar)
+    trainable = tune.with_resources(_trainable(trials, out), {"cpu": 1})
+    callbacks = [rec.TrialRecords(out, trials)]
+    try:
+        if resume:
+            tuner = tune.Tuner.restore(
+                str(out / EXPERIMENT),
+                trainable,
+                resume_unfinished=True,
+                resume_errored=False,
+                restart_errored=True,
+            )
+        else:
+            tuner = tune.Tuner(
+                trainable,
+                param_space={"index": tune.grid_search(list(range(len(trials))))},
+                tune_config=tune.TuneConfig(
+                    reuse_actors=True, max_concurrent_trials=sweep.max_concurrent_trials
+                ),
+                run_config=tune.RunConfig(
+                    name=EXPERIMENT, storage_path=str(out), verbose=0, callbacks=callbacks, log_to_file=True
+                ),
+            )
+        tuner.fit()
+    finally:
+        if bar is not None:
+            bar.close()
+        rec.PROGRESS.clear()
+        ray.shutdown()
+    wall = time.perf_counter() - t0
+    records = read_records(out, len(trials))
+    missing = [i for i, r in enumerate(records) if r is None]
+    if missing:
+        raise KeyboardInterrupt(
+            f"{len(trials) - len(missing)} of {len(trials)} trials done; continue with "
+            f"cvpst sweep --config {config} --out {out} --resume"
+        )
+    from agents.sweep.report import write_reports
+
+    done = [r for r in records if r is not None]
+    write_reports(
+        out, sweep, done, {"wall_time_s": wall, "ray_start_s": started, "address": address or "local"}
+    )
+    return done

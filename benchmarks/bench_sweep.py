@@ -1,0 +1,116 @@
+"""Ray Tune's overhead per design trial against running the same trials serially, in one process.
+
+The trials are the first ``--trials`` of a design sweep file (default the shipped
+``sweep_design.yml``). Measured in this order, in one process:
+
+1. **serial**: each trial's :func:`agents.sweep.design_trial.run_design_trial` in this process,
+   after one warm-up trial (so Numba's compile or cache load is not timed); the sum ``S``;
+2. **a process pool**: the same trials on a plain ``multiprocessing`` pool of ``P`` (the
+   machine's cores) fresh processes, their start and imports included as Tune's workers' are:
+   what the cores give without Tune;
+3. **Tune**: the same trials through :func:`agents.sweep.tune_runner.run_sweep` on an embedded
+   local Ray with ``P`` CPUs; its wall time ``W`` from the start of ``ray.init`` to the written
+   reports, and ``W_fit`` without Ray's start.
+
+Printed: the per-trial overhead ``(W_fit · P − S) / n`` as a fraction of the mean serial trial
+time ``S / n`` (issue 13's target: ≤ 10 %), the same with Ray's start included, and Tune's wall
+over the pool's per trial. The first holds everything Tune adds (scheduling, the workers' start
+and imports, result handling) and, on a 2-core machine, the slowdown of two trials computing side
+by side beside Ray's own processes; the trials' own times inside Tune and the pool's wall tell
+the parts apart.
+
+    .venv/bin/python benchmarks/bench_sweep.py [--trials 64] [--config sweep_design.yml]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import shutil
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import yaml
+
+TARGET = 0.10
+"""Largest overhead per trial, as a fraction of a trial's serial time (issue 13)."""
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the benchmark; print the figures."""
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--trials", type=int, default=64)
+    p.add_argument("--config", default="sweep_design.yml")
+    args = p.parse_args(argv)
+
+    from agents.sweep.config import load_sweep
+    from agents.sweep.design_trial import run_design_trial
+    from agents.sweep.tune_runner import run_sweep
+
+    sweep = load_sweep(args.config)
+    if sweep.kind != "design":
+        raise SystemExit(f"--config must be a design sweep, got kind {sweep.kind!r}")
+    n_designs = max(1, args.trials // len(sweep.raw["controllers"]))
+    tmp = Path(tempfile.mkdtemp(prefix="bench-sweep-"))
+    raw = dict(sweep.raw, num_samples=n_designs, include_thesis=False, designs=[])
+    cfg = tmp / "sweep.yml"
+    cfg.write_text(yaml.safe_dump(raw))
+    trials = load_sweep(cfg).trials
+    n = len(trials)
+
+    run_design_trial(trials[0])  # warm-up: compile or load the kernels
+    serial = []
+    for t in trials:
+        t0 = time.perf_counter()
+        run_design_trial(t)
+        serial.append(time.perf_counter() - t0)
+    s_sum = sum(serial)
+
+    import multiprocessing as mp
+
+    cpus = os.cpu_count() or 1
+    t0 = time.perf_counter()
+    with mp.get_context("spawn").Pool(cpus) as pool:  # fresh processes, as Tune's workers are
+        pool.map(run_design_trial, trials, chunksize=1)
+    pool_wall = time.perf_counter() - t0
+
+    t0 = time.perf_counter()
+    run_sweep(cfg, tmp / "out", progress=False)
+    wall = time.perf_counter() - t0
+    summary = json.loads((tmp / "out" / "summary.json").read_text())
+    fit = wall - summary["ray_start_s"]
+    inside = [
+        json.loads(p.read_text())["trial_time_s"] for p in sorted((tmp / "out" / "trials").glob("*.json"))
+    ]
+    per = s_sum / n
+    over_fit = (fit * cpus - s_sum) / n
+    over_all = (wall * cpus - s_sum) / n
+    own = (fit * cpus - sum(inside)) / n
+    print(f"machine: {platform.machine()}, {cpus} cores, Python {platform.python_version()}")
+    print(f"trials: {n} (designs of {args.config} x {sweep.raw['controllers']})")
+    med = statistics.median(serial)
+    print(f"serial: {s_sum:.1f} s in all, {per * 1000:.0f} ms per trial (median {med * 1000:.0f} ms)")
+    print(f"Tune on {cpus} CPUs: {wall:.1f} s wall ({summary['ray_start_s']:.1f} s of it Ray's start), "
+          f"speed-up {s_sum / wall:.2f}x")  # fmt: skip
+    print(f"trials' own time inside Tune: {statistics.mean(inside) * 1000:.0f} ms per trial "
+          f"({statistics.mean(inside) / per:.2f}x serial: two trials computing side by side)")  # fmt: skip
+    verdict = "met" if over_fit / per <= TARGET else "missed"
+    print(f"overhead per trial without Ray's start: {over_fit * 1000:.0f} ms = {over_fit / per:.1%} of a "
+          f"serial trial (target <= {TARGET:.0%}: {verdict})")  # fmt: skip
+    print(f"overhead per trial with Ray's start:    {over_all * 1000:.0f} ms = {over_all / per:.1%}")
+    over_pool = (wall - pool_wall) * cpus / n
+    print(f"a plain process pool of {cpus} on the same trials: {pool_wall:.1f} s wall (its start included); "
+          f"Tune over that: {over_pool * 1000:.0f} ms per trial = {over_pool / per:.1%}")  # fmt: skip
+    print(f"Tune's own overhead (its wall x CPUs less the trials' times inside it): {own * 1000:.0f} ms = "
+          f"{own / per:.1%}")  # fmt: skip
+    shutil.rmtree(tmp, ignore_errors=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
