@@ -1,6 +1,8 @@
 """Rules for the values of a training config section, checked before a run directory exists.
 
-One rule per key of :data:`agents.train.PPO_KEYS` and the run keys: its type and its range.
+One rule per key of :data:`agents.algos.KEYS` (PPO's, SAC's, TD3's) and the run keys: its type and
+its range; SAC's ``ent_coef`` and ``target_entropy`` may also be ``auto`` (``ent_coef: auto_<x>``:
+learnt from x), ``train_freq`` is ``n`` or ``[n, step|episode]``.
 ``gamma: .nan`` trained on NaN and ended in a torch error, leaving a run directory behind; here
 it is one ``ValueError`` naming the file, the key, the value and the rule.
 """
@@ -70,9 +72,22 @@ RULES: dict[str, Rule] = {
     "target_kl": Rule(lo=0, lo_open=True, optional=True),
     "sde_sample_freq": Rule(lo=-1, integer=True),
     "learning_rate": Rule(lo=0, lo_open=True),
+    "buffer_size": Rule(lo=1, integer=True),
+    "learning_starts": Rule(lo=0, integer=True),
+    "tau": Rule(lo=0, hi=1, lo_open=True),
+    "gradient_steps": Rule(lo=-1, integer=True),
+    "target_update_interval": Rule(lo=1, integer=True),
+    "policy_delay": Rule(lo=1, integer=True),
+    "target_policy_noise": Rule(lo=0),
+    "target_noise_clip": Rule(lo=0),
+    "noise_std": Rule(lo=0),
+    "target_entropy": Rule(),
 }
-"""Numeric keys and their rules (SB3's PPO documents the same ranges)."""
-_BOOLS = ("normalize_advantage", "use_sde")
+"""Numeric keys and their rules (SB3's PPO, SAC and TD3 document the same ranges; ``gradient_steps:
+-1``: as many as env steps)."""
+_BOOLS = ("normalize_advantage", "use_sde", "use_sde_at_warmup")
+_AUTO = ("ent_coef", "target_entropy")
+"""SAC's keys that may be ``auto`` instead of a number (``ent_coef`` also ``auto_<x>``)."""
 
 
 def _lin_rate(value: str) -> Any:
@@ -84,12 +99,51 @@ def _lin_rate(value: str) -> Any:
         return None
 
 
-def check_section(cfg: Mapping[str, Any], where: str) -> None:
-    """Raise ``ValueError`` for the first value of ``cfg`` outside its rule (``where``: file, section)."""
+def _auto(key: str, value: str) -> Any:
+    """SAC's ``auto`` (0: a valid number for the rule) or ``ent_coef: auto_<x>``'s x; None if neither."""
+    if value == "auto":
+        return 0.0
+    m = re.fullmatch(r"auto_(.+)", value) if key == "ent_coef" else None
+    try:
+        x = float(m.group(1)) if m else None
+    except ValueError:
+        return None
+    return x if x is not None and x > 0 else None
+
+
+def _check_train_freq(value: Any, where: str) -> None:
+    """``train_freq``: an integer >= 1, or ``[n, step]``/``[n, episode]`` (SB3's tuple)."""
+    n, unit = value if isinstance(value, list) and len(value) == 2 else [value, "step"]
+    if not (Rule(lo=1, integer=True).ok(n) and unit in ("step", "episode")):
+        rule = "an integer >= 1 or [n, step] / [n, episode]"
+        raise ValueError(f"{where}: train_freq must be {rule}, got train_freq={value!r}")
+
+
+def _check_noise(cfg: Mapping[str, Any], where: str) -> None:
+    """rl-zoo3's ``noise_type`` and ``noise_std`` come together; the type is one SB3 has."""
+    if ("noise_type" in cfg) != ("noise_std" in cfg):
+        given = "noise_type" if "noise_type" in cfg else "noise_std"
+        raise ValueError(f"{where}: noise_type and noise_std must be set together, got {given} alone")
+    if "noise_type" in cfg and cfg["noise_type"] not in ("normal", "ornstein-uhlenbeck"):
+        rule = "normal or ornstein-uhlenbeck"
+        raise ValueError(f"{where}: noise_type must be {rule}, got noise_type={cfg['noise_type']!r}")
+
+
+def check_section(cfg: Mapping[str, Any], where: str, algo: str = "ppo") -> None:
+    """Raise ``ValueError`` for the first value of ``cfg`` outside its rule (``where``: file, section).
+
+    ``cfg`` holds only the keys of ``algo`` and the run keys (:func:`agents.train.load_config`
+    refuses the others); ``auto`` is SAC's only.
+    """
     for key, rule in RULES.items():
         if key not in cfg:
             continue
         value = cfg[key]
+        if algo == "sac" and key in _AUTO and isinstance(value, str):
+            value = _auto(key, value)
+            if value is None:
+                text = "'auto', 'auto_<number > 0>' or " if key == "ent_coef" else "'auto' or "
+                raise ValueError(f"{where}: {key} must be {text}{rule.text()}, got {key}={cfg[key]!r}")
         if key == "learning_rate" and isinstance(value, str):
             value = _lin_rate(value)
             if value is None:
@@ -100,5 +154,8 @@ def check_section(cfg: Mapping[str, Any], where: str) -> None:
     for key in _BOOLS:
         if key in cfg and not isinstance(cfg[key], bool):
             raise ValueError(f"{where}: {key} must be true or false, got {key}={cfg[key]!r}")
+    if "train_freq" in cfg:
+        _check_train_freq(cfg["train_freq"], where)
+    _check_noise(cfg, where)
     if "policy_kwargs" in cfg and not isinstance(cfg["policy_kwargs"], dict):
         raise ValueError(f"{where}: policy_kwargs must be a mapping, got {cfg['policy_kwargs']!r}")
