@@ -1,27 +1,33 @@
-"""Train PPO on the native vector env: ``python -m agents.train`` or ``cvpst train``.
+"""Train PPO, SAC or TD3 on the native vector env: ``python -m agents.train`` or ``cvpst train``.
 
-The configuration is rl-zoo3's YAML (default: the shipped ``ppo.yml``, :data:`DEFAULT_CONFIG`): one
-section per env id, a ``default:`` section merged under it, ``n_timesteps``, ``n_envs``, ``policy``,
-``normalize``, ``env_kwargs``, ``env_wrapper`` (the residual: :data:`RESIDUAL_WRAPPER`), ``callback``
-and PPO's keyword arguments; rl-zoo3 trains the same agent from the same file (README). The cars
-of one run step together in
+``--algo`` (:data:`agents.algos.ALGOS`, default ``ppo``) picks SB3's algorithm. The configuration
+is rl-zoo3's YAML (default: the algorithm's shipped ``ppo.yml``, ``sac.yml`` or ``td3.yml``,
+:func:`agents.algos.default_config`): one section per env id, a ``default:`` section merged under
+it, ``n_timesteps``, ``n_envs``, ``policy``, ``normalize``, ``env_kwargs``, ``env_wrapper`` (the
+residual: :data:`RESIDUAL_WRAPPER`), ``callback`` and the algorithm's keyword arguments
+(:data:`agents.algos.KEYS`; SAC and TD3 also rl-zoo3's ``noise_type``/``noise_std``); rl-zoo3
+trains the same agent from the same file (README). The cars of one run step together in
 :class:`~cvpst_gym.envs.vector_env.CVPSTVectorEnv` behind :class:`~cvpst_gym.wrappers.sb3.SB3VecEnv`,
-with SB3's ``VecNormalize`` (observation and reward), and PPO's action as a residual on the
-configured baseline (:class:`~agents.residual.ResidualVecEnv`, the vector form of the zoo's
-:class:`~agents.residual.ResidualWrapper`). During training:
+with SB3's ``VecNormalize`` (observation and reward; SAC's and TD3's replay buffer keeps the raw
+transitions and normalises the sampled ones), and the policy's action, if configured, as a
+residual on a baseline (:class:`~agents.residual.ResidualVecEnv`, the vector form of the zoo's
+:class:`~agents.residual.ResidualWrapper`; an env wrapper, so for every algorithm). During training:
 
 * ``EvalCallback`` on the registered env's *default* task (no ``env_kwargs``; or the config's
   ``agents: {env: {eval_env_kwargs: ...}}``), deterministic, saving ``best_model.zip``
   (+ ``best_vecnormalize.pkl``);
-* ``CheckpointCallback`` every ``--checkpoint-freq`` steps (model + VecNormalize statistics), which
-  ``--resume`` continues from;
+* ``CheckpointCallback`` every ``--checkpoint-freq`` steps (``checkpoints/<algo>_<steps>_steps.zip``
+  + VecNormalize statistics), which ``--resume`` continues from. SAC's and TD3's replay buffer is
+  not saved (``buffer_size`` transitions, hundreds of MB): a resumed SAC/TD3 run starts with an
+  empty buffer, and updates as soon as it has collected its first transitions;
 * :class:`~agents.callbacks.PhysicsMetricsCallback` logging ``cvpst/*`` physics metrics;
-* tensorboard logs under ``<out>/tb``, SB3's progress bar.
+* tensorboard logs under ``<out>/tb`` (run ``<algo>_1``), SB3's progress bar.
 
 At the end the run directory holds ``final_model.zip``, ``best_model.zip``, their VecNormalize
-statistics, ``config.yml`` (the resolved configuration) and ``versions.json``. ``--export PATH.zip``
-copies the best model to ``PATH.zip`` with ``PATH.yml`` (resolved config) and ``PATH.json``
-(versions and the observation-normalisation statistics that :mod:`agents.evaluate` applies).
+statistics, ``config.yml`` (the resolved configuration, with ``algo``) and ``versions.json``.
+``--export PATH.zip`` copies the best model to ``PATH.zip`` with ``PATH.yml`` (resolved config) and
+``PATH.json`` (``algo``, versions and the observation-normalisation statistics that
+:mod:`agents.evaluate` applies).
 """
 
 from __future__ import annotations
@@ -37,22 +43,17 @@ from typing import Any
 
 import yaml
 
+from agents import algos
 from agents.hyperparams import check_section
 from cvpst_gym import atomic
-from cvpst_gym.config import configs_dir
 
-PPO_KEYS = (
-    "n_steps", "batch_size", "n_epochs", "gamma", "gae_lambda", "clip_range", "clip_range_vf",
-    "normalize_advantage", "ent_coef", "vf_coef", "max_grad_norm", "use_sde", "sde_sample_freq",
-    "target_kl", "learning_rate", "policy_kwargs",
-)  # fmt: skip
-"""PPO keyword arguments a config section may set."""
 RUN_KEYS = ("n_timesteps", "n_envs", "policy", "normalize", "env_kwargs", "env_wrapper", "callback")
-"""rl-zoo3's run keys (not passed to PPO). ``env_wrapper`` may name only :data:`RESIDUAL_WRAPPER`
+"""rl-zoo3's run keys (not passed to the algorithm). ``env_wrapper`` may name only :data:`RESIDUAL_WRAPPER`
 (applied here as :class:`~agents.residual.ResidualVecEnv` on the native vector env), ``callback``
 only :data:`PHYSICS_CALLBACK` (which ``cvpst train`` always adds)."""
 RESIDUAL_WRAPPER = "agents.residual.ResidualWrapper"
-"""rl-zoo3's ``env_wrapper`` that makes PPO a residual on a baseline: ``{base: NAME, scale: [s0, s1]}``."""
+"""rl-zoo3's ``env_wrapper`` that makes the policy a residual on a baseline:
+``{base: NAME, scale: [s0, s1]}``."""
 PHYSICS_CALLBACK = "agents.callbacks.PhysicsMetricsCallback"
 """rl-zoo3's ``callback`` that logs the ``cvpst/*`` physics metrics."""
 AGENT_KEYS = ("residual", "residual_scale", "eval_env_kwargs")
@@ -61,12 +62,15 @@ are the keywords of the ``EvalCallback``'s env (default none: the registered tas
 training cycles for Cycle-v0, whose registered default (all four whole cycles) would select the
 model on held-out ones. ``residual``/``residual_scale`` are the residual's former place (configs
 written before ``env_wrapper``); a section may not set both."""
-DEFAULT_CONFIG = configs_dir() / "ppo.yml"
-"""The shipped configuration (package data): ``--config ppo.yml`` from any working directory."""
+DEFAULT_CONFIG = algos.default_config("ppo")
+"""PPO's shipped configuration (package data): ``--config ppo.yml`` from any working directory."""
 
 
-def load_config(path: str | Path, env_id: str) -> dict[str, Any]:
-    """The resolved section for ``env_id``: ``default:`` updated by the env's own section."""
+def load_config(path: str | Path, env_id: str, algo: str = "ppo") -> dict[str, Any]:
+    """The resolved section for ``env_id``: ``default:`` updated by the env's own section.
+
+    The section may set the run keys and ``algo``'s keys (:func:`agents.algos.allowed_keys`).
+    """
     path = Path(path)
     with path.open(encoding="utf-8") as fh:
         raw = yaml.safe_load(fh)
@@ -78,10 +82,10 @@ def load_config(path: str | Path, env_id: str) -> dict[str, Any]:
     agent = (raw.get("agents") or {}).get(env_id) or {}
     if agent and not (isinstance(agent, dict) and set(agent) <= set(AGENT_KEYS)):
         raise ValueError(f"{path}: agents[{env_id!r}] may only set {', '.join(AGENT_KEYS)}, got {agent!r}")
-    unknown = sorted(set(cfg) - set(PPO_KEYS) - set(RUN_KEYS))
+    unknown = sorted(set(cfg) - set(algos.allowed_keys(algo)) - set(RUN_KEYS))
     if unknown:
-        raise ValueError(f"{path}: unknown keys in section {env_id!r}: {unknown}")
-    check_section(cfg, f"{path}: section {env_id!r}")
+        raise ValueError(f"{path}: unknown keys in section {env_id!r} for algo {algo}: {unknown}")
+    check_section(cfg, f"{path}: section {env_id!r}", algo)
     residual = _residual_wrapper(cfg.get("env_wrapper"), f"{path}: section {env_id!r}")
     _check_callback(cfg.get("callback"), f"{path}: section {env_id!r}")
     if residual is not None and "residual" in agent:
@@ -145,17 +149,6 @@ def _check_callback(value: Any, where: str) -> None:
     names = [name for name, _ in _zoo_entries(value, "callback", where)]
     if set(names) != {PHYSICS_CALLBACK}:
         raise ValueError(f"{where}: callback must be {PHYSICS_CALLBACK}, got {names}")
-
-
-def learning_rate(value: Any) -> Any:
-    """A float, or rl-zoo3's ``"lin_<x>"`` (linear decay from x to 0) as a schedule."""
-    if isinstance(value, str):
-        m = re.fullmatch(r"lin_([0-9.eE+-]+)", value)
-        if not m:
-            raise ValueError(f"learning_rate must be a number or 'lin_<number>', got {value!r}")
-        x = float(m.group(1))
-        return lambda progress: progress * x
-    return float(value)
 
 
 def versions() -> dict[str, str]:
@@ -242,7 +235,7 @@ def _vecnormalize_for(checkpoint: Path) -> Path | None:
 
 def check_inputs(
     env_id: str,
-    config: str | Path,
+    config: str | Path | None,
     out: str | Path | None,
     seed: int,
     timesteps: int | None,
@@ -253,47 +246,64 @@ def check_inputs(
     checkpoint_freq: int,
     threads: int,
     export: str | Path | None,
+    algo: str = "ppo",
 ) -> dict[str, Any]:
     """Check every input before anything is created; return the resolved config section.
 
-    ``config`` is a file or a shipped config's name (:func:`cvpst_gym.cli.checks.config_file`); the
-    section's ``config_file`` is the file read.
+    ``config`` is a file or a shipped config's name (:func:`cvpst_gym.cli.checks.config_file`;
+    None: ``algo``'s shipped config); the section's ``config_file`` is the file read.
 
-    Refused (``ValueError`` naming the option, value and rule): an unknown env id, a missing or
-    invalid config (values out of range, NaN: :mod:`agents.hyperparams`), counts below one,
-    ``--timesteps`` below one rollout (``n_steps × n_envs``), a ``--resume`` that is not an SB3
-    model or has another ``n_envs``, and output paths that cannot be written.
+    Refused (``ValueError`` naming the option, value and rule): an unknown env id or algorithm, a
+    missing or invalid config (keys of another algorithm, values out of range, NaN:
+    :mod:`agents.hyperparams`), counts below one, ``--timesteps`` below one rollout (PPO:
+    ``n_steps × n_envs``) or not past ``learning_starts`` (SAC, TD3: no update), a ``--resume``
+    that is not an SB3 model of ``algo`` or has another ``n_envs``, and output paths that cannot be
+    written.
     """
     from cvpst_gym.cli import checks
 
     checks.env_id("--env", env_id)
-    config = checks.config_file("--config", config)
+    algo = algos.check_algo("--algo", algo)
+    config = checks.config_file("--config", algos.default_config(algo) if config is None else config)
     checks.int_in_range("--seed", seed, 0, 2**31 - 1 - 10_000)  # the eval env uses seed + 10000
     for option, value in (("--eval-freq", eval_freq), ("--eval-episodes", eval_episodes),
                           ("--checkpoint-freq", checkpoint_freq), ("--threads", threads)):  # fmt: skip
         checks.int_at_least(option, value, 1)
-    cfg = load_config(config, env_id)
+    cfg = load_config(config, env_id, algo)
     cfg["config_file"] = str(config)  # recorded in the run's config.yml
     if n_envs is not None:
         cfg["n_envs"] = checks.int_at_least("--n-envs", n_envs, 1)
     if timesteps is not None:
         cfg["n_timesteps"] = checks.int_at_least("--timesteps", timesteps, 1)
-    rollout = int(cfg.get("n_steps", 2048)) * cfg["n_envs"]
-    if cfg["n_timesteps"] < rollout:
-        raise ValueError(
-            f"--timesteps must be at least one rollout (n_steps {cfg.get('n_steps', 2048)} x n_envs "
-            f"{cfg['n_envs']} = {rollout}), got --timesteps={cfg['n_timesteps']}"
-        )
+    _check_updates(cfg, algo)
     if resume is not None:
-        _check_resume(Path(resume), cfg)
+        _check_resume(Path(resume), cfg, algo)
     checks.writable_folder("--out", Path(out) if out is not None else Path("runs"))
     if export is not None:
         checks.output_file("--export", export, suffix=".zip")
     return cfg
 
 
-def _check_resume(path: Path, cfg: dict[str, Any]) -> None:
-    """A ``--resume`` checkpoint must be an SB3 zip for the same ``n_envs``, with steps left to run."""
+def _check_updates(cfg: dict[str, Any], algo: str) -> None:
+    """``--timesteps`` must reach the first update: one PPO rollout; past SAC's/TD3's ``learning_starts``."""
+    if algo in algos.OFF_POLICY:
+        starts = int(cfg.get("learning_starts", 100))  # SB3's default
+        if cfg["n_timesteps"] <= starts:
+            raise ValueError(
+                f"--timesteps must exceed learning_starts ({starts}, the steps before the first update), "
+                f"got --timesteps={cfg['n_timesteps']}"
+            )
+        return
+    rollout = int(cfg.get("n_steps", 2048)) * cfg["n_envs"]
+    if cfg["n_timesteps"] < rollout:
+        raise ValueError(
+            f"--timesteps must be at least one rollout (n_steps {cfg.get('n_steps', 2048)} x n_envs "
+            f"{cfg['n_envs']} = {rollout}), got --timesteps={cfg['n_timesteps']}"
+        )
+
+
+def _check_resume(path: Path, cfg: dict[str, Any], algo: str) -> None:
+    """A ``--resume`` checkpoint must be an SB3 zip of ``algo`` for the same ``n_envs``, with steps left."""
     import zipfile
 
     from cvpst_gym.cli import checks
@@ -304,6 +314,12 @@ def _check_resume(path: Path, cfg: dict[str, Any]) -> None:
             data = json.loads(zf.read("data"))
     except (zipfile.BadZipFile, KeyError, ValueError):
         raise ValueError(f"--resume must be a model .zip saved by SB3, got --resume={path}") from None
+    saved = algos.saved_algo(data)
+    if saved != algo:
+        raise ValueError(
+            f"--resume {path} was trained with {saved or 'another algorithm'}; --algo must match it, "
+            f"got --algo={algo}"
+        )
     if int(data.get("n_envs", cfg["n_envs"])) != cfg["n_envs"]:
         raise ValueError(
             f"--resume {path} was trained with n_envs={data['n_envs']}; n_envs must match, "
@@ -319,7 +335,7 @@ def _check_resume(path: Path, cfg: dict[str, Any]) -> None:
 
 def train(
     env_id: str,
-    config: str | Path = DEFAULT_CONFIG,
+    config: str | Path | None = None,
     out: str | Path | None = None,
     seed: int = 0,
     timesteps: int | None = None,
@@ -333,8 +349,11 @@ def train(
     tensorboard: bool = True,
     export: str | Path | None = None,
     verbose: int = 0,
+    algo: str = "ppo",
 ) -> Path:
-    """Train PPO on ``env_id`` as configured; return the run directory (module docstring).
+    """Train ``algo`` (ppo, sac, td3) on ``env_id`` as configured; return the run directory (module doc).
+
+    ``config`` None is ``algo``'s shipped config (:func:`agents.algos.default_config`).
 
     Every input is checked first (:func:`check_inputs`). Ctrl-C saves ``interrupted_model.zip``,
     ``interrupted_vecnormalize.pkl`` and ``timesteps_done`` in ``config.yml``, then re-raises
@@ -344,10 +363,9 @@ def train(
     """
     cfg = check_inputs(
         env_id, config, out, seed, timesteps, n_envs, resume, eval_freq, eval_episodes, checkpoint_freq,
-        threads, export,
+        threads, export, algo,
     )  # fmt: skip
     import torch
-    from stable_baselines3 import PPO
     from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
     from stable_baselines3.common.vec_env import VecNormalize
 
@@ -355,11 +373,7 @@ def train(
 
     torch.set_num_threads(threads)
     run = Path(out) if out else Path("runs") / f"{env_id.split('/')[-1]}-seed{seed}"
-    ppo_kwargs = {k: cfg[k] for k in PPO_KEYS if k in cfg}
-    if "learning_rate" in ppo_kwargs:
-        ppo_kwargs["learning_rate"] = learning_rate(ppo_kwargs["learning_rate"])
-    gamma = float(ppo_kwargs.get("gamma", 0.99))
-    norm = _normalize_kwargs(cfg["normalize"], gamma)
+    norm = _normalize_kwargs(cfg["normalize"], float(cfg.get("gamma", 0.99)))  # SB3's default gamma
 
     res = {"residual": cfg["residual"], "residual_scale": cfg["residual_scale"]}
     env = make_vec_env(env_id, cfg["n_envs"], cfg["env_kwargs"], seed, **res)
@@ -378,17 +392,19 @@ def train(
         eval_env = VecNormalize(eval_env, training=False, norm_obs=norm["norm_obs"], norm_reward=False)
 
     run.mkdir(parents=True, exist_ok=True)
-    resolved = {"env_id": env_id, "seed": seed, **cfg}
+    resolved = {"env_id": env_id, "seed": seed, "algo": algo, **cfg}
     _write_config(run, resolved)
     atomic.write_text(run / "versions.json", json.dumps(versions(), indent=2) + "\n")
 
     tb = str(run / "tb") if tensorboard else None
+    cls = algos.algo_class(algo)
     if resume is not None:
-        model = PPO.load(str(resume), env=env, device="cpu", tensorboard_log=tb)
+        model = cls.load(str(resume), env=env, device="cpu", tensorboard_log=tb)
         reset = False
     else:
-        model = PPO(
-            cfg["policy"], env, seed=seed, device="cpu", tensorboard_log=tb, verbose=verbose, **ppo_kwargs
+        kwargs = algos.model_kwargs(algo, cfg, int(env.action_space.shape[0]))
+        model = cls(
+            cfg["policy"], env, seed=seed, device="cpu", tensorboard_log=tb, verbose=verbose, **kwargs
         )
         reset = True
 
@@ -417,8 +433,9 @@ def train(
         CheckpointCallback(
             save_freq=max(checkpoint_freq // cfg["n_envs"], 1),
             save_path=str(run / "checkpoints"),
-            name_prefix="ppo",
+            name_prefix=algo,
             save_vecnormalize=norm is not None,
+            save_replay_buffer=False,  # module docstring: a resumed SAC/TD3 run refills its buffer
         ),
     ]
     t0 = time.time()
@@ -429,7 +446,7 @@ def train(
             callback=CallbackList(callbacks),
             reset_num_timesteps=reset,
             progress_bar=progress_bar,
-            tb_log_name="ppo",
+            tb_log_name=algo,
         )
     except KeyboardInterrupt:
         saved = _save_model(model, run, "interrupted")
@@ -484,6 +501,7 @@ def export_model(run: str | Path, dest: str | Path, which: str = "best") -> Path
     meta: dict[str, Any] = {
         "versions": json.loads((run / "versions.json").read_text()),
         "model": which,
+        "algo": cfg.get("algo", "ppo"),  # run directories written before SAC and TD3 are PPO's
         "env_id": cfg["env_id"],
         "residual": cfg.get("residual"),
         "residual_scale": cfg.get("residual_scale"),
@@ -502,10 +520,11 @@ def export_model(run: str | Path, dest: str | Path, which: str = "best") -> Path
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """The training command's arguments (shared by ``cvpst train`` and ``python -m agents.train``)."""
     p.add_argument("--env", required=True, help="env id, e.g. cvpst_gym/Accel-v0")
+    p.add_argument("--algo", choices=algos.ALGOS, default="ppo", help="SB3 algorithm (default ppo)")
     p.add_argument(
         "--config",
-        default=str(DEFAULT_CONFIG),
-        help="rl-zoo3-style YAML: a file, or a shipped config by name (default: the shipped ppo.yml)",
+        default=None,
+        help="rl-zoo3-style YAML: a file, or a shipped config by name (default: the shipped <algo>.yml)",
     )
     p.add_argument("--out", default=None, help="run directory (default runs/<env>-seed<seed>)")
     p.add_argument("--seed", type=int, default=0)
@@ -540,6 +559,7 @@ def run_from_args(args: argparse.Namespace) -> int:
         tensorboard=not args.no_tensorboard,
         export=args.export,
         verbose=args.verbose,
+        algo=args.algo,
     )
     print(f"run directory: {run}")
     return 0

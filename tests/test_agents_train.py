@@ -34,6 +34,7 @@ def test_smoke_train_save_reload_predict(tmp_path):
     assert list((run / "tb").rglob("events.out.tfevents.*"))
     meta = json.loads((tmp_path / "m.json").read_text())
     assert meta["residual"] == "redline" and len(meta["obs_normalization"]["obs_mean"]) == 12
+    assert meta["algo"] == "ppo" and "algo: ppo\n" in (run / "config.yml").read_text()
     import gymnasium as gym
 
     env = gym.make("cvpst_gym/Accel-v0")

@@ -22,9 +22,10 @@ import pytest
 import yaml
 
 import cvpst_gym  # noqa: F401  (registers the ids)
+from agents.algos import PPO_KEYS
 from agents.baselines import make_baseline
 from agents.residual import ResidualWrapper
-from agents.train import DEFAULT_CONFIG, PPO_KEYS, load_config
+from agents.train import DEFAULT_CONFIG, load_config
 
 ENV_ID = "cvpst_gym/Accel-v0"
 
@@ -74,6 +75,22 @@ def test_zoo_section_is_what_cvpst_train_trains():
         assert _by_name(section["callback"]).__name__ == "PhysicsMetricsCallback"
         assert section["env_kwargs"] == cfg["env_kwargs"] and section["normalize"] is True
         assert {k: section[k] for k in PPO_KEYS if k in section} == {k: cfg[k] for k in PPO_KEYS if k in cfg}
+
+
+@pytest.mark.parametrize("algo", ["sac", "td3"])
+def test_zoo_section_of_sac_and_td3_is_what_cvpst_train_trains(algo):
+    """sac.yml and td3.yml: rl-zoo3's view of each section (merge keys resolved) is cvpst train's."""
+    from agents.algos import allowed_keys, default_config
+
+    config = default_config(algo)
+    for env_id in ("cvpst_gym/Accel-v0", "cvpst_gym/EcoAccel-v0", "cvpst_gym/Cycle-v0"):
+        section, cfg = _zoo_section(config, env_id), load_config(config, env_id, algo)
+        keys = allowed_keys(algo)
+        assert {k: section[k] for k in keys if k in section} == {k: cfg[k] for k in keys if k in cfg}
+        assert "env_wrapper" not in section and cfg["residual"] is None  # from scratch
+        assert _by_name(section["callback"]).__name__ == "PhysicsMetricsCallback"
+        assert section["env_kwargs"] == cfg["env_kwargs"] and section["normalize"] is True
+        assert cfg["gradient_steps"] == cfg["n_envs"] and cfg["train_freq"] == 1  # one update per transition
 
 
 def test_zoo_config_trains_the_residual_agent(tmp_path):
