@@ -1,9 +1,10 @@
 """Learning curves and seed statistics of training runs: ``python -m agents.curves RUN [RUN ...]``.
 
-Each run directory of ``cvpst train`` holds its checkpoints (``checkpoints/ppo_<steps>_steps.zip``
-with the VecNormalize statistics beside them) and ``config.yml``, written when the run started.
+Each run directory of ``cvpst train`` holds its checkpoints (``checkpoints/<algo>_<steps>_steps.zip``,
+``algo`` ppo, sac or td3, with the VecNormalize statistics beside them) and ``config.yml``, written
+when the run started (with ``algo``: the class each checkpoint is loaded with).
 For every checkpoint this module drives the task's **nominal episode** with the checkpoint's
-deterministic policy (loaded as ``cvpst evaluate`` loads it: :class:`agents.load.PPOAgent`,
+deterministic policy (loaded as ``cvpst evaluate`` loads it: :class:`agents.load.ModelAgent`,
 with that checkpoint's VecNormalize statistics) and scores it with
 :mod:`agents.metrics` — the same numbers ``cvpst evaluate`` reports — and, where a shipped optimum
 exists, as a fraction of it (:mod:`agents.optimize.reference`). Wall-clock time is the checkpoint
@@ -27,7 +28,7 @@ import numpy as np
 
 from cvpst_gym import strict_json
 
-CHECKPOINT = re.compile(r"^(?P<algo>[a-z]+)_(?P<steps>\d+)_steps\.zip$")
+CHECKPOINT = re.compile(r"^(?P<algo>[a-z0-9]+)_(?P<steps>\d+)_steps\.zip$")  # ppo_, sac_, td3_
 
 
 def checkpoints(run: Path) -> list[tuple[int, Path]]:
@@ -39,12 +40,12 @@ def checkpoints(run: Path) -> list[tuple[int, Path]]:
 def run_curve(run: Path, env_id: str) -> dict[str, Any]:
     """Every checkpoint of ``run`` on the nominal episode of ``env_id`` (module docstring).
 
-    Each checkpoint is evaluated as ``cvpst evaluate --agents ppo:CHECKPOINT`` would:
-    :class:`agents.load.PPOAgent` reads its metadata from the run directory (the checkpoint's own
-    VecNormalize statistics, the residual if any, :mod:`agents.model_meta`).
+    Each checkpoint is evaluated as ``cvpst evaluate --agents <algo>:CHECKPOINT`` would:
+    :class:`agents.load.ModelAgent` reads its metadata from the run directory (the checkpoint's own
+    VecNormalize statistics, the residual if any, the algorithm: :mod:`agents.model_meta`).
     """
     from agents.evaluate import gym_task
-    from agents.load import PPOAgent
+    from agents.load import ModelAgent
     from agents.optimize.reference import fraction_of_optimum
     from agents.runner import run_episodes
 
@@ -52,7 +53,7 @@ def run_curve(run: Path, env_id: str) -> dict[str, Any]:
     start = (run / "config.yml").stat().st_mtime
     rows = []
     for steps, model in checkpoints(run):
-        (rec,) = run_episodes(env_id, lambda p, model=model: PPOAgent(model, p), 1, 0)
+        (rec,) = run_episodes(env_id, lambda p, model=model: ModelAgent(model, p), 1, 0)
         s = rec.summary()
         rows.append({
             "steps": steps,

@@ -1,6 +1,6 @@
 """Evaluate agents on the same episodes: ``cvpst evaluate`` (or ``python -m agents.evaluate``).
 
-Every agent (a baseline of :mod:`agents.baselines` or a trained PPO model) acts through SB3's
+Every agent (a baseline of :mod:`agents.baselines` or a trained PPO, SAC or TD3 model) acts through SB3's
 ``predict`` on the registered env's **default task**, in the native vector env with one car per
 episode: episode ``i`` is reset with seed ``seed + i``, so every agent sees the same episodes. Two
 sets are run:
@@ -25,7 +25,7 @@ writes/updates this env's section of a Markdown file (``docs/results.md``) betwe
 leaving the rest of the file alone.
 
 The pieces live in their own modules, re-exported here: :mod:`agents.load` (the ``--agents``
-list, trained models and :class:`~agents.load.PPOAgent`), :mod:`agents.runner` (the episodes:
+list, trained models and :class:`~agents.load.ModelAgent`), :mod:`agents.runner` (the episodes:
 :func:`~agents.runner.run_episodes`, :func:`~agents.runner.run_agent`,
 :func:`~agents.runner.aggregate`) and :mod:`agents.report` (tables, JSON, plots). This module is the
 command: the episode sets, the checks of its input, and the loop over sets and agents.
@@ -45,7 +45,7 @@ from typing import Any
 
 import numpy as np
 
-from agents.load import PPOAgent, load_models, make_agent, parse_agents
+from agents.load import ModelAgent, load_models, make_agent, parse_agents
 from agents.optimize.reference import fraction_of_optimum
 from agents.optimize.reference import load as load_optimum
 from agents.report import (
@@ -61,7 +61,7 @@ from agents.report import (
 from agents.runner import aggregate, run_agent, run_episodes
 
 __all__ = [
-    "DEFAULT_AGENTS", "JSON_REASONS", "LABELS", "RANDOMIZE", "PPOAgent", "aggregate", "evaluate",
+    "DEFAULT_AGENTS", "JSON_REASONS", "LABELS", "RANDOMIZE", "ModelAgent", "aggregate", "evaluate",
     "format_markdown", "load_models", "main", "make_agent", "parse_agents", "run_agent", "run_episodes",
     "update_markdown", "write_outputs",
 ]  # fmt: skip
@@ -195,7 +195,7 @@ def evaluate(
     traces: dict[str, dict[str, dict[str, np.ndarray]]] = {}
     for set_name, name, arg in jobs:
         kwargs, n = sets[set_name]
-        label = name if arg is None else f"ppo ({Path(arg).name})"
+        label = name if arg is None else f"{name} ({Path(arg).name})"
         recs, summaries = run_agent(env_id, name, arg, n, seed, {**(env_kwargs or {}), **kwargs}, loaded)
         for s in summaries:  # of the optimum: nominal episodes and whole cycles as registered only
             f = fraction_of_optimum(task, s, set_name if cycle_env else None) if optimised(set_name) else None
@@ -224,8 +224,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--agents",
         default=None,
         help="comma list of redline, thesis-bfe, ool (reach-speed envs), cycle-tracker (Cycle-v0), "
-        "optimal (the shipped optimum, nominal episodes and whole cycles), ppo:PATH (default: the "
-        "env's baselines)",
+        "optimal (the shipped optimum, nominal episodes and whole cycles), ppo:PATH, sac:PATH, td3:PATH "
+        "(a trained model of that algorithm; default: the env's baselines)",
     )
     p.add_argument(
         "--episodes", type=int, default=None, help="nominal episodes per agent (default 10; 1 per cycle)"

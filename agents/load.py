@@ -1,11 +1,12 @@
 """Agents by name for evaluation: the ``--agents`` list, the baselines, and trained models loaded.
 
-``cvpst evaluate --agents redline,ool,ppo:PATH`` names baselines (:data:`agents.baselines.AGENTS`)
-and trained PPO models. :func:`parse_agents` reads the list, :func:`load_models` loads every model
-once with its metadata (:mod:`agents.model_meta`) and checks it against the env before any episode
-runs, and :func:`make_agent` builds the agent of one entry for an env's parameters. A loaded model
-acts as :class:`PPOAgent`, through the same :class:`~cvpst_gym.envs.policy.ObservationPolicy`
-interface as the baselines.
+``cvpst evaluate --agents redline,ool,ppo:PATH,sac:PATH`` names baselines
+(:data:`agents.baselines.AGENTS`) and trained models of an algorithm of :data:`agents.algos.ALGOS`
+(``ppo:``, ``sac:``, ``td3:``). :func:`parse_agents` reads the list, :func:`load_models` loads every
+model once with its metadata (:mod:`agents.model_meta`: the algorithm recorded must be the spec's)
+and checks it against the env before any episode runs, and :func:`make_agent` builds the agent of
+one entry for an env's parameters. A loaded model acts as :class:`ModelAgent`, through the same
+:class:`~cvpst_gym.envs.policy.ObservationPolicy` interface as the baselines.
 """
 
 from __future__ import annotations
@@ -15,41 +16,48 @@ from typing import Any
 
 import numpy as np
 
+from agents.algos import ALGOS, algo_class
 from agents.model_meta import ModelMeta, check_compatible, read_model_meta
 from cvpst_gym.envs.params import EnvParams
 from cvpst_gym.envs.policy import ObservationPolicy
 
-__all__ = ["PPOAgent", "load_models", "make_agent", "parse_agents"]
+__all__ = ["ModelAgent", "load_models", "make_agent", "parse_agents"]
 
 
-class PPOAgent(ObservationPolicy):
-    """A trained PPO model with its observation normalisation (and residual baseline, if any).
+class ModelAgent(ObservationPolicy):
+    """A trained SB3 model (PPO, SAC, TD3) with its observation normalisation and residual baseline.
 
     The metadata (:mod:`agents.model_meta`) comes from the ``<model>.json`` sidecar written by
     :func:`agents.train.export_model` or from the model's run directory (``config.yml``,
-    ``best_vecnormalize.pkl``); a model with neither is refused.
+    ``best_vecnormalize.pkl``); a model with neither is refused. It names the algorithm, whose
+    class loads the model (:func:`agents.algos.algo_class`; none recorded: PPO).
     """
 
-    name = "ppo"
+    name = "model"
 
     def __init__(
-        self, path: str | Path, params: EnvParams, model: Any = None, meta: ModelMeta | None = None
+        self,
+        path: str | Path,
+        params: EnvParams,
+        model: Any = None,
+        meta: ModelMeta | None = None,
+        algo: str | None = None,
     ) -> None:
         """Load ``path`` (.zip or run directory) for the env described by ``params``.
 
         ``model`` and ``meta``, if given, are the loaded model and its metadata (not read again).
-        The policy sees the observation on its training env's scaling (:mod:`agents.obs_map`:
-        a Cycle-v0 model trained on windows, evaluated on whole cycles); the residual baseline
-        acts on the env's own observation.
+        ``algo`` (ppo, sac, td3; None: the recorded one) must be the algorithm the metadata read
+        here records. The policy sees the observation on its training env's scaling
+        (:mod:`agents.obs_map`: a Cycle-v0 model trained on windows, evaluated on whole cycles);
+        the residual baseline acts on the env's own observation.
         """
         from agents.obs_map import ObservationMap, training_params
 
         super().__init__(params)
-        self.meta = meta or read_model_meta(path)
+        self.meta = meta or read_model_meta(path, algo)
+        self.name = self.meta.algo
         if model is None:
-            from stable_baselines3 import PPO
-
-            model = PPO.load(str(self.meta.path), device="cpu")
+            model = algo_class(self.meta.algo).load(str(self.meta.path), device="cpu")
         self.model = model
         self._map = ObservationMap(params, training_params(self.meta.env_id, self.meta.env_kwargs))
         norm = self.meta.obs_normalization
@@ -95,20 +103,22 @@ class PPOAgent(ObservationPolicy):
 
 
 def parse_agents(spec: str) -> list[tuple[str, str | None]]:
-    """``"redline,ool,ppo:PATH"`` → ``[("redline", None), ("ool", None), ("ppo", "PATH")]``."""
+    """``"redline,ool,sac:PATH"`` → ``[("redline", None), ("ool", None), ("sac", "PATH")]``."""
     from agents.baselines import AGENTS as BASELINES
 
     out: list[tuple[str, str | None]] = []
     for item in (s.strip() for s in spec.split(",")):
         if not item:
             continue
-        if item.startswith("ppo:"):
-            out.append(("ppo", item[4:]))
+        algo, sep, path = item.partition(":")
+        if sep and algo in ALGOS:
+            out.append((algo, path))
         elif item in BASELINES or item == "optimal":
             out.append((item, None))
         else:
+            models = ", ".join(f"{a}:PATH" for a in ALGOS)
             raise ValueError(
-                f"agent must be one of {sorted([*BASELINES, 'optimal'])} or ppo:PATH, got {item!r}"
+                f"agent must be one of {sorted([*BASELINES, 'optimal'])} or {models}, got {item!r}"
             )
     if not out:
         raise ValueError("--agents must name at least one agent")
@@ -125,28 +135,29 @@ def make_agent(
         from agents.optimize.reference import OptimalAgent
 
         return OptimalAgent(params)
-    if name != "ppo":
+    if name not in ALGOS:
         return make_baseline(name, params)
     if arg is None:
-        raise ValueError("agent ppo needs a model: ppo:PATH")
+        raise ValueError(f"agent {name} needs a model: {name}:PATH")
     model, meta = (loaded or {}).get(arg, (None, None))
-    return PPOAgent(arg, params, model, meta)
+    return ModelAgent(arg, params, model, meta, algo=name)
 
 
 def load_models(
     env_id: str, parsed: list[tuple[str, str | None]], env_kwargs: dict[str, Any] | None = None
 ) -> dict[str, Any]:
-    """Load every PPO model of ``parsed`` with its metadata, checked against ``env_id``'s spaces.
+    """Load every model of ``parsed`` with its metadata, checked against ``env_id``'s spaces.
 
     Returns ``{PATH: (model, meta)}``; raises ``ValueError`` before any episode runs if a model
-    has no metadata or was trained for another env id or other spaces.
+    has no metadata, was trained with another algorithm than its spec names, or for another env
+    id or other spaces.
     """
-    paths = [arg for name, arg in parsed if name == "ppo" and arg is not None]
-    if not paths:
+    specs = [(name, arg) for name, arg in parsed if name in ALGOS and arg is not None]
+    if not specs:
         return {}
-    metas = {p: read_model_meta(p) for p in paths}  # no metadata → refused before torch loads
+    # No metadata or another algorithm → refused before torch loads.
+    metas = {p: read_model_meta(p, name) for name, p in specs}
     import gymnasium as gym
-    from stable_baselines3 import PPO
 
     import cvpst_gym  # noqa: F401
 
@@ -155,7 +166,7 @@ def load_models(
     venv.close()
     loaded = {}
     for p, meta in metas.items():
-        model = PPO.load(str(meta.path), device="cpu")
+        model = algo_class(meta.algo).load(str(meta.path), device="cpu")
         check_compatible(meta, model, env_id, obs_space, act_space)
         loaded[p] = (model, meta)
     return loaded

@@ -1,19 +1,24 @@
-"""What a trained PPO model needs beside its weights, found and checked before it is evaluated.
+"""What a trained model needs beside its weights, found and checked before it is evaluated.
 
 A policy trained with ``VecNormalize`` and a residual baseline acts nonsensically without them
 (success 0 and hundreds of violation steps, with no error), so a model is only evaluated with its
 metadata, read from one of:
 
-1. the **sidecar** ``<model>.json`` written by ``cvpst train --export`` (env id, env kwargs,
-   residual, the observation statistics), with ``<model>.yml`` for the env kwargs of older exports;
+1. the **sidecar** ``<model>.json`` written by ``cvpst train --export`` (algorithm, env id, env
+   kwargs, residual, the observation statistics), with ``<model>.yml`` for the env kwargs of older
+   exports;
 2. the **run directory** ``cvpst train --out`` left: ``config.yml`` beside the model (or one level
    up, for ``checkpoints/``) and the ``VecNormalize`` statistics saved with it
-   (``best_model.zip`` → ``best_vecnormalize.pkl``, ``ppo_500_steps.zip`` →
-   ``ppo_vecnormalize_500_steps.pkl``); ``ppo:RUN_DIR`` means ``RUN_DIR/best_model.zip``.
+   (``best_model.zip`` → ``best_vecnormalize.pkl``, ``sac_500_steps.zip`` →
+   ``sac_vecnormalize_500_steps.pkl``); ``ppo:RUN_DIR`` means ``RUN_DIR/best_model.zip``.
+
+The algorithm (``algo``: ppo, sac, td3, :mod:`agents.algos`) is the SB3 class the model is loaded
+with; a record without it is PPO's (the models shipped before SAC and TD3).
 
 Without either, or with the statistics missing for a normalised run, :func:`read_model_meta`
-raises ``ValueError`` saying what is missing. :func:`check_compatible` compares the model's env
-id, observation space and action space with the env it is to be evaluated on.
+raises ``ValueError`` saying what is missing; an agent spec of another algorithm than the recorded
+one (``sac:PATH`` of a PPO model) is refused naming both. :func:`check_compatible` compares the
+model's env id, observation space and action space with the env it is to be evaluated on.
 """
 
 from __future__ import annotations
@@ -40,6 +45,8 @@ class ModelMeta:
     """Id of the env it was trained on."""
     source: str
     """Where the metadata came from: the sidecar's or the run directory's path."""
+    algo: str = "ppo"
+    """The SB3 algorithm it was trained with (:data:`agents.algos.ALGOS`)."""
     env_kwargs: dict[str, Any] = field(default_factory=dict)
     """The training env's keyword arguments."""
     residual: str | None = None
@@ -50,22 +57,32 @@ class ModelMeta:
     """``obs_mean``, ``obs_var``, ``clip_obs``, ``epsilon`` of ``VecNormalize``, if it was used."""
 
 
-def model_path(spec: str) -> Path:
-    """The ``.zip`` named by ``ppo:PATH`` (PATH a model file, or a run directory's best model)."""
+def model_path(spec: str, agent: str = "ppo") -> Path:
+    """The ``.zip`` named by ``<agent>:PATH`` (PATH a model file, or a run directory's best model)."""
     p = Path(spec)
     if p.is_dir():
         best = p / "best_model.zip"
         if not best.is_file():
             raise ValueError(
-                f"ppo:PATH must be a model .zip or a run directory with best_model.zip, got ppo:{spec} "
-                "(a folder without best_model.zip)"
+                f"{agent}:PATH must be a model .zip or a run directory with best_model.zip, got "
+                f"{agent}:{spec} (a folder without best_model.zip)"
             )
         return best
     if not p.is_file():
-        raise ValueError(f"ppo:PATH must be an existing model .zip, got ppo:{spec} (not found)")
+        raise ValueError(f"{agent}:PATH must be an existing model .zip, got {agent}:{spec} (not found)")
     if p.suffix != ".zip":
-        raise ValueError(f"ppo:PATH must be a model .zip, got ppo:{spec}")
+        raise ValueError(f"{agent}:PATH must be a model .zip, got {agent}:{spec}")
     return p
+
+
+def _algo(value: Any, model: Path, source: Path) -> str:
+    """The recorded algorithm (None: PPO's, written before SAC and TD3), one of ours."""
+    from agents.algos import ALGOS
+
+    algo = "ppo" if value is None else value
+    if algo not in ALGOS:
+        raise ValueError(f"{model}: {source} records algo {value!r}, it must be one of {', '.join(ALGOS)}")
+    return str(algo)
 
 
 def normalization_stats(pkl: Path) -> dict[str, Any]:
@@ -90,7 +107,7 @@ def _stats_file(model: Path) -> Path:
 def _from_sidecar(model: Path, sidecar: Path) -> ModelMeta:
     meta = json.loads(sidecar.read_text(encoding="utf-8"))
     if not isinstance(meta, dict) or not meta.get("env_id"):
-        raise ValueError(f"ppo:{model}: sidecar {sidecar} must name the model's env_id, got none")
+        raise ValueError(f"{model}: sidecar {sidecar} must name the model's env_id, got none")
     env_kwargs = meta.get("env_kwargs")
     yml = model.with_suffix(".yml")
     if env_kwargs is None and yml.is_file():
@@ -99,6 +116,7 @@ def _from_sidecar(model: Path, sidecar: Path) -> ModelMeta:
         path=model,
         env_id=meta["env_id"],
         source=str(sidecar),
+        algo=_algo(meta.get("algo"), model, sidecar),
         env_kwargs=dict(env_kwargs or {}),
         residual=meta.get("residual"),
         residual_scale=tuple(meta.get("residual_scale") or (0.5, 0.5)),
@@ -109,13 +127,13 @@ def _from_sidecar(model: Path, sidecar: Path) -> ModelMeta:
 def _from_run_dir(model: Path, config: Path) -> ModelMeta:
     cfg = yaml.safe_load(config.read_text(encoding="utf-8")) or {}
     if not cfg.get("env_id"):
-        raise ValueError(f"ppo:{model}: {config} must name the model's env_id, got none")
+        raise ValueError(f"{model}: {config} must name the model's env_id, got none")
     stats = None
     if cfg.get("normalize", True):
         pkl = _stats_file(model)
         if not pkl.is_file():
             raise ValueError(
-                f"ppo:{model}: its run was trained with VecNormalize ({config}: normalize) but the "
+                f"{model}: its run was trained with VecNormalize ({config}: normalize) but the "
                 f"statistics {pkl.name} are missing beside the model"
             )
         stats = normalization_stats(pkl)
@@ -123,6 +141,7 @@ def _from_run_dir(model: Path, config: Path) -> ModelMeta:
         path=model,
         env_id=cfg["env_id"],
         source=str(config),
+        algo=_algo(cfg.get("algo"), model, config),
         env_kwargs=dict(cfg.get("env_kwargs") or {}),
         residual=cfg.get("residual"),
         residual_scale=tuple(cfg.get("residual_scale") or (0.5, 0.5)),
@@ -130,26 +149,38 @@ def _from_run_dir(model: Path, config: Path) -> ModelMeta:
     )
 
 
-def read_model_meta(spec: str | Path) -> ModelMeta:
-    """The metadata of the model ``ppo:spec`` (module docstring); ``ValueError`` if none is found."""
-    model = model_path(str(spec))
+def read_model_meta(spec: str | Path, agent: str | None = None) -> ModelMeta:
+    """The metadata of the model ``<agent>:spec`` (module docstring); ``ValueError`` if none is found.
+
+    ``agent`` (ppo, sac, td3; None: whichever was recorded) must be the recorded algorithm.
+    """
+    shown = agent or "ppo"
+    model = model_path(str(spec), shown)
     sidecar = model.with_suffix(".json")
+    configs = [c for c in (model.parent / "config.yml", model.parent.parent / "config.yml") if c.is_file()]
     if sidecar.is_file():
-        return _from_sidecar(model, sidecar)
-    for config in (model.parent / "config.yml", model.parent.parent / "config.yml"):
-        if config.is_file():
-            return _from_run_dir(model, config)
-    raise ValueError(
-        f"ppo:{spec} has no metadata: need the sidecar {sidecar.name} (cvpst train --export) or a "
-        f"run directory's config.yml beside it (cvpst train --out)"
-    )
+        meta = _from_sidecar(model, sidecar)
+    elif configs:
+        meta = _from_run_dir(model, configs[0])
+    else:
+        raise ValueError(
+            f"{shown}:{spec} has no metadata: need the sidecar {sidecar.name} (cvpst train --export) or "
+            f"a run directory's config.yml beside it (cvpst train --out)"
+        )
+    if agent is not None and meta.algo != agent:
+        note = "; a record without algo is ppo's" if meta.algo == "ppo" else ""
+        raise ValueError(
+            f"{agent}:{spec} must be a {agent} model, but it was trained with {meta.algo} (by {meta.source}"
+            f"{note}): use {meta.algo}:{spec}"
+        )
+    return meta
 
 
 def check_compatible(
     meta: ModelMeta, model: Any, env_id: str, observation_space: Any, action_space: Any
 ) -> None:
     """Raise ``ValueError`` unless ``model`` was trained on ``env_id`` with these spaces."""
-    where = f"ppo:{meta.path}"
+    where = f"{meta.algo}:{meta.path}"
     if meta.env_id != env_id:
         raise ValueError(f"{where} was trained on {meta.env_id!r}, it must match --env, got --env={env_id!r}")
     mo, eo = model.observation_space, observation_space

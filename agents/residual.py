@@ -1,16 +1,18 @@
-"""Residual policies: PPO's action is a bounded correction added to a baseline controller's action.
+"""Residual policies: the trained policy's action is a bounded correction added to a baseline's action.
 
-``a = clip(a_base(o) + scale ⊙ a_ppo, −1, 1)`` with ``a_base`` a baseline of
+``a = clip(a_base(o) + scale ⊙ a_policy, −1, 1)`` with ``a_base`` a baseline of
 :data:`agents.baselines.AGENTS` computed from the raw (unnormalised) observation. PPO starts from
 the baseline (SB3 initialises the action head near zero) and learns where to depart from it; the
-env, its reward and its action interface are unchanged. A baseline with controller state (the
-drive-cycle tracker's PI integral) keeps it here, one row per env, restarted where
-``episode_start`` is True. :class:`ResidualVecEnv` does this inside ``cvpst train`` (between the
-SB3 adapter and ``VecNormalize``); :class:`ResidualWrapper` does it on one Gymnasium env, which is
-how rl-zoo3 (and plain SB3's ``make_vec_env(wrapper_class=...)``) trains the same agent: the
-configs' ``env_wrapper: [agents.residual.ResidualWrapper: {base: redline, scale: [0.5, 0.5]}]``
-selects it, and ``cvpst train`` reads the same key (:func:`agents.train.load_config`).
-:class:`~agents.load.PPOAgent` composes the same way at evaluation.
+env, its reward and its action interface are unchanged, so SAC and TD3 train on it alike (their
+first, random ``learning_starts`` actions are uniform corrections around the baseline). A
+baseline with controller state (the drive-cycle tracker's PI integral) keeps it here, one row per
+env, restarted where ``episode_start`` is True. :class:`ResidualVecEnv` does this inside
+``cvpst train`` (between the SB3 adapter and ``VecNormalize``); :class:`ResidualWrapper` does it on
+one Gymnasium env, which is how rl-zoo3 (and plain SB3's ``make_vec_env(wrapper_class=...)``)
+trains the same agent: the configs' ``env_wrapper: [agents.residual.ResidualWrapper: {base:
+redline, scale: [0.5, 0.5]}]`` selects it, and ``cvpst train`` reads the same key
+(:func:`agents.train.load_config`). :class:`~agents.load.ModelAgent` composes the same way at
+evaluation.
 """
 
 from __future__ import annotations
@@ -45,7 +47,7 @@ class Residual:
     def compose(
         self, raw_obs: np.ndarray, action: np.ndarray, episode_start: np.ndarray | None = None
     ) -> np.ndarray:
-        """The env action for raw observations ``(n, n_obs)`` and PPO actions ``(n, 2)``.
+        """The env action for raw observations ``(n, n_obs)`` and policy actions ``(n, 2)``.
 
         ``episode_start`` (one bool per row) restarts the baseline's state in those rows.
         """

@@ -11,7 +11,7 @@ import pytest
 
 import cvpst_gym  # noqa: F401  (registers the ids)
 from agents.cycle_baselines import CycleTracker
-from agents.evaluate import PPOAgent, evaluate
+from agents.evaluate import ModelAgent, evaluate
 from cvpst_gym.cli import main
 
 ID = "cvpst_gym/Cycle-v0"
@@ -79,10 +79,10 @@ def test_shipped_cycle_model_loads_and_predicts_deterministically():
     for a in ([0.0, 0.5], [0.2, 0.8], [-0.1, -0.3]):
         obs.append(env.step(np.array(a, dtype=np.float32))[0])
     obs = np.stack(obs)
-    first = PPOAgent(MODEL, env.unwrapped.params)
+    first = ModelAgent(MODEL, env.unwrapped.params)
     assert first.residual is not None and first.residual.base_name == "cycle-tracker"
     assert first.meta.env_kwargs["window_s"] < env.unwrapped.params.task.time_limit
     a, _ = first.predict(obs, None, np.array([True, False, False, False]))
-    b, _ = PPOAgent(MODEL, env.unwrapped.params).predict(obs, None, np.array([True, False, False, False]))
+    b, _ = ModelAgent(MODEL, env.unwrapped.params).predict(obs, None, np.array([True, False, False, False]))
     np.testing.assert_array_equal(a, b)
     assert a.shape == (4, 2) and np.all(np.abs(a) <= 1.0) and env.action_space.contains(a[0])

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from agents.evaluate import PPOAgent
+from agents.evaluate import ModelAgent
 from agents.train import DEFAULT_CONFIG, check_inputs, load_config, train
 from cvpst_gym.cli import checks
 from cvpst_gym.config import configs_dir
@@ -42,8 +42,8 @@ def test_smoke_train_save_reload_predict(tmp_path):
     for _ in range(5):
         obs2, *_ = env.step(env.action_space.sample())
     obs = np.vstack([obs, obs2])
-    a = PPOAgent(tmp_path / "m.zip", env.unwrapped.params).predict(obs)[0]
-    b = PPOAgent(tmp_path / "m.zip", env.unwrapped.params).predict(obs)[0]
+    a = ModelAgent(tmp_path / "m.zip", env.unwrapped.params).predict(obs)[0]
+    b = ModelAgent(tmp_path / "m.zip", env.unwrapped.params).predict(obs)[0]
     np.testing.assert_array_equal(a, b)
     assert a.shape == (4, 2) and np.all(np.abs(a) <= 1)
     # resume from the checkpoint continues the step count

@@ -30,4 +30,5 @@ def test_seed_statistics_drop_misses():
 
 def test_checkpoint_names():
     assert CHECKPOINT.match("ppo_150000_steps.zip")["steps"] == "150000"
+    assert CHECKPOINT.match("td3_200_steps.zip")["algo"] == "td3"  # a digit in the prefix
     assert CHECKPOINT.match("ppo_vecnormalize_150000_steps.pkl") is None

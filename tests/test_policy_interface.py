@@ -8,7 +8,7 @@ import pytest
 
 import cvpst_gym  # noqa: F401  (registers the ids)
 from agents.baselines import AGENTS
-from agents.load import PPOAgent
+from agents.load import ModelAgent
 from cvpst_gym.envs import observation as obs_mod
 from cvpst_gym.envs.baselines import EngineSpeedTracker
 from cvpst_gym.envs.policy import ObservationPolicy
@@ -72,11 +72,11 @@ def test_unscale_and_scale_round_trip(env_id):
 
 
 def test_the_controllers_write_only_their_batch_law():
-    """One ``predict`` for all: the baselines and the tracker inherit it; PPOAgent only sets its default."""
-    for cls in (*AGENTS.values(), EngineSpeedTracker, PPOAgent):
+    """One ``predict`` for all: the baselines and the tracker inherit it; ModelAgent only sets its default."""
+    for cls in (*AGENTS.values(), EngineSpeedTracker, ModelAgent):
         assert issubclass(cls, ObservationPolicy), cls
         assert cls.batch_predict is not ObservationPolicy.batch_predict, cls
-        if cls is not PPOAgent:
+        if cls is not ModelAgent:
             assert "predict" not in vars(cls), cls
 
 
