@@ -141,6 +141,26 @@ def test_rl_zoo3_train_script_trains_the_residual_agent(tmp_path):
     _check_first_action(model, stats, name, kwargs, section["env_kwargs"])
 
 
+@pytest.mark.parametrize("algo", ["sac", "td3"])
+def test_rl_zoo3_train_script_trains_sac_and_td3_from_their_configs(algo, tmp_path):
+    """``python -m rl_zoo3.train --algo sac --conf-file cvpst_gym/configs/sac.yml`` (README), a smoke run."""
+    pytest.importorskip("rl_zoo3", reason="rl-zoo3 is not installed (pip install 'cvpst-gym[zoo]')")
+    from agents.algos import algo_class, default_config
+
+    cmd = [sys.executable, "-m", "rl_zoo3.train", "--algo", algo, "--env", ENV_ID,
+           "--gym-packages", "cvpst_gym", "--conf-file", str(default_config(algo)), "-n", "1500",
+           "--eval-freq", "-1", "-f", str(tmp_path / "logs"), "--seed", "0", "--device", "cpu",
+           "--hyperparams", "n_envs:2", "learning_starts:100"]  # fmt: skip
+    proc = subprocess.run(cmd, capture_output=True, text=True, cwd=tmp_path)
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+    assert re.search(r"\|\s+fuel_g\s+\|", proc.stdout.split("| cvpst/", 1)[-1])  # the config's callback
+    if algo == "td3":
+        assert "Applying normal noise with std 0.1" in proc.stdout  # the zoo read noise_type/noise_std
+    (run,) = (tmp_path / "logs" / algo).glob("cvpst_gym-Accel-v0_*")
+    model = algo_class(algo).load(str(run / "cvpst_gym-Accel-v0.zip"), device="cpu")
+    assert model.learning_starts == 100 and model.gradient_steps == 4
+
+
 @pytest.mark.parametrize(
     ("section", "match"),
     [
