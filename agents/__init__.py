@@ -1,1 +1,1 @@
-"""Agents for the CVPST environments: baselines, PPO training and evaluation."""
+"""Agents for the CVPST environments: baselines, PPO/SAC/TD3 training and evaluation."""

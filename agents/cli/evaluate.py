@@ -11,7 +11,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
 
     p = subparsers.add_parser(
         "evaluate",
-        help="evaluate baselines and PPO agents on the same episodes (or whole drive cycles)",
+        help="evaluate baselines and trained agents on the same episodes (or whole drive cycles)",
         description=(
             "Run each agent on the same episodes of the registered task (nominal and randomised; "
             "on cvpst_gym/Cycle-v0 each whole cycle of --cycles); write Markdown/JSON tables and "

@@ -1,4 +1,4 @@
-"""``cvpst train``: PPO on the native vector env (:mod:`agents.train`); entry point ``cvpst.commands``."""
+"""``cvpst train``: PPO, SAC or TD3 on the native vector env (:mod:`agents.train`); ``cvpst.commands``."""
 
 from __future__ import annotations
 
@@ -11,8 +11,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
 
     p = subparsers.add_parser(
         "train",
-        help="train a PPO agent (rl-zoo3-style config, VecNormalize, eval, checkpoints, tensorboard)",
-        description="Train PPO on the native vector env through the SB3 adapter (agents.train).",
+        help="train a PPO, SAC or TD3 agent (rl-zoo3-style config, VecNormalize, eval, checkpoints, tb)",
+        description="Train PPO, SAC or TD3 (--algo) on the native vector env (agents.train).",
     )
     add_arguments(p)
     p.set_defaults(func=run)
