@@ -22,9 +22,10 @@ import pytest
 import yaml
 
 import cvpst_gym  # noqa: F401  (registers the ids)
+from agents.algos import PPO_KEYS
 from agents.baselines import make_baseline
 from agents.residual import ResidualWrapper
-from agents.train import DEFAULT_CONFIG, PPO_KEYS, load_config
+from agents.train import DEFAULT_CONFIG, load_config
 
 ENV_ID = "cvpst_gym/Accel-v0"
 
@@ -76,6 +77,22 @@ def test_zoo_section_is_what_cvpst_train_trains():
         assert {k: section[k] for k in PPO_KEYS if k in section} == {k: cfg[k] for k in PPO_KEYS if k in cfg}
 
 
+@pytest.mark.parametrize("algo", ["sac", "td3"])
+def test_zoo_section_of_sac_and_td3_is_what_cvpst_train_trains(algo):
+    """sac.yml and td3.yml: rl-zoo3's view of each section (merge keys resolved) is cvpst train's."""
+    from agents.algos import allowed_keys, default_config
+
+    config = default_config(algo)
+    for env_id in ("cvpst_gym/Accel-v0", "cvpst_gym/EcoAccel-v0", "cvpst_gym/Cycle-v0"):
+        section, cfg = _zoo_section(config, env_id), load_config(config, env_id, algo)
+        keys = allowed_keys(algo)
+        assert {k: section[k] for k in keys if k in section} == {k: cfg[k] for k in keys if k in cfg}
+        assert "env_wrapper" not in section and cfg["residual"] is None  # from scratch
+        assert _by_name(section["callback"]).__name__ == "PhysicsMetricsCallback"
+        assert section["env_kwargs"] == cfg["env_kwargs"] and section["normalize"] is True
+        assert cfg["gradient_steps"] == cfg["n_envs"] and cfg["train_freq"] == 1  # one update per transition
+
+
 def test_zoo_config_trains_the_residual_agent(tmp_path):
     """rl-zoo3's code path on ppo.yml's Accel section, with SB3 alone: a few hundred steps."""
     from stable_baselines3 import PPO
@@ -122,6 +139,26 @@ def test_rl_zoo3_train_script_trains_the_residual_agent(tmp_path):
         str(run / "cvpst_gym-Accel-v0" / "vecnormalize.pkl"), DummyVecEnv([lambda: gym.make(ENV_ID)])
     )
     _check_first_action(model, stats, name, kwargs, section["env_kwargs"])
+
+
+@pytest.mark.parametrize("algo", ["sac", "td3"])
+def test_rl_zoo3_train_script_trains_sac_and_td3_from_their_configs(algo, tmp_path):
+    """``python -m rl_zoo3.train --algo sac --conf-file cvpst_gym/configs/sac.yml`` (README), a smoke run."""
+    pytest.importorskip("rl_zoo3", reason="rl-zoo3 is not installed (pip install 'cvpst-gym[zoo]')")
+    from agents.algos import algo_class, default_config
+
+    cmd = [sys.executable, "-m", "rl_zoo3.train", "--algo", algo, "--env", ENV_ID,
+           "--gym-packages", "cvpst_gym", "--conf-file", str(default_config(algo)), "-n", "1500",
+           "--eval-freq", "-1", "-f", str(tmp_path / "logs"), "--seed", "0", "--device", "cpu",
+           "--hyperparams", "n_envs:2", "learning_starts:100"]  # fmt: skip
+    proc = subprocess.run(cmd, capture_output=True, text=True, cwd=tmp_path)
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+    assert re.search(r"\|\s+fuel_g\s+\|", proc.stdout.split("| cvpst/", 1)[-1])  # the config's callback
+    if algo == "td3":
+        assert "Applying normal noise with std 0.1" in proc.stdout  # the zoo read noise_type/noise_std
+    (run,) = (tmp_path / "logs" / algo).glob("cvpst_gym-Accel-v0_*")
+    model = algo_class(algo).load(str(run / "cvpst_gym-Accel-v0.zip"), device="cpu")
+    assert model.learning_starts == 100 and model.gradient_steps == 4
 
 
 @pytest.mark.parametrize(
