@@ -46,8 +46,8 @@ LOWER_HEATING_VALUE = 42.5e6
 
 TRACE_KEYS = (
     "time_s", "speed_kmh", "acceleration", "engine_speed_rpm", "engine_torque_nm", "variator_ratio",
-    "throttle", "step_up_gear", "belt_torque_nm", "belt_power_share", "engine_power_kw", "fuel_g", "distance_m",
-    "engine_work_j", "constraint_overspeed", "constraint_belt", "constraint_stop", "belt_slip",
+    "throttle", "step_up_gear", "belt_torque_nm", "belt_power_share", "engine_power_kw", "fuel_g",
+    "distance_m", "engine_work_j", "constraint_overspeed", "constraint_belt", "constraint_stop", "belt_slip",
     "target_speed_kmh", "target_reached", "target_time_s", "engine_speed_max_rpm", "step_up_shifts",
     "total_ratio", "tracking_error_kmh", "pedal", "cycle_time_s", *METRIC_KEYS,
 )  # fmt: skip

@@ -244,3 +244,23 @@ def test_without_ray_the_sweep_names_the_extra(tmp_path):
         "(module 'ray' is missing)"
     ]
     assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize(
+    ("algo", "hyper"), [("ppo", {"n_steps": 64, "batch_size": 64}), ("sac", {"learning_starts": 100})]
+)
+def test_a_training_trial_is_a_cvpst_train_run_scored_on_the_nominal_episode(tmp_path, algo, hyper):
+    from agents.sweep.train_trial import run_train_trial
+
+    text = "kind: train\nenv: cvpst_gym/Accel-v0\nseeds: [3]\ntimesteps: 256\nn_envs: 2\n"
+    cfg = _write(tmp_path, "t.yml", text + f"algos: {{{algo}: {{config: {algo}.yml}}}}\n")
+    [trial] = load_sweep(cfg).trials
+    trial["hyperparameters"] = hyper
+    rec = run_train_trial(trial, tmp_path / "sweep", 7)
+    assert rec["status"] == "ok"
+    run = Path(rec["run_dir"])
+    assert (run / "best_model.zip").exists() and (tmp_path / "sweep" / "runs" / "00007.yml").exists()
+    resolved = (run / "config.yml").read_text()
+    assert f"algo: {algo}" in resolved and "seed: 3" in resolved
+    m = rec["metrics"]
+    assert m["timesteps_done"] >= 256 and math.isfinite(m["fuel_g"]) and m["fuel_g"] > 0
