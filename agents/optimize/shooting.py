@@ -201,14 +201,34 @@ def cem(
     return best.astype(np.float32), best_obj, history, scored
 
 
-def starts(env_id: str, env_kwargs: dict[str, Any] | None = None) -> dict[str, np.ndarray]:
-    """Every reach-speed baseline's recorded sequence on the nominal episode, by name."""
-    from agents.baselines import BASELINES
+REDLINE_MARGINS_RPM = (10.0, 20.0, 30.0, 50.0, 80.0)
+"""Further starts: the redline hold this far under the redline. On a car the redline hold was not
+tuned on, its hold crosses the redline for a step or two (a violation), and a violation-free start
+close to it lets the search keep its speed (the design sweep's designs, docs/sweeps.md)."""
+
+
+def starts(
+    env_id: str, env_kwargs: dict[str, Any] | None = None, redline_margins: bool = False
+) -> dict[str, np.ndarray]:
+    """Every reach-speed baseline's recorded sequence on the nominal episode, by name.
+
+    With ``redline_margins`` (Accel-v0), also the redline hold at each margin of
+    :data:`REDLINE_MARGINS_RPM` under the redline. Not for EcoAccel-v0: there the best start by
+    objective is not the best place to search from (tried: the front fell at some budgets and rose
+    at 10 s, 35.44 g against 34.73 g), so its starts stay the baselines and the shorter budgets.
+    """
+    from agents.baselines import BASELINES, RedlineHold
+    from cvpst_gym.units import RAD_S_PER_RPM
 
     venv = make_vec(env_id, 1, env_kwargs)
     params = venv.unwrapped.params
     venv.close()
-    return {name: record_controller(env_id, cls(params), env_kwargs) for name, cls in BASELINES.items()}
+    out = {name: record_controller(env_id, cls(params), env_kwargs) for name, cls in BASELINES.items()}
+    redline_rpm = params.powertrain.engine.max_speed / RAD_S_PER_RPM
+    for margin in REDLINE_MARGINS_RPM if redline_margins else ():
+        hold = RedlineHold(params, engine_speed_rpm=redline_rpm - margin)
+        out[f"redline-{margin:g}rpm"] = record_controller(env_id, hold, env_kwargs)
+    return out
 
 
 PASSES = {
@@ -248,7 +268,7 @@ def optimize_reach(
     if task not in VIOLATION_COST:
         venv.close()
         raise ValueError(f"shooting optimises Accel-v0 and EcoAccel-v0, got {env_id!r} (task {task!r})")
-    seqs = {**starts(env_id, env_kwargs), **(extra_starts or {})}
+    seqs = {**starts(env_id, env_kwargs, redline_margins=task == "accel"), **(extra_starts or {})}
     if task == "accel":
         for seq in seqs.values():
             seq[:, 1] = 1.0  # wide open throttle throughout: traction control trims the torque
