@@ -57,6 +57,14 @@ BAD = [
         "kind: train\nenv: cvpst_gym/Accel-v0\nseeds: [1]\nalgos: {ppo: {config: /no/such.yml}}\n",
         "algos.ppo.config",
     ),
+    (
+        "kind: train\nenv: cvpst_gym/Accel-v0\nseeds: [1]\nalgos: {ppo: {}}\nsearch: {ppo: {gamma: 5.0}}\n",
+        "gamma",
+    ),
+    (
+        "kind: train\nenv: cvpst_gym/Accel-v0\nseeds: [1]\nalgos: {ppo: {}}\nsearch: {ppo: {tau: 0.1}}\n",
+        "tau",
+    ),
     ("- just\n- a list\n", "mapping"),
 ]
 
@@ -96,6 +104,10 @@ def test_expansion_is_deterministic_and_num_samples_overrides(tmp_path):
 def test_shipped_sweep_configs_load():
     design = load_sweep("sweep_design.yml")
     assert len(design.trials) >= 64 * 2 and design.kind == "design"
+    optimal = load_sweep("sweep_design_optimal.yml")
+    assert {t["controller"] for t in optimal.trials} == {"optimal"} and optimal.trials[0]["design"][
+        "name"
+    ] == "thesis"
     train = load_sweep("configs/sweep_train.yml")
     assert {t["algo"] for t in train.trials} == {"ppo", "sac"} and {t["seed"] for t in train.trials} == {
         1,
@@ -134,6 +146,22 @@ def test_a_design_the_car_refuses_is_rejected_too():
     rec = run_design_trial(trials[0])
     assert rec["status"] == "rejected", rec
     assert "efficiency" in rec["reason"] or "rg" in rec["reason"]
+
+
+def test_a_trial_that_raises_is_an_error_record_and_its_task_goes_on(tmp_path):
+    from agents.sweep.tune_runner import chunks, run_task
+
+    raw = {"kind": "design", "num_samples": 0, "designs": [{"name": "x", "rt_max": 2.0, "rt_min": 2.4}],
+           "include_thesis": False, "controllers": ["redline"]}  # fmt: skip
+    good = design_trials(raw, Path("x.yml"))[0]
+    broken = {k: v for k, v in good.items() if k != "controller"}  # a malformed trial: KeyError inside
+    recs = run_task([broken, good], tmp_path, [0, 1])
+    assert [r["index"] for r in recs] == [0, 1]
+    assert (
+        recs[0]["status"] == "error" and "KeyError" in recs[0]["reason"] and "controller" in recs[0]["reason"]
+    )
+    assert recs[1]["status"] == "rejected"
+    assert chunks(5, 2) == [[0, 1], [2, 3], [4]] and chunks(2, 8) == [[0, 1]]
 
 
 # --- the front ------------------------------------------------------------------------------------
@@ -190,6 +218,7 @@ kind: design
 num_samples: 5
 include_thesis: false
 max_concurrent_trials: 1
+trials_per_task: 1
 search:
   belt_share: {uniform: [0.3, 0.6]}
 controllers: [redline]

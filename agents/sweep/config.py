@@ -11,7 +11,8 @@ A design sweep (``kind: design``; the shipped ``sweep_design.yml``)::
       belt_share: {uniform: [0.25, 0.65]}   # {uniform: [lo, hi]}, {choice: [...]}
     controllers: [redline, ool]             # each design runs under each controller
     tasks: [accel, ecoaccel, udds, hwfet]
-    optimal: {effort: 0.25, dp_ratio_points: 21}   # the `optimal` controller's search effort
+    optimal: {effort: 1.0, dp_ratio_points: 21}    # the `optimal` controller's search effort
+    trials_per_task: 8      # trials one Tune task runs in a row (Tune's cost per task is shared)
 
 A training sweep (``kind: train``; ``sweep_train.yml``)::
 
@@ -40,6 +41,9 @@ from typing import Any
 import numpy as np
 import yaml
 
+from agents.algos import ALGOS, allowed_keys
+from agents.hyperparams import check_section
+
 __all__ = [
     "DESIGN_FIELDS",
     "SweepConfig",
@@ -56,7 +60,6 @@ HWFET (Cycle-v0)."""
 CONTROLLERS = ("redline", "ool", "thesis-bfe", "optimal")
 """Controllers of a design trial: a reach-speed baseline (the cycles are then driven by the
 cycle tracker) or ``optimal`` (shooting on the reach-speed runs, DP on the cycles)."""
-ALGOS = ("ppo", "sac", "td3")
 
 DESIGN_FIELDS: dict[str, tuple[str, str]] = {
     "rt_max": ("number", "largest CVPST ratio"),
@@ -76,9 +79,9 @@ DESIGN_FIELDS: dict[str, tuple[str, str]] = {
 """The design inputs a sweep may set (:class:`cvpst_gym.design.DesignInput`'s, in the YAML's units)."""
 
 DESIGN_KEYS = ("kind", "seed", "num_samples", "include_thesis", "designs", "search", "controllers",
-               "tasks", "optimal", "max_concurrent_trials")  # fmt: skip
+               "tasks", "optimal", "max_concurrent_trials", "trials_per_task")  # fmt: skip
 TRAIN_KEYS = ("kind", "seed", "env", "seeds", "timesteps", "algos", "search", "num_samples",
-              "eval_episodes", "n_envs", "max_concurrent_trials")  # fmt: skip
+              "eval_episodes", "n_envs", "max_concurrent_trials", "trials_per_task")  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -90,6 +93,9 @@ class SweepConfig:
     raw: dict[str, Any]
     trials: list[dict[str, Any]] = field(default_factory=list)
     max_concurrent_trials: int | None = None
+    """At most this many Tune tasks at once (None: as many as there are CPUs)."""
+    trials_per_task: int = 1
+    """Trials one Tune task runs one after the other (design sweeps default to 8)."""
 
 
 def _where(path: Path | str, key: str) -> str:
@@ -214,7 +220,7 @@ def design_trials(raw: Mapping[str, Any], path: Path, num_samples: int | None = 
             f"{_where(path, 'optimal')} must be a mapping of effort, dp_ratio_points, population, "
             f"got {optimal!r}"
         )
-    effort = optimal.get("effort", 0.25)
+    effort = optimal.get("effort", 1.0)
     if not _is_number(effort) or not 0.0 < effort <= 4.0:
         raise ValueError(
             f"{_where(path, 'optimal.effort')} must be a number in (0, 4], got effort={effort!r}"
@@ -297,8 +303,16 @@ def train_trials(raw: Mapping[str, Any], path: Path, num_samples: int | None = N
             kind = "number" if not isinstance(spec, str | bool) and name != "policy_kwargs" else "any"
             if kind == "number":
                 _check_space(name, spec, "number", f"{path}: search.{algo}.{name}")
+        allowed = set(allowed_keys(algo)) | {"n_timesteps", "n_envs", "normalize", "policy", "env_kwargs"}
+        for name in space:
+            if name not in allowed:
+                raise ValueError(
+                    f"{_where(path, f'search.{algo}')}: {name!r} is not a {algo} hyperparameter; "
+                    f"known: {sorted(allowed)}"
+                )
         for k in range(n):
             hyper = {name: _round(_draw(spec, rng)) for name, spec in space.items()}
+            check_section(hyper, f"{path}: search.{algo} (draw {k})", algo)
             for s in seeds:
                 trials.append({
                     "kind": "train", "env": env, "algo": algo, "config_file": str(cfg_file), "seed": int(s),
@@ -337,9 +351,10 @@ def load_sweep(path: str | Path, num_samples: int | None = None) -> SweepConfig:
     concurrent = raw.get("max_concurrent_trials")
     if concurrent is not None:
         concurrent = _int(raw, "max_concurrent_trials", file, 1, 1)
+    per_task = _int(raw, "trials_per_task", file, 8 if kind == "design" else 1, 1)
     trials = (
         design_trials(raw, file, num_samples) if kind == "design" else train_trials(raw, file, num_samples)
     )
     if not trials:
         raise ValueError(f"{file}: the sweep has no trials (num_samples 0 and no explicit designs)")
-    return SweepConfig(kind, file, raw, trials, concurrent)
+    return SweepConfig(kind, file, raw, trials, concurrent, per_task)

@@ -17,7 +17,9 @@
    (:func:`agents.optimize.cycle_dp.optimize_cycle`), each replayed in the env.
 
 A ``ValueError`` of steps 1–2 (the design procedure's rules, or the car's) makes the trial
-``"rejected"`` with the message as its ``reason``; nothing else is run. The record's metrics are
+``"rejected"`` with the message as its ``reason``; nothing else is run. A design that passes the
+rules but cannot do a run (its belt slips longer than the env allows, so the car never reaches
+100 km/h) is ``"ok"`` with that time null and a line in ``notes`` saying why. The record's metrics are
 the 0–100 km/h time, the EcoAccel fuel and time, the UDDS and HWFET fuel (g and L/100 km), the
 largest belt torque and belt power share over all runs, constraint violations, and the design's
 warnings (the procedure's messages).
@@ -158,6 +160,8 @@ def _task_metrics(task: str, s: dict[str, float], tr: dict[str, np.ndarray]) -> 
     share = tr["belt_power_share"][tr["engine_power_kw"] > 0]
     out = {
         f"{task}_violation_steps": _finite(s["violation_steps"]),
+        f"{task}_overspeed_steps": float(np.count_nonzero(tr["constraint_overspeed"][1:] > 0)),
+        f"{task}_belt_slip_steps": float(np.count_nonzero(tr["belt_slip"][1:] > 0)),
         f"{task}_max_belt_torque_nm": _finite(np.nanmax(belt)) if belt.size else float("nan"),
         f"{task}_max_belt_power_share": _finite(np.nanmax(share)) if share.size else float("nan"),
         f"{task}_fuel_g": _finite(s["fuel_g"]),
@@ -201,5 +205,13 @@ def run_design_trial(config: dict[str, Any]) -> dict[str, Any]:
         vals = [v for k, v in metrics.items() if k.endswith(what) and math.isfinite(v)]
         metrics[what] = max(vals) if vals else float("nan")
     metrics["violation_steps"] = float(sum(v for k, v in metrics.items() if k.endswith("_violation_steps")))
-    record.update(status="ok", reason=None, metrics=metrics, trial_time_s=time.perf_counter() - t0)
+    notes = [
+        f"{task}: 100 km/h not reached ({metrics[f'{task}_belt_slip_steps']:.0f} steps of belt slip, "
+        f"{metrics[f'{task}_overspeed_steps']:.0f} of overspeed)"
+        for task in ("accel", "ecoaccel")
+        if f"{task}_time_s" in metrics and not math.isfinite(metrics[f"{task}_time_s"])
+    ]
+    record.update(
+        status="ok", reason=None, metrics=metrics, notes=notes, trial_time_s=time.perf_counter() - t0
+    )
     return record

@@ -28,7 +28,7 @@ def record_path(out: Path, index: int) -> Path:
 
 
 class TrialRecords(tune.Callback):  # type: ignore[misc]
-    """Write ``out/trials/<index>.json`` (atomically) when a trial completes or fails."""
+    """Write ``out/trials/<index>.json`` (atomically) for each trial of a Tune task that ends."""
 
     def __init__(self, out: Path, plan: list[dict[str, Any]]) -> None:
         """Records go to ``out/trials``; ``plan`` is the trial list (each record carries its config)."""
@@ -36,21 +36,22 @@ class TrialRecords(tune.Callback):  # type: ignore[misc]
         self.plan = plan
 
     def on_trial_complete(self, iteration: int, trials: list, trial: Any, **info: Any) -> None:
-        """A trial returned: its record is the JSON its trainable returned."""
+        """A Tune task returned: its records are the JSON list its trainable returned."""
         result = trial.last_result or {}
-        if "record_json" in result:
-            record = json.loads(result["record_json"])
-        else:  # pragma: no cover - a trainable always returns its record
-            record = {"index": trial.config["index"], "status": "error", "reason": "no record returned"}
-        self._write(record)
+        if "records_json" in result:
+            for record in json.loads(result["records_json"]):
+                self._write(record)
+        else:  # pragma: no cover - a trainable always returns its records
+            for index in trial.config["indices"]:
+                self._write({"index": index, "status": "error", "reason": "no record returned"})
 
     def on_trial_error(self, iteration: int, trials: list, trial: Any, **info: Any) -> None:
-        """A trial raised: its record is ``"error"`` with the exception's last line."""
-        index = int(trial.config["index"])
+        """A Tune task died (its worker, not a trial: those are caught): each of its trials is ``"error"``."""
         err = getattr(trial, "error_file", None) or ""
-        text = Path(err).read_text()[-2000:] if err and Path(err).exists() else "the trial raised"
-        lines = text.strip().splitlines() or ["the trial raised"]
-        self._write({"index": index, "status": "error", "reason": lines[-1]})
+        text = Path(err).read_text()[-2000:] if err and Path(err).exists() else "the Tune task failed"
+        lines = text.strip().splitlines() or ["the Tune task failed"]
+        for index in trial.config["indices"]:
+            self._write({"index": int(index), "status": "error", "reason": lines[-1]})
 
     def _write(self, record: dict[str, Any]) -> None:
         index = int(record["index"])

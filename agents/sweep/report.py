@@ -4,7 +4,8 @@
 
 * ``results.json`` — a list of trials, each with ``index``, ``config`` (the trial as expanded from
   the sweep file), ``status`` (``"ok"``, ``"rejected"`` or ``"error"``), ``reason`` (why, if not
-  ok), ``metrics`` and, for a design, the ``design`` outputs, the ``car`` and its ``warnings``;
+  ok), ``metrics`` and, for a design, the ``design`` outputs, the ``car``, its ``warnings`` (the
+  design procedure's messages) and ``notes`` (runs that could not finish, and why);
 * ``results.csv`` and ``results.md`` — one row per trial;
 * ``summary.json`` — the run (wall time, trials by status) and, for a design sweep, the front
   per controller and the thesis design's place on it (:func:`thesis_on_front`);
@@ -36,9 +37,18 @@ DESIGN_COLUMNS = (
     ("final_drive", "rf"), ("n_warnings", "warnings"), ("reason", "reason"),
 )  # fmt: skip
 """Columns of a design sweep's table: (key, Markdown header)."""
+FRONT_COLUMNS = (
+    ("name", "design"), ("controller", "controller"), ("accel_time_s", "0–100 km/h s"),
+    ("udds_l_per_100km", "UDDS L/100 km"), ("hwfet_l_per_100km", "HWFET L/100 km"),
+    ("ecoaccel_fuel_g", "EcoAccel g"), ("max_belt_torque_nm", "max belt N·m"),
+    ("max_belt_power_share", "max belt share"), ("violation_steps", "violations"), ("rg", "rg"),
+    ("rcg", "rcg"), ("rst1", "rst1"), ("rst2", "rst2"), ("final_drive", "rf"),
+)  # fmt: skip
+"""Columns of the front table: the thesis's designs and each controller's Pareto front."""
 TRAIN_COLUMNS = (
     ("algo", "algo"), ("seed", "seed"), ("hyperparameters", "hyperparameters"), ("status", "status"),
-    ("time_to_target_s", "time to target s"), ("fuel_g", "fuel g"), ("violation_steps", "violations"),
+    ("success", "reached target"), ("time_to_target_s", "time to target s"), ("fuel_g", "fuel g"),
+    ("violation_steps", "violations"),
     ("fraction_of_optimum", "of optimum"), ("timesteps_done", "steps"), ("train_time_s", "train s"),
     ("reason", "reason"),
 )  # fmt: skip
@@ -56,6 +66,8 @@ def _flat(rec: dict[str, Any]) -> dict[str, Any]:
         {k: v for k, v in (rec.get("car") or {}).items() if k in ("rg", "rcg", "rst1", "rst2", "final_drive")}
     )
     row["n_warnings"] = len(rec.get("warnings") or [])
+    if not row.get("reason") and rec.get("notes"):
+        row["reason"] = "; ".join(rec["notes"])
     return row
 
 
@@ -188,44 +200,62 @@ def five_speed_reference() -> dict[str, Any]:
     }
 
 
+def _draw_front(ax: Any, records: list[dict[str, Any]], five: dict[str, Any], legend: bool) -> list[float]:
+    """Every controller's trials, front and thesis star on ``ax``; return the fronts' times."""
+    markers = {"redline": "o", "ool": "s", "thesis-bfe": "^", "optimal": "D"}
+    colors = {"redline": "tab:orange", "ool": "tab:blue", "thesis-bfe": "tab:green", "optimal": "tab:red"}
+    front_times: list[float] = []
+    for controller in sorted({r.get("controller") for r in records if r.get("controller")}):
+        group = [r for r in records if r.get("controller") == controller]
+        m, c = markers.get(controller, "o"), colors.get(controller, "tab:gray")
+        ok = [r for r in group if _point(r) is not None]
+        xs = np.array([r["metrics"]["accel_time_s"] for r in ok], dtype=float)
+        ys = np.array([r["metrics"]["udds_l_per_100km"] for r in ok], dtype=float)
+        viol = np.array([r["metrics"].get("violation_steps", 0.0) > 0 for r in ok], dtype=bool)
+        ax.plot(xs[~viol], ys[~viol], m, ms=5, alpha=0.6, color=c, label=f"{controller}: no violation")
+        ax.plot(xs[viol], ys[viol], m, ms=5, mfc="none", color=c, alpha=0.6,
+                label=f"{controller}: constraint violations")  # fmt: skip
+        front = pareto_front(group)
+        if front:
+            fx = [r["metrics"]["accel_time_s"] for r in front]
+            fy = [r["metrics"]["udds_l_per_100km"] for r in front]
+            front_times += fx
+            ax.step(fx, fy, where="post", color=c, lw=1.5, label=f"{controller}: Pareto front")
+        thesis = next((r for r in ok if r.get("name") == "thesis"), None)
+        if thesis is not None:
+            ax.plot(thesis["metrics"]["accel_time_s"], thesis["metrics"]["udds_l_per_100km"], "*", ms=16,
+                    color=c, mec="k", label=f"thesis design ({controller})")  # fmt: skip
+    t5 = five.get("accel_time_s")
+    if t5 is not None:
+        ax.axvline(t5, color="0.3", ls="--", lw=1, label=f"five-speed manual: {t5:.2f} s (no cycle model)")
+    ax.set_xlabel("0–100 km/h time, s (Accel-v0)")
+    ax.set_ylabel("UDDS fuel, L/100 km (Cycle-v0, whole cycle)")
+    ax.grid(alpha=0.3)
+    if legend:
+        ax.legend(fontsize=7, loc="upper right")
+    return front_times
+
+
 def _front_figure(records: list[dict[str, Any]], five: dict[str, Any]) -> Any:
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(8, 5.5))
-    markers = {"redline": "o", "ool": "s", "thesis-bfe": "^", "optimal": "D"}
-    for controller in sorted({r.get("controller") for r in records if r.get("controller")}):
-        group = [r for r in records if r.get("controller") == controller]
-        m = markers.get(controller, "o")
-        ok = [r for r in group if r.get("status") == "ok" and r.get("metrics")]
-        xs = np.array([r["metrics"].get("accel_time_s", np.nan) for r in ok], dtype=float)
-        ys = np.array([r["metrics"].get("udds_l_per_100km", np.nan) for r in ok], dtype=float)
-        viol = np.array([r["metrics"].get("violation_steps", 0.0) > 0 for r in ok])
-        (line,) = ax.plot(xs[~viol], ys[~viol], m, ms=5, alpha=0.55, label=f"{controller}: designs")
-        ax.plot(xs[viol], ys[viol], m, ms=5, mfc="none", color=line.get_color(), alpha=0.5,
-                label=f"{controller}: with constraint violations")  # fmt: skip
-        front = pareto_front(group)
-        if front:
-            fx = [r["metrics"]["accel_time_s"] for r in front]
-            fy = [r["metrics"]["udds_l_per_100km"] for r in front]
-            ax.step(fx, fy, where="post", color=line.get_color(), lw=1.5, label=f"{controller}: Pareto front")
-        thesis = next((r for r in ok if r.get("name") == "thesis"), None)
-        if thesis is not None:
-            ax.plot(thesis["metrics"]["accel_time_s"], thesis["metrics"]["udds_l_per_100km"], "*", ms=16,
-                    color=line.get_color(), mec="k", label=f"thesis design ({controller})")  # fmt: skip
-    t5 = five.get("accel_time_s")
-    if t5 is not None:
-        ax.axvline(t5, color="0.3", ls="--", lw=1)
-        ax.text(
-            t5, ax.get_ylim()[1], f" five-speed manual\n {t5:.2f} s (no cycle model)", va="top", fontsize=8
-        )
-    ax.set_xlabel("0–100 km/h time, s (Accel-v0)")
-    ax.set_ylabel("UDDS fuel, L/100 km (Cycle-v0, whole cycle)")
-    ax.set_title("CVPST designs: 0–100 km/h time against UDDS fuel, with the Pareto front")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=7, loc="upper right")
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(13, 5.5))
+    times = _draw_front(a1, records, five, legend=True)
+    _draw_front(a2, records, five, legend=False)
+    a1.set_title("every design that reached 100 km/h")
+    pts = [p for r in records if (p := _point(r)) is not None]
+    if times and pts:  # the zoom: from the fastest trial to 3 % past the slowest front point
+        x0, x1 = min(p[0] for p in pts), max(times) * 1.03
+        inside = [p[1] for p in pts if p[0] <= x1]
+        dx = (x1 - x0) * 0.05 or 0.05
+        dy = (max(inside) - min(inside)) * 0.05 or 0.01
+        a2.set_xlim(x0 - dx, x1 + dx)
+        a2.set_ylim(min(inside) - dy, max(inside) + dy)
+    a2.set_title("zoom on the Pareto fronts")
+    fig.suptitle("CVPST designs: 0–100 km/h time against UDDS fuel (hollow: runs with constraint violations)")
     fig.tight_layout()
     return fig
 
@@ -283,8 +313,9 @@ def _ratio_figure(records: list[dict[str, Any]]) -> Any:
 def _train_summary(records: list[dict[str, Any]]) -> dict[str, Any]:
     out: dict[str, Any] = {}
     for algo in sorted({r["config"]["algo"] for r in records}):
-        vals = [r["metrics"]["time_to_target_s"] for r in records if r["config"]["algo"] == algo
-                and r.get("status") == "ok" and r["metrics"].get("time_to_target_s") is not None]  # fmt: skip
+        vals = [(r.get("metrics") or {}).get("time_to_target_s") for r in records
+                if r["config"]["algo"] == algo and r.get("status") == "ok"]  # fmt: skip
+        vals = [v for v in vals if v is not None]
         vals = [v for v in vals if math.isfinite(v)]
         out[algo] = {
             "trials": sum(r["config"]["algo"] == algo for r in records),
@@ -331,8 +362,17 @@ def write_reports(
                     f"{e['trials_compared']} designs are on the front.\n"
                 )
         md.append(f"- five-speed manual (tla, clutch launch): 0–100 km/h in {five['accel_time_s']:.3f} s.\n")
+        on_front = {(f["index"]) for e in summary["thesis_on_front"].values() for f in e["front"]}
+        chosen = [r for r in records if r["index"] in on_front or str(r.get("name", "")).startswith("thesis")]
+        md.append("\n## The thesis's designs and each controller's Pareto front\n\n")
+        md.append(table_md([r for r in chosen if r.get("status") == "ok"], FRONT_COLUMNS))
+        md.append("\n## Every trial\n")
     else:
         summary["by_algo"] = _train_summary(records)
+        for algo, a in summary["by_algo"].items():
+            mean = a["time_to_target_s_mean"]
+            tail = f", {mean:.3f} ± {a['time_to_target_s_std']:.3f} s over those" if mean is not None else ""
+            md.append(f"- {algo}: {a['n']} of {a['trials']} trials reached the target{tail}.\n")
     md.append("\n" + table_md(records, columns))
     atomic.write_text(out / "results.json", strict_json.dumps(records, indent=2) + "\n")
     atomic.write_text(out / "results.csv", table_csv(records, columns))

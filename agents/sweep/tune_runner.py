@@ -6,11 +6,13 @@
   machine's cores (nothing to set up, no dashboard, no usage report); ``address="auto"`` or
   ``"HOST:PORT"`` joins a running cluster (``ray start --head`` on its head node). Each trial takes
   one CPU, so as many trials run at once as the cluster has CPUs (or ``max_concurrent_trials``).
-* **Trials.** The sweep file's trials (:mod:`agents.sweep.config`) are one grid over their index;
-  a trial runs :func:`agents.sweep.design_trial.run_design_trial` or
-  :func:`agents.sweep.train_trial.run_train_trial` in a Tune worker and returns its record. A
-  rejected design is a result, not an error; an exception inside a trial marks that trial
-  ``"error"`` with its message and the sweep goes on.
+* **Trials.** The sweep file's trials (:mod:`agents.sweep.config`) go to Tune as one grid over
+  *tasks* of ``trials_per_task`` consecutive trials (design sweeps: 8 by default, so that Tune's
+  fixed cost per task is shared by trials of about a second; training sweeps: 1). A task runs
+  :func:`agents.sweep.design_trial.run_design_trial` or
+  :func:`agents.sweep.train_trial.run_train_trial` for each of its trials in a Tune worker and
+  returns their records. A rejected design is a result, not an error; an exception inside a trial
+  marks that trial ``"error"`` with its message and the sweep goes on.
 * **Where things go.** Tune's experiment state in ``DIR/tune``; each finished trial's record in
   ``DIR/trials/<index>.json``, written by the driver (so it works on a cluster too) as the trial
   ends; at the end the reports of :mod:`agents.sweep.report`. Every file is written atomically.
@@ -61,13 +63,47 @@ def run_trial(trial: dict[str, Any], out: str | Path, index: int) -> dict[str, A
     return run_train_trial(trial, out, index)
 
 
+def run_task(trials: list[dict[str, Any]], out: str | Path, indices: list[int]) -> list[dict[str, Any]]:
+    """The records of the trials ``indices``, one Tune task's work, run one after the other.
+
+    An exception inside a trial (anything but a design the rules refuse, which is a ``rejected``
+    record) makes that trial's record ``"error"`` with the exception's text; the others still run.
+    """
+    import traceback
+
+    records = []
+    for index in indices:
+        try:
+            record = run_trial(trials[index], out, index)
+        except Exception as exc:  # noqa: BLE001 - one trial's failure must not end the sweep
+            where = traceback.extract_tb(exc.__traceback__)[-1]
+            record = {
+                "status": "error",
+                "reason": f"{type(exc).__name__}: {exc} ({Path(where.filename).name}:{where.lineno})",
+            }
+        records.append({"index": index, **record})
+    return records
+
+
 def _trainable(trials: list[dict[str, Any]], out: Path) -> Any:
     def trainable(config: dict[str, Any]) -> dict[str, Any]:
-        index = int(config["index"])
-        record = run_trial(trials[index], out, index)
-        return {"record_json": strict_json.dumps({"index": index, **record})}
+        records = run_task(trials, out, list(config["indices"]))
+        result: dict[str, Any] = {
+            "records_json": strict_json.dumps(records),
+            "trials": len(records),
+            "trials_ok": sum(r["status"] == "ok" for r in records),
+        }
+        if len(records) == 1:  # Tune's own tables and analysis see the trial's metrics
+            m = records[0].get("metrics") or {}
+            result.update({k: v for k, v in m.items() if isinstance(v, int | float) and v is not None})
+        return result
 
     return trainable
+
+
+def chunks(n: int, size: int) -> list[list[int]]:
+    """Trial indices ``0 … n-1`` in Tune tasks of ``size`` consecutive trials."""
+    return [list(range(i, min(i + size, n))) for i in range(0, n, size)]
 
 
 def read_records(out: Path, n: int) -> list[dict[str, Any] | None]:
@@ -161,7 +197,7 @@ def run_sweep(
         else:
             tuner = tune.Tuner(
                 trainable,
-                param_space={"index": tune.grid_search(list(range(len(trials))))},
+                param_space={"indices": tune.grid_search(chunks(len(trials), sweep.trials_per_task))},
                 tune_config=tune.TuneConfig(
                     reuse_actors=True, max_concurrent_trials=sweep.max_concurrent_trials
                 ),

@@ -20,4 +20,5 @@ search:                  # a value, a list (one drawn per design), {uniform: [lo
   belt_torque: [120.0, 150.0]              # belt capacity, N·m (the car's default is 150)
 controllers: [redline, ool]   # reach-speed baselines; the cycles are then driven by the cycle tracker
 tasks: [accel, ecoaccel, udds, hwfet]
-optimal: {effort: 0.25, dp_ratio_points: 21, population: 64}   # used by the `optimal` controller only
+optimal: {effort: 1.0, dp_ratio_points: 21, population: 64}   # used by the `optimal` controller only
+trials_per_task: 8       # trials one Tune task runs in a row: Tune's cost per task is shared (docs/sweeps.md)
