@@ -12,6 +12,9 @@ The trials are the first ``--trials`` of a design sweep file (default the shippe
    local Ray with ``P`` CPUs; its wall time ``W`` from the start of ``ray.init`` to the written
    reports, and ``W_fit`` without Ray's start.
 
+4. **Tune with sleeping trials**: as many trials of 1 s that only sleep, on the same Tune
+   settings: Tune's scheduling alone, without CPU contention.
+
 Printed: the per-trial overhead ``(W_fit · P − S) / n`` as a fraction of the mean serial trial
 time ``S / n`` (issue 13's target: ≤ 10 %), the same with Ray's start included, and Tune's wall
 over the pool's per trial. The first holds everything Tune adds (scheduling, the workers' start
@@ -108,8 +111,43 @@ def main(argv: list[str] | None = None) -> int:
           f"Tune over that: {over_pool * 1000:.0f} ms per trial = {over_pool / per:.1%}")  # fmt: skip
     print(f"Tune's own overhead (its wall x CPUs less the trials' times inside it): {own * 1000:.0f} ms = "
           f"{own / per:.1%}")  # fmt: skip
+    sleep_wall = _sleeping_tune(n, cpus, sweep.trials_per_task, tmp / "sleep")
+    over_sleep = (sleep_wall * cpus - n * SLEEP_S) / n
+    print(f"Tune with trials that sleep {SLEEP_S:g} s (no compute), {sweep.trials_per_task} per task: "
+          f"{sleep_wall:.1f} s wall for an ideal {n * SLEEP_S / cpus:.1f} s: {over_sleep * 1000:.0f} ms "
+          f"per trial = {over_sleep / SLEEP_S:.1%} of a trial (Tune's scheduling alone)")  # fmt: skip
     shutil.rmtree(tmp, ignore_errors=True)
     return 0
+
+
+SLEEP_S = 1.0
+"""The sleeping trials' length, s: about a design trial's."""
+
+
+def _sleeping_tune(n: int, cpus: int, per_task: int, storage: Path) -> float:
+    """Wall time of ``n`` trials that only sleep, on Tune as ``cvpst sweep`` runs them (no Ray start)."""
+    import ray
+    from ray import tune
+
+    from agents.sweep.tune_runner import chunks
+
+    def sleeper(config: dict) -> dict:
+        for _ in config["indices"]:
+            time.sleep(SLEEP_S)
+        return {"trials": len(config["indices"])}
+
+    ray.init(num_cpus=cpus, include_dashboard=False, log_to_driver=False, logging_level="ERROR")
+    try:
+        t0 = time.perf_counter()
+        tune.Tuner(
+            tune.with_resources(sleeper, {"cpu": 1}),
+            param_space={"indices": tune.grid_search(chunks(n, per_task))},
+            tune_config=tune.TuneConfig(reuse_actors=True),
+            run_config=tune.RunConfig(name="sleep", storage_path=str(storage), verbose=0),
+        ).fit()
+        return time.perf_counter() - t0
+    finally:
+        ray.shutdown()
 
 
 if __name__ == "__main__":
