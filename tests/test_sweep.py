@@ -81,6 +81,16 @@ def test_bad_sweep_config_exits_2_naming_the_field(tmp_path, capsys, text, field
     assert not out.exists()
 
 
+def test_a_folder_with_other_files_is_refused_and_left_alone(tmp_path, capsys):
+    cfg = _write(tmp_path, "tiny.yml", TINY)
+    home = tmp_path / "home"
+    home.mkdir()
+    (home / "thesis.tex").write_text("precious")
+    rc = cli.main(["sweep", "--config", str(cfg), "--out", str(home), "--no-progress"])
+    assert rc == 2 and "other files" in capsys.readouterr().err
+    assert [p.name for p in home.iterdir()] == ["thesis.tex"]
+
+
 def test_resume_without_an_interrupted_sweep_is_refused(tmp_path, capsys):
     cfg = _write(tmp_path, "tiny.yml", TINY)
     rc = cli.main(["sweep", "--config", str(cfg), "--out", str(tmp_path / "o"), "--resume"])
@@ -255,8 +265,8 @@ def test_an_address_without_a_cluster_is_one_error_and_writes_nothing(tmp_path, 
     monkeypatch.delenv("RAY_ADDRESS", raising=False)
     cfg = _write(tmp_path, "tiny.yml", TINY)
     out = tmp_path / "out"
-    proc = subprocess.run([*CVPST, "sweep", "--config", str(cfg), "--out", str(out), "--address", "auto"],
-                          capture_output=True, text=True, timeout=120)  # fmt: skip
+    argv = ["sweep", "--config", str(cfg), "--out", str(out), "--address", "127.0.0.1:9"]  # nothing listens
+    proc = subprocess.run([*CVPST, *argv], capture_output=True, text=True, timeout=120)
     assert proc.returncode == 2, proc.stderr[-2000:]
     assert "--address" in proc.stderr.strip().splitlines()[-1]
     assert not out.exists()

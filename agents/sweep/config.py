@@ -23,6 +23,7 @@ A training sweep (``kind: train``; ``sweep_train.yml``)::
     algos: {ppo: {config: ppo_scratch.yml}, sac: {config: sac.yml}}
     search: {ppo: {learning_rate: [3.0e-4, 1.0e-3]}}   # per algorithm: hyperparameters
     num_samples: 1          # hyperparameter draws per algorithm and seed
+    checkpoint_freq: 30000  # checkpoints for learning curves (python -m agents.curves); default: the end
 
 Every bad field is one ``ValueError`` naming the file, the field, the value and the rule; the CLI
 prints it and exits with status 2 before Ray starts. The expansion into trials
@@ -81,7 +82,8 @@ DESIGN_FIELDS: dict[str, tuple[str, str]] = {
 DESIGN_KEYS = ("kind", "seed", "num_samples", "include_thesis", "designs", "search", "controllers",
                "tasks", "optimal", "max_concurrent_trials", "trials_per_task")  # fmt: skip
 TRAIN_KEYS = ("kind", "seed", "env", "seeds", "timesteps", "algos", "search", "num_samples",
-              "eval_episodes", "n_envs", "max_concurrent_trials", "trials_per_task")  # fmt: skip
+              "eval_episodes", "n_envs", "checkpoint_freq", "max_concurrent_trials",
+              "trials_per_task")  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -265,6 +267,7 @@ def train_trials(raw: Mapping[str, Any], path: Path, num_samples: int | None = N
             raise ValueError(f"{_where(path, 'seeds')} entries must be integers >= 0, got {s!r}")
     timesteps = _int(raw, "timesteps", path, 30_000, 1)
     episodes = _int(raw, "eval_episodes", path, 1, 1)
+    checkpoint_freq = _int(raw, "checkpoint_freq", path, timesteps, 1)
     n_envs = raw.get("n_envs")
     if n_envs is not None:
         n_envs = _int(raw, "n_envs", path, 1, 1)
@@ -317,7 +320,7 @@ def train_trials(raw: Mapping[str, Any], path: Path, num_samples: int | None = N
                 trials.append({
                     "kind": "train", "env": env, "algo": algo, "config_file": str(cfg_file), "seed": int(s),
                     "timesteps": timesteps, "hyperparameters": hyper, "sample": k, "eval_episodes": episodes,
-                    "n_envs": n_envs,
+                    "n_envs": n_envs, "checkpoint_freq": checkpoint_freq,
                 })  # fmt: skip
     return trials
 

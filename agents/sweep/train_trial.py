@@ -62,7 +62,7 @@ def run_train_trial(trial: dict[str, Any], out: str | Path, index: int) -> dict[
         n_envs=trial.get("n_envs"),
         eval_freq=max(timesteps // 5, 1),
         eval_episodes=1,
-        checkpoint_freq=max(timesteps, 1),
+        checkpoint_freq=int(trial.get("checkpoint_freq") or timesteps),
         threads=1,
         progress_bar=False,
     )

@@ -115,6 +115,25 @@ def read_records(out: Path, n: int) -> list[dict[str, Any] | None]:
     return found
 
 
+def _probe(address: str, timeout_s: float = 5.0) -> None:
+    """Fail at once if ``HOST:PORT`` takes no connection (``ray.init`` would retry for minutes)."""
+    import socket
+
+    if address in ("auto", "local") or address.startswith(("ray://", "http")):
+        return  # "auto" finds a running Ray on this node itself, and fails at once without one
+    host, sep, port = address.rpartition(":")
+    if not sep or not port.isdigit():
+        raise ValueError(f"--address must be auto or HOST:PORT, got --address={address}")
+    try:
+        with socket.create_connection((host or "127.0.0.1", int(port)), timeout=timeout_s):
+            pass
+    except OSError as exc:
+        raise ValueError(
+            f"--address must name a running Ray cluster (ray start --head), got --address={address}: "
+            f"nothing answers there ({exc.strerror or type(exc).__name__})"
+        ) from None
+
+
 def check_inputs(config: str | Path, out: str | Path, resume: bool, num_samples: int | None) -> Any:
     """Validate everything before Ray starts; return the loaded sweep (:func:`load_sweep`)."""
     from agents.sweep.config import load_sweep
@@ -140,6 +159,8 @@ def check_inputs(config: str | Path, out: str | Path, resume: bool, num_samples:
             f"--out must be a new folder or an interrupted sweep to --resume, got --out={out} "
             f"(it holds a sweep already: {state})"
         )
+    elif Path(out).is_dir() and any(Path(out).iterdir()):
+        raise ValueError(f"--out must be a new or empty folder, got --out={out} (it holds other files)")
     return sweep
 
 
@@ -161,8 +182,12 @@ def run_sweep(
     os.environ.setdefault("RAY_AIR_NEW_OUTPUT", "0")
     t0 = time.perf_counter()
     if address is None:
-        ray.init(num_cpus=os.cpu_count(), include_dashboard=False, log_to_driver=False, logging_level="ERROR")
+        ray.init(  # "local": a new Ray in this process even where RAY_ADDRESS names a cluster
+            address="local", num_cpus=os.cpu_count(), include_dashboard=False, log_to_driver=False,
+            logging_level="ERROR",
+        )  # fmt: skip
     else:
+        _probe(address)
         try:
             ray.init(address=address, log_to_driver=False, logging_level="ERROR")
         except (ConnectionError, RuntimeError, ValueError) as exc:
