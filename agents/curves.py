@@ -8,7 +8,8 @@ deterministic policy (loaded as ``cvpst evaluate`` loads it: :class:`agents.load
 with that checkpoint's VecNormalize statistics) and scores it with
 :mod:`agents.metrics` — the same numbers ``cvpst evaluate`` reports — and, where a shipped optimum
 exists, as a fraction of it (:mod:`agents.optimize.reference`). Wall-clock time is the checkpoint
-file's modification time less ``config.yml``'s.
+file's modification time less the run's start (``versions.json``'s, written once when the run
+starts; ``config.yml`` is rewritten when a run ends).
 
 Outputs (``--out DIR``): ``curves.json`` (per run: steps, wall time, metric, success, violation steps,
 fraction of optimum; and the final checkpoint's statistics over seeds: mean, standard deviation,
@@ -50,7 +51,8 @@ def run_curve(run: Path, env_id: str) -> dict[str, Any]:
     from agents.runner import run_episodes
 
     task = gym_task(env_id)
-    start = (run / "config.yml").stat().st_mtime
+    # The run's start: versions.json is written once then; config.yml is rewritten when a run ends.
+    start = min((run / f).stat().st_mtime for f in ("versions.json", "config.yml") if (run / f).exists())
     rows = []
     for steps, model in checkpoints(run):
         (rec,) = run_episodes(env_id, lambda p, model=model: ModelAgent(model, p), 1, 0)
@@ -101,6 +103,17 @@ def seed_statistics(values: list[float]) -> dict[str, Any]:
     }
 
 
+def _seed(run: Path) -> int | None:
+    """The seed a run's ``config.yml`` records (None if it cannot be read)."""
+    import yaml
+
+    try:
+        seed = (yaml.safe_load((run / "config.yml").read_text()) or {}).get("seed")
+    except (OSError, yaml.YAMLError):
+        return None
+    return seed if isinstance(seed, int) else None
+
+
 def plot_curves(curves: list[dict[str, Any]], env_id: str, metric: str, optimum: float | None) -> Any:
     """The metric against env steps and against wall-clock time, one line per run."""
     from matplotlib.figure import Figure
@@ -110,6 +123,9 @@ def plot_curves(curves: list[dict[str, Any]], env_id: str, metric: str, optimum:
     for c in curves:
         rows = [r for r in c["checkpoints"] if r[metric] is not None and np.isfinite(r[metric])]
         name = Path(c["run"]).name
+        seed = _seed(Path(c["run"]))
+        if seed is not None and f"s{seed}" not in name and f"seed{seed}" not in name:
+            name = f"{name} (seed {seed})"
         ax_s.plot([r["steps"] for r in rows], [r[metric] for r in rows], "o-", ms=3, lw=1.2, label=name)
         ax_w.plot([r["wall_s"] / 60 for r in rows], [r[metric] for r in rows], "o-", ms=3, lw=1.2, label=name)
     for ax in (ax_s, ax_w):

@@ -193,10 +193,15 @@ def test_valid_off_policy_values_become_sb3_keywords():
 def test_the_shipped_models_record_no_algo_and_load_as_ppo():
     from agents.model_meta import read_model_meta
 
-    for model in sorted(MODELS.glob("*.zip")):
+    ppo = sorted(MODELS.glob("ppo_*.zip"))
+    assert len(ppo) >= 4
+    for model in ppo:  # exported before models recorded their algorithm
         assert "algo" not in json.loads(model.with_suffix(".json").read_text()), model.name
         assert read_model_meta(model).algo == "ppo" and read_model_meta(model, "ppo").algo == "ppo"
         assert _saved_algo(model) == "ppo"
+    sac = MODELS / "sac_accel.zip"  # exported since: its algorithm is recorded, and is what SB3 saved
+    assert json.loads(sac.with_suffix(".json").read_text())["algo"] == "sac"
+    assert read_model_meta(sac, "sac").algo == "sac" and _saved_algo(sac) == "sac"
     wrong = r"^sac:.*ppo_accel\.zip must be a sac model, but it was trained with ppo \(by .*ppo_accel\.json; "
     with pytest.raises(ValueError, match=wrong + r"a record without algo is ppo's\): use ppo:"):
         read_model_meta(MODELS / "ppo_accel.zip", "sac")
