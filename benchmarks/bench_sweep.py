@@ -111,7 +111,7 @@ def main(argv: list[str] | None = None) -> int:
           f"Tune over that: {over_pool * 1000:.0f} ms per trial = {over_pool / per:.1%}")  # fmt: skip
     print(f"Tune's own overhead (its wall x CPUs less the trials' times inside it): {own * 1000:.0f} ms = "
           f"{own / per:.1%}")  # fmt: skip
-    sleep_wall = _sleeping_tune(n, cpus, sweep.trials_per_task, tmp / "sleep")
+    sleep_wall = _sleeping_tune(n, sweep.trials_per_task, tmp / "sleep")
     over_sleep = (sleep_wall * cpus - n * SLEEP_S) / n
     print(f"Tune with trials that sleep {SLEEP_S:g} s (no compute), {sweep.trials_per_task} per task: "
           f"{sleep_wall:.1f} s wall for an ideal {n * SLEEP_S / cpus:.1f} s: {over_sleep * 1000:.0f} ms "
@@ -124,27 +124,22 @@ SLEEP_S = 1.0
 """The sleeping trials' length, s: about a design trial's."""
 
 
-def _sleeping_tune(n: int, cpus: int, per_task: int, storage: Path) -> float:
+def _sleeping_tune(n: int, per_task: int, storage: Path) -> float:
     """Wall time of ``n`` trials that only sleep, on Tune as ``cvpst sweep`` runs them (no Ray start)."""
     import ray
     from ray import tune
 
-    from agents.sweep.tune_runner import chunks
+    from agents.sweep.tune_runner import chunks, make_tuner, start_local_ray
 
     def sleeper(config: dict) -> dict:
         for _ in config["indices"]:
             time.sleep(SLEEP_S)
         return {"trials": len(config["indices"])}
 
-    ray.init(num_cpus=cpus, include_dashboard=False, log_to_driver=False, logging_level="ERROR")
+    start_local_ray(ray)
     try:
         t0 = time.perf_counter()
-        tune.Tuner(
-            tune.with_resources(sleeper, {"cpu": 1}),
-            param_space={"indices": tune.grid_search(chunks(n, per_task))},
-            tune_config=tune.TuneConfig(reuse_actors=True),
-            run_config=tune.RunConfig(name="sleep", storage_path=str(storage), verbose=0),
-        ).fit()
+        make_tuner(tune, tune.with_resources(sleeper, {"cpu": 1}), chunks(n, per_task), storage).fit()
         return time.perf_counter() - t0
     finally:
         ray.shutdown()

@@ -78,6 +78,8 @@ DESIGN_FIELDS: dict[str, tuple[str, str]] = {
     "continuity_remedy": ("text", "raise_rst2 or lower_rt_min"),
 }
 """The design inputs a sweep may set (:class:`cvpst_gym.design.DesignInput`'s, in the YAML's units)."""
+OPTIONAL_FIELDS = ("crossover", "belt_share", "belt_torque")
+"""Design inputs that may be null: not given, which picks the appendix-A design case without them."""
 
 DESIGN_KEYS = ("kind", "seed", "num_samples", "include_thesis", "designs", "search", "controllers",
                "tasks", "optimal", "max_concurrent_trials", "trials_per_task")  # fmt: skip
@@ -157,7 +159,7 @@ def _check_space(name: str, spec: Any, kind: str, where: str) -> None:
                 f"got {name}={dict(spec)!r}"
             )
     for value in spec if isinstance(spec, list) else [spec]:
-        if value is None and name in ("crossover", "belt_share", "belt_torque"):
+        if value is None and name in OPTIONAL_FIELDS:
             continue  # not given: the design case without it
         _check_value(name, value, kind, where)
 
@@ -183,7 +185,7 @@ def _check_design(design: Any, where: str) -> None:
             continue
         if name not in DESIGN_FIELDS:
             raise ValueError(f"{where}: unknown design input {name!r}; known: {sorted(DESIGN_FIELDS)}")
-        if value is None and name in ("crossover", "belt_share", "belt_torque"):
+        if value is None and name in OPTIONAL_FIELDS:
             continue
         _check_value(name, value, DESIGN_FIELDS[name][0], f"{where}.{name}")
 

@@ -14,17 +14,13 @@ from typing import Any
 
 from ray import tune
 
+from agents.sweep.tune_runner import record_path
 from cvpst_gym import atomic, strict_json
 
-__all__ = ["PROGRESS", "TrialRecords", "record_path"]
+__all__ = ["PROGRESS", "TrialRecords"]
 
 PROGRESS: list[Any] = []
 """The progress bar of the sweep running in this process (empty: none)."""
-
-
-def record_path(out: Path, index: int) -> Path:
-    """Where trial ``index``'s record goes: ``out/trials/<index>.json``."""
-    return Path(out) / "trials" / f"{index:05d}.json"
 
 
 class TrialRecords(tune.Callback):  # type: ignore[misc]

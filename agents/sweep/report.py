@@ -181,15 +181,10 @@ def five_speed_reference() -> dict[str, Any]:
     import dataclasses
 
     from cvpst_gym import reproduce as rp
-    from cvpst_gym.config import load_powertrain
-    from cvpst_gym.simulator import simulate
-    from cvpst_gym.units import kmh_to_ms
-    from cvpst_gym.variants import DEFAULT_VARIANT, apply_variant
+    from cvpst_gym.variants import DEFAULT_VARIANT
 
-    pt = dataclasses.replace(
-        apply_variant(load_powertrain(None, transmission="step"), DEFAULT_VARIANT), launch="clutch"
-    )
-    tr = simulate(pt, rp.schedule_for_row("manual5_tla"), target_speed=kmh_to_ms(100.0))
+    car = dataclasses.replace(rp.variant(rp.thesis_car(), DEFAULT_VARIANT), launch="clutch")
+    tr = rp.run_row(car, "manual5_tla", target_kmh=100.0)
     s = tr.summary()
     return {
         "transmission": "manual5",
@@ -237,12 +232,10 @@ def _draw_front(ax: Any, records: list[dict[str, Any]], five: dict[str, Any], le
 
 
 def _front_figure(records: list[dict[str, Any]], five: dict[str, Any]) -> Any:
-    import matplotlib
+    from agents.plots import _figure
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, (a1, a2) = plt.subplots(1, 2, figsize=(13, 5.5))
+    fig = _figure(figsize=(13, 5.5))
+    a1, a2 = fig.subplots(1, 2)
     times = _draw_front(a1, records, five, legend=True)
     _draw_front(a2, records, five, legend=False)
     a1.set_title("every design that reached 100 km/h")
@@ -256,16 +249,11 @@ def _front_figure(records: list[dict[str, Any]], five: dict[str, Any]) -> Any:
         a2.set_ylim(min(inside) - dy, max(inside) + dy)
     a2.set_title("zoom on the Pareto fronts")
     fig.suptitle("CVPST designs: 0–100 km/h time against UDDS fuel (hollow: runs with constraint violations)")
-    fig.tight_layout()
     return fig
 
 
 def _ratio_figure(records: list[dict[str, Any]]) -> Any:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    from agents.plots import _figure
     from cvpst_gym.physics.cvpst import belt_power_share, cvpst_ratio
 
     chosen: list[dict[str, Any]] = []
@@ -282,7 +270,8 @@ def _ratio_figure(records: list[dict[str, Any]]) -> Any:
         if key and key not in seen:
             seen.add(key)
             chosen.append(r)
-    fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 4.5))
+    fig = _figure(figsize=(11, 4.5))
+    a1, a2 = fig.subplots(1, 2)
     for r in chosen:
         c = r["car"]
         rc = np.linspace(c["rc_min"], c["rc_max"], 200)
@@ -306,7 +295,6 @@ def _ratio_figure(records: list[dict[str, Any]]) -> Any:
         a.grid(alpha=0.3)
     a1.legend(fontsize=7)
     fig.suptitle("The thesis's design and the Pareto front's designs")
-    fig.tight_layout()
     return fig
 
 
@@ -379,10 +367,6 @@ def write_reports(
     atomic.write_text(out / "results.md", "".join(md))
     atomic.write_text(out / "summary.json", strict_json.dumps(summary, indent=2) + "\n")
     if sweep.kind == "design":
-        import matplotlib.pyplot as plt
-
-        for name, fig in (("front.png", _front_figure(records, summary["five_speed"])),
-                          ("ratio_maps.png", _ratio_figure(records))):  # fmt: skip
-            atomic.save_figure(fig, out / name, dpi=110)
-            plt.close(fig)
+        atomic.save_figure(_front_figure(records, summary["five_speed"]), out / "front.png", dpi=110)
+        atomic.save_figure(_ratio_figure(records), out / "ratio_maps.png", dpi=110)
     return summary

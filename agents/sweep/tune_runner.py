@@ -106,13 +106,42 @@ def chunks(n: int, size: int) -> list[list[int]]:
     return [list(range(i, min(i + size, n))) for i in range(0, n, size)]
 
 
+def start_local_ray(ray: Any) -> None:
+    """A new Ray in this process with this machine's cores, even where RAY_ADDRESS names a cluster."""
+    ray.init(
+        address="local", num_cpus=os.cpu_count(), include_dashboard=False, log_to_driver=False,
+        logging_level="ERROR",
+    )  # fmt: skip
+
+
+def make_tuner(
+    tune: Any,
+    trainable: Any,
+    tasks: list[list[int]],
+    out: Path,
+    callbacks: list[Any] | None = None,
+    max_concurrent: int | None = None,
+) -> Any:
+    """Tune's tuner of a sweep: one grid point per task of trial indices, state in ``out/tune``."""
+    return tune.Tuner(
+        trainable,
+        param_space={"indices": tune.grid_search(tasks)},
+        tune_config=tune.TuneConfig(reuse_actors=True, max_concurrent_trials=max_concurrent),
+        run_config=tune.RunConfig(
+            name=EXPERIMENT, storage_path=str(out), verbose=0, callbacks=callbacks or [], log_to_file=True
+        ),
+    )
+
+
+def record_path(out: Path, index: int) -> Path:
+    """Where trial ``index``'s record goes: ``out/trials/<index>.json``."""
+    return Path(out) / TRIALS / f"{index:05d}.json"
+
+
 def read_records(out: Path, n: int) -> list[dict[str, Any] | None]:
     """The records of trials ``0 … n-1`` found in ``out/trials`` (None where a trial has none yet)."""
-    found: list[dict[str, Any] | None] = []
-    for i in range(n):
-        p = out / TRIALS / f"{i:05d}.json"
-        found.append(json.loads(p.read_text()) if p.exists() else None)
-    return found
+    paths = [record_path(out, i) for i in range(n)]
+    return [json.loads(p.read_text()) if p.exists() else None for p in paths]
 
 
 def _probe(address: str, timeout_s: float = 5.0) -> None:
@@ -182,10 +211,7 @@ def run_sweep(
     os.environ.setdefault("RAY_AIR_NEW_OUTPUT", "0")
     t0 = time.perf_counter()
     if address is None:
-        ray.init(  # "local": a new Ray in this process even where RAY_ADDRESS names a cluster
-            address="local", num_cpus=os.cpu_count(), include_dashboard=False, log_to_driver=False,
-            logging_level="ERROR",
-        )  # fmt: skip
+        start_local_ray(ray)
     else:
         _probe(address)
         try:
@@ -220,16 +246,8 @@ def run_sweep(
                 restart_errored=True,
             )
         else:
-            tuner = tune.Tuner(
-                trainable,
-                param_space={"indices": tune.grid_search(chunks(len(trials), sweep.trials_per_task))},
-                tune_config=tune.TuneConfig(
-                    reuse_actors=True, max_concurrent_trials=sweep.max_concurrent_trials
-                ),
-                run_config=tune.RunConfig(
-                    name=EXPERIMENT, storage_path=str(out), verbose=0, callbacks=callbacks, log_to_file=True
-                ),
-            )
+            tasks = chunks(len(trials), sweep.trials_per_task)
+            tuner = make_tuner(tune, trainable, tasks, out, callbacks, sweep.max_concurrent_trials)
         tuner.fit()
     finally:
         if bar is not None:
