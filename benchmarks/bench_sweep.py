@@ -9,8 +9,9 @@ The trials are the first ``--trials`` of a design sweep file (default the shippe
    machine's cores) fresh processes, their start and imports included as Tune's workers' are:
    what the cores give without Tune;
 3. **Tune**: the same trials through :func:`agents.sweep.tune_runner.run_sweep` on an embedded
-   local Ray with ``P`` CPUs; its wall time ``W`` from the start of ``ray.init`` to the written
-   reports, and ``W_fit`` without Ray's start.
+   local Ray with ``P`` CPUs; its wall time ``W`` from the start of ``ray.init`` to Ray's
+   shutdown (the reports, which a serial run writes too, not included), and ``W_fit``, the time
+   in ``Tuner.fit`` (the workers' start and imports, every trial, the result round trips).
 
 4. **Tune with sleeping trials**: as many trials of 1 s that only sleep, on the same Tune
    settings: Tune's scheduling alone, without CPU contention.
@@ -86,7 +87,8 @@ def main(argv: list[str] | None = None) -> int:
     run_sweep(cfg, tmp / "out", progress=False)
     wall = time.perf_counter() - t0
     summary = json.loads((tmp / "out" / "summary.json").read_text())
-    fit = wall - summary["ray_start_s"]
+    fit = summary["tune_fit_s"]
+    down = wall - summary["ray_start_s"] - fit
     inside = [
         json.loads(p.read_text())["trial_time_s"] for p in sorted((tmp / "out" / "trials").glob("*.json"))
     ]
@@ -98,14 +100,14 @@ def main(argv: list[str] | None = None) -> int:
     print(f"trials: {n} (designs of {args.config} x {sweep.raw['controllers']})")
     med = statistics.median(serial)
     print(f"serial: {s_sum:.1f} s in all, {per * 1000:.0f} ms per trial (median {med * 1000:.0f} ms)")
-    print(f"Tune on {cpus} CPUs: {wall:.1f} s wall ({summary['ray_start_s']:.1f} s of it Ray's start), "
-          f"speed-up {s_sum / wall:.2f}x")  # fmt: skip
+    print(f"Tune on {cpus} CPUs: {wall:.1f} s wall: Ray's start {summary['ray_start_s']:.1f} s, Tuner.fit "
+          f"{fit:.1f} s, Ray's shutdown {down:.1f} s; speed-up {s_sum / wall:.2f}x")  # fmt: skip
     print(f"trials' own time inside Tune: {statistics.mean(inside) * 1000:.0f} ms per trial "
           f"({statistics.mean(inside) / per:.2f}x serial: two trials computing side by side)")  # fmt: skip
     verdict = "met" if over_fit / per <= TARGET else "missed"
-    print(f"overhead per trial without Ray's start: {over_fit * 1000:.0f} ms = {over_fit / per:.1%} of a "
+    print(f"overhead per trial in Tuner.fit:            {over_fit * 1000:.0f} ms = {over_fit / per:.1%} of a "
           f"serial trial (target <= {TARGET:.0%}: {verdict})")  # fmt: skip
-    print(f"overhead per trial with Ray's start:    {over_all * 1000:.0f} ms = {over_all / per:.1%}")
+    print(f"overhead per trial with Ray's start and end: {over_all * 1000:.0f} ms = {over_all / per:.1%}")
     over_pool = (wall - pool_wall) * cpus / n
     print(f"a plain process pool of {cpus} on the same trials: {pool_wall:.1f} s wall (its start included); "
           f"Tune over that: {over_pool * 1000:.0f} ms per trial = {over_pool / per:.1%}")  # fmt: skip
@@ -139,7 +141,8 @@ def _sleeping_tune(n: int, per_task: int, storage: Path) -> float:
     start_local_ray(ray)
     try:
         t0 = time.perf_counter()
-        make_tuner(tune, tune.with_resources(sleeper, {"cpu": 1}), chunks(n, per_task), storage).fit()
+        tasks = chunks(n, per_task, os.cpu_count() or 1)
+        make_tuner(tune, tune.with_resources(sleeper, {"cpu": 1}), tasks, storage).fit()
         return time.perf_counter() - t0
     finally:
         ray.shutdown()

@@ -171,7 +171,10 @@ def test_a_trial_that_raises_is_an_error_record_and_its_task_goes_on(tmp_path):
         recs[0]["status"] == "error" and "KeyError" in recs[0]["reason"] and "controller" in recs[0]["reason"]
     )
     assert recs[1]["status"] == "rejected"
-    assert chunks(5, 2) == [[0, 1], [2, 3], [4]] and chunks(2, 8) == [[0, 1]]
+    assert chunks(5, 2) == [[0, 1], [2, 3], [4]] and chunks(2, 8) == [[0], [1]]
+    sizes = [len(c) for c in chunks(64, 8, 2)]
+    assert sizes == [8, 8, 8, 8, 8, 6, 5, 4, 3, 2, 1, 1, 1, 1]
+    assert sum(chunks(64, 8, 2), []) == list(range(64))
 
 
 # --- the front ------------------------------------------------------------------------------------

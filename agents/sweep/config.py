@@ -12,7 +12,7 @@ A design sweep (``kind: design``; the shipped ``sweep_design.yml``)::
     controllers: [redline, ool]             # each design runs under each controller
     tasks: [accel, ecoaccel, udds, hwfet]
     optimal: {effort: 1.0, dp_ratio_points: 21}    # the `optimal` controller's search effort
-    trials_per_task: 8      # trials one Tune task runs in a row (Tune's cost per task is shared)
+    trials_per_task: 8      # most trials one Tune task runs in a row (fewer at the end of the sweep)
 
 A training sweep (``kind: train``; ``sweep_train.yml``)::
 

@@ -7,8 +7,9 @@
   ``"HOST:PORT"`` joins a running cluster (``ray start --head`` on its head node). Each trial takes
   one CPU, so as many trials run at once as the cluster has CPUs (or ``max_concurrent_trials``).
 * **Trials.** The sweep file's trials (:mod:`agents.sweep.config`) go to Tune as one grid over
-  *tasks* of ``trials_per_task`` consecutive trials (design sweeps: 8 by default, so that Tune's
-  fixed cost per task is shared by trials of about a second; training sweeps: 1). A task runs
+  *tasks* of at most ``trials_per_task`` consecutive trials (design sweeps: 8 by default, so that
+  Tune's fixed cost per task is shared by trials of about a second; training sweeps: 1), shrinking
+  to single trials at the end so that the workers finish together (:func:`chunks`). A task runs
   :func:`agents.sweep.design_trial.run_design_trial` or
   :func:`agents.sweep.train_trial.run_train_trial` for each of its trials in a Tune worker and
   returns their records. A rejected design is a result, not an error; an exception inside a trial
@@ -101,9 +102,19 @@ def _trainable(trials: list[dict[str, Any]], out: Path) -> Any:
     return trainable
 
 
-def chunks(n: int, size: int) -> list[list[int]]:
-    """Trial indices ``0 … n-1`` in Tune tasks of ``size`` consecutive trials."""
-    return [list(range(i, min(i + size, n))) for i in range(0, n, size)]
+def chunks(n: int, size: int, workers: int = 1) -> list[list[int]]:
+    """Trial indices ``0 … n-1`` in Tune tasks of at most ``size`` consecutive trials.
+
+    Tasks shrink towards the end (guided scheduling): each takes at most a ``2 · workers``-th of
+    the trials still left, so the last ones are single trials and no worker waits long at the end
+    of the sweep for another's long task.
+    """
+    out, i = [], 0
+    while i < n:
+        k = max(1, min(size, -(-(n - i) // (2 * workers))))
+        out.append(list(range(i, i + k)))
+        i += k
+    return out
 
 
 def start_local_ray(ray: Any) -> None:
@@ -246,9 +257,14 @@ def run_sweep(
                 restart_errored=True,
             )
         else:
-            tasks = chunks(len(trials), sweep.trials_per_task)
+            workers = max(1, int(ray.cluster_resources().get("CPU", 1)))
+            if sweep.max_concurrent_trials:
+                workers = min(workers, sweep.max_concurrent_trials)
+            tasks = chunks(len(trials), sweep.trials_per_task, workers)
             tuner = make_tuner(tune, trainable, tasks, out, callbacks, sweep.max_concurrent_trials)
+        t_fit = time.perf_counter()
         tuner.fit()
+        fit = time.perf_counter() - t_fit
     finally:
         if bar is not None:
             bar.close()
@@ -265,7 +281,6 @@ def run_sweep(
     from agents.sweep.report import write_reports
 
     done = [r for r in records if r is not None]
-    write_reports(
-        out, sweep, done, {"wall_time_s": wall, "ray_start_s": started, "address": address or "local"}
-    )
+    run = {"wall_time_s": wall, "ray_start_s": started, "tune_fit_s": fit, "address": address or "local"}
+    write_reports(out, sweep, done, run)
     return done

@@ -21,4 +21,4 @@ search:                  # a value, a list (one drawn per design), {uniform: [lo
 controllers: [redline, ool]   # reach-speed baselines; the cycles are then driven by the cycle tracker
 tasks: [accel, ecoaccel, udds, hwfet]
 optimal: {effort: 1.0, dp_ratio_points: 21, population: 64}   # used by the `optimal` controller only
-trials_per_task: 8       # trials one Tune task runs in a row: Tune's cost per task is shared (docs/sweeps.md)
+trials_per_task: 8       # most trials one Tune task runs in a row (fewer at the end): Tune's cost per task is shared (docs/sweeps.md)
