@@ -53,26 +53,27 @@ def demo() -> None:
     cvpst = BIN / "cvpst"
     run(cvpst, "reproduce", "--out", "out/reproduce")
     models = ROOT / "agents" / "models"
-    if (models / "ppo_accel.zip").exists():
-        ppo = f"ppo:{models / 'ppo_accel.zip'}"
-        if (models / "ppo_scratch_accel.zip").exists():  # plain PPO beside the residual one
-            ppo += f",ppo:{models / 'ppo_scratch_accel.zip'}"
+    if (models / "residual_ppo_accel.zip").exists():
+        ppo = f"ppo:{models / 'residual_ppo_accel.zip'}"
+        for algo in ("ppo", "sac"):  # the agents from scratch beside the residual one
+            if (models / f"{algo}_accel.zip").exists():
+                ppo += f",{algo}:{models / f'{algo}_accel.zip'}"
         run(
             cvpst, "evaluate", "--env", "cvpst_gym/Accel-v0",
             "--agents", f"redline,thesis-bfe,ool,optimal,{ppo}",
             "--episodes", "10", "--out", "out/evaluate-accel",
         )  # fmt: skip
-    if (models / "ppo_ecoaccel.zip").exists():
+    if (models / "residual_ppo_ecoaccel.zip").exists():
         run(
             cvpst, "evaluate", "--env", "cvpst_gym/EcoAccel-v0",
-            "--agents", f"redline,thesis-bfe,ool,optimal,ppo:{models / 'ppo_ecoaccel.zip'}",
+            "--agents", f"redline,thesis-bfe,ool,optimal,ppo:{models / 'residual_ppo_ecoaccel.zip'}",
             "--episodes", "10", "--out", "out/evaluate-ecoaccel",
         )  # fmt: skip
-    if (models / "ppo_cycle.zip").exists():  # one held-out cycle, ~25 s; all four: ~3 min
+    if (models / "residual_ppo_cycle.zip").exists():  # one held-out cycle, ~25 s; all four: ~3 min
         optimal = "optimal," if (ROOT / "agents" / "optima" / "cycle_us06").exists() else ""
         run(
             cvpst, "evaluate", "--env", "cvpst_gym/Cycle-v0",
-            "--agents", f"cycle-tracker,{optimal}ppo:{models / 'ppo_cycle.zip'}",
+            "--agents", f"cycle-tracker,{optimal}ppo:{models / 'residual_ppo_cycle.zip'}",
             "--cycles", "us06", "--out", "out/evaluate-cycle",
         )  # fmt: skip
 

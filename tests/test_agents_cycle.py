@@ -15,7 +15,7 @@ from agents.evaluate import ModelAgent, evaluate
 from cvpst_gym.cli import main
 
 ID = "cvpst_gym/Cycle-v0"
-MODEL = Path(__file__).resolve().parent.parent / "agents" / "models" / "ppo_cycle.zip"
+MODEL = Path(__file__).resolve().parent.parent / "agents" / "models" / "residual_ppo_cycle.zip"
 WINDOW = {"window_s": 25.0}  # the first 25 s of each cycle: a launch, a cruise, a stop on UDDS
 
 

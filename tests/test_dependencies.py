@@ -31,7 +31,7 @@ def test_import_and_gym_make_do_not_import_torch():
 def test_agents_without_the_rl_extra_fail_with_one_line_naming_it(tmp_path):
     hide = ("import sys; sys.modules['stable_baselines3'] = None; "
             "from cvpst_gym.cli import main; sys.exit(main())")  # fmt: skip
-    argv = ["evaluate", "--env", "cvpst_gym/Accel-v0", "--agents", f"ppo:{MODELS / 'ppo_accel.zip'}",
+    argv = ["evaluate", "--env", "cvpst_gym/Accel-v0", "--agents", f"ppo:{MODELS / 'residual_ppo_accel.zip'}",
             "--no-progress", "--out", str(tmp_path / "ev")]  # fmt: skip
     proc = subprocess.run([sys.executable, "-c", hide, *argv], capture_output=True, text=True)
     assert proc.returncode == 2

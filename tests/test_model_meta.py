@@ -25,9 +25,9 @@ def run_dir(tmp_path_factory):
 
 
 def test_the_shipped_sidecar_gives_env_id_residual_and_normaliser():
-    meta = read_model_meta(MODELS / "ppo_accel.zip")
+    meta = read_model_meta(MODELS / "residual_ppo_accel.zip")
     assert meta.env_id == ID and meta.residual == "redline"
-    assert meta.source.endswith("ppo_accel.json") and len(meta.obs_normalization["obs_mean"]) == 12
+    assert meta.source.endswith("residual_ppo_accel.json") and len(meta.obs_normalization["obs_mean"]) == 12
 
 
 def test_the_run_directory_gives_the_metadata_without_a_sidecar(run_dir):
@@ -67,7 +67,7 @@ def test_a_run_without_its_normaliser_is_refused_naming_the_file(run_dir, tmp_pa
 
 def test_spaces_are_checked_against_the_model():
     env = gym.make(ID)
-    meta = read_model_meta(MODELS / "ppo_accel.zip")
+    meta = read_model_meta(MODELS / "residual_ppo_accel.zip")
 
     class Model:
         observation_space = gym.spaces.Box(-1, 1, (11,), np.float32)

@@ -193,7 +193,7 @@ def test_valid_off_policy_values_become_sb3_keywords():
 def test_the_shipped_models_record_no_algo_and_load_as_ppo():
     from agents.model_meta import read_model_meta
 
-    ppo = sorted(MODELS.glob("ppo_*.zip"))
+    ppo = sorted([*MODELS.glob("ppo_*.zip"), *MODELS.glob("residual_ppo_*.zip")])
     assert len(ppo) >= 4
     for model in ppo:  # exported before models recorded their algorithm
         assert "algo" not in json.loads(model.with_suffix(".json").read_text()), model.name
@@ -202,9 +202,12 @@ def test_the_shipped_models_record_no_algo_and_load_as_ppo():
     sac = MODELS / "sac_accel.zip"  # exported since: its algorithm is recorded, and is what SB3 saved
     assert json.loads(sac.with_suffix(".json").read_text())["algo"] == "sac"
     assert read_model_meta(sac, "sac").algo == "sac" and _saved_algo(sac) == "sac"
-    wrong = r"^sac:.*ppo_accel\.zip must be a sac model, but it was trained with ppo \(by .*ppo_accel\.json; "
+    wrong = (
+        r"^sac:.*residual_ppo_accel\.zip must be a sac model, but it was trained with ppo "
+        r"\(by .*residual_ppo_accel\.json; "
+    )
     with pytest.raises(ValueError, match=wrong + r"a record without algo is ppo's\): use ppo:"):
-        read_model_meta(MODELS / "ppo_accel.zip", "sac")
+        read_model_meta(MODELS / "residual_ppo_accel.zip", "sac")
 
 
 def test_sac_trains_as_a_residual_and_evaluates_composed_with_its_baseline(tmp_path):

@@ -1,14 +1,14 @@
 env_id: cvpst_gym/Accel-v0
-seed: 0
+seed: 2
 policy: MlpPolicy
 n_envs: 16
 normalize: true
-n_steps: 128
-batch_size: 256
+n_steps: 256
+batch_size: 1024
 n_epochs: 10
 gamma: 0.99
 gae_lambda: 0.95
-learning_rate: 0.0001
+learning_rate: 0.0003
 clip_range: 0.2
 ent_coef: 0.0
 max_grad_norm: 0.5
@@ -16,15 +16,26 @@ policy_kwargs:
   net_arch:
   - 64
   - 64
-  log_std_init: -3.0
-n_timesteps: 1500000
+  log_std_init: -0.5
+callback: agents.callbacks.PhysicsMetricsCallback
+n_timesteps: 1000000
 env_kwargs:
-  reward:
-    time: 1.0
-residual: redline
+  randomize:
+    grade_percent:
+    - -3
+    - 5
+    payload_kg:
+    - 0
+    - 300
+    wind_kmh:
+    - -20
+    - 30
+    initial_speed_kmh:
+    - 0
+    - 30
+residual: null
 residual_scale:
 - 0.5
 - 0.5
-config_file: configs/ppo.yml  # trained from a temporary worktree of commit 5bb42b7
-wall_time_s: 530.4
-timesteps_done: 1501184
+eval_env_kwargs: {}
+config_file: configs/ppo_scratch.yml  # the shipped config; trained at commit 48a8f5d, run dir runs/scratch-accel-s2, seed 2, stopped at 600 k steps

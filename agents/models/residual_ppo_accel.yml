@@ -1,0 +1,30 @@
+env_id: cvpst_gym/Accel-v0
+seed: 0
+policy: MlpPolicy
+n_envs: 16
+normalize: true
+n_steps: 128
+batch_size: 256
+n_epochs: 10
+gamma: 0.99
+gae_lambda: 0.95
+learning_rate: 0.0001
+clip_range: 0.2
+ent_coef: 0.0
+max_grad_norm: 0.5
+policy_kwargs:
+  net_arch:
+  - 64
+  - 64
+  log_std_init: -3.0
+n_timesteps: 1500000
+env_kwargs:
+  reward:
+    time: 1.0
+residual: redline
+residual_scale:
+- 0.5
+- 0.5
+config_file: configs/ppo.yml  # trained from a temporary worktree of commit 5bb42b7
+wall_time_s: 530.4
+timesteps_done: 1501184
