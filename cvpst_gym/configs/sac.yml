@@ -8,7 +8,7 @@
 # with n_envs 4, `train_freq: 1` collects 4 transitions per step and `gradient_steps: 4` keeps one
 # update per transition. SB3's replay buffer keeps the raw transitions and normalises each sampled
 # batch with VecNormalize's current statistics. Speed here: ~130 steps/s on one shared core
-# (200k steps ~25 min). Not tuned yet: no run of these settings is reported in docs/results.md.
+# (200k steps ~25 min). Runs of these settings: docs/results.md.
 default: &default
   policy: MlpPolicy
   n_envs: 4
@@ -35,16 +35,21 @@ agents:
 cvpst_gym/Accel-v0:
   <<: *default
   n_timesteps: !!float 2e5
-  # Checked once, not tuned: 40k steps (seed 0, 5 min) reached 100 km/h in 9.90 s on the nominal
-  # episode and in 2/2 randomised ones, 0 violation steps (PPO from scratch: 9.77 s after 600k).
-  # Reward as registered; training starts drawn from agents.evaluate's RANDOMIZE ranges, as
-  # ppo_scratch.yml (trained on the nominal start only, PPO missed the randomised episodes).
+  # Training starts drawn from agents.evaluate's RANDOMIZE ranges, as ppo_scratch.yml (trained on
+  # the nominal start only, PPO missed the randomised episodes). Time paid at 1.0/s instead of the
+  # registered 0.1/s: the last 0.7 s to the optimum were worth only 0.07 against a progress of 1,
+  # and the policy held the engine ~200 rpm under the redline at 97 % throttle. Three seeds of
+  # 100k steps (docs/results.md): 9.50 s with the registered reward, 9.2-9.3 s with this one.
   env_kwargs:
     randomize: {grade_percent: [-3, 5], payload_kg: [0, 300], wind_kmh: [-20, 30], initial_speed_kmh: [0, 30]}
+    reward: {time: 1.0}
 
 cvpst_gym/EcoAccel-v0:
   <<: *default
   n_timesteps: !!float 2e5
+  # Does not learn the task from scratch yet (docs/results.md): after 100k steps no seed reached
+  # 100 km/h within the budget, with this section (2 seeds), with gamma 0.999 (1 seed) or with
+  # gamma 0.999 and miss 20 (1 seed). The residual PPO of ppo.yml starts on the E-line instead.
   env_kwargs:
     # As ppo.yml: fuel 0.1/g, the miss of the 15 s budget at 5 so that missing it never pays.
     reward: {fuel: 0.1, miss: 5.0}
