@@ -306,3 +306,30 @@ def test_a_training_trial_is_a_cvpst_train_run_scored_on_the_nominal_episode(tmp
     assert f"algo: {algo}" in resolved and "seed: 3" in resolved
     m = rec["metrics"]
     assert m["timesteps_done"] >= 256 and math.isfinite(m["fuel_g"]) and m["fuel_g"] > 0
+
+
+def test_a_resumed_task_keeps_the_finished_records_it_finds_and_reruns_the_others(tmp_path, monkeypatch):
+    """After a kill -9 Tune re-runs unfinished tasks; their trials with ok or rejected records do not run."""
+    from agents.sweep import tune_runner as tr
+    from cvpst_gym import strict_json
+
+    raw = {"kind": "design", "num_samples": 0, "designs": [{"name": "x", "rt_max": 2.0, "rt_min": 2.4}],
+           "include_thesis": False, "controllers": ["redline"]}  # fmt: skip
+    trial = design_trials(raw, Path("x.yml"))[0]
+    first = tr.run_task([trial], tmp_path, [0])[0]
+    assert first["status"] == "rejected" and tr.REUSED not in first
+    path = tr.record_path(tmp_path, 0)
+    path.parent.mkdir(parents=True)
+    path.write_text(strict_json.dumps({"index": 0, "config": trial, **first}))  # as TrialRecords writes it
+
+    def must_not_run(*args):
+        raise AssertionError("a finished trial ran again")
+
+    monkeypatch.setattr(tr, "run_trial", must_not_run)
+    again = tr.run_task([trial], tmp_path, [0])[0]
+    assert again.pop(tr.REUSED) is True and again == first
+    other = dict(trial, controller="ool")  # another config at that index: the record is not its own
+    assert tr.run_task([other], tmp_path, [0])[0]["status"] == "error"  # so it ran (must_not_run raised)
+    path.write_text(strict_json.dumps({"index": 0, "config": trial, "status": "error", "reason": "x"}))
+    assert tr.run_task([trial], tmp_path, [0])[0]["status"] == "error"  # an errored trial runs again
+    assert "AssertionError" in tr.run_task([trial], tmp_path, [0])[0]["reason"]

@@ -14,7 +14,7 @@ from typing import Any
 
 from ray import tune
 
-from agents.sweep.tune_runner import record_path
+from agents.sweep.tune_runner import REUSED, record_path
 from cvpst_gym import atomic, strict_json
 
 __all__ = ["PROGRESS", "TrialRecords"]
@@ -50,6 +50,8 @@ class TrialRecords(tune.Callback):  # type: ignore[misc]
             self._write({"index": int(index), "status": "error", "reason": lines[-1]})
 
     def _write(self, record: dict[str, Any]) -> None:
+        if record.pop(REUSED, False):  # found already written: the record and the bar have it
+            return
         index = int(record["index"])
         full = {"index": index, "config": self.plan[index], **record}
         atomic.write_text(record_path(self.out, index), strict_json.dumps(full, indent=2) + "\n")

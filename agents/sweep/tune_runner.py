@@ -69,11 +69,19 @@ def run_task(trials: list[dict[str, Any]], out: str | Path, indices: list[int]) 
 
     An exception inside a trial (anything but a design the rules refuse, which is a ``rejected``
     record) makes that trial's record ``"error"`` with the exception's text; the others still run.
+    A trial whose ``ok`` or ``rejected`` record of the same config is already in ``out/trials`` is
+    not run again: a sweep killed before Tune saved its state (``kill -9``, a lost node) resumes
+    with Tune re-running its unfinished tasks, and their finished trials keep their records (where
+    the worker sees the driver's folder; elsewhere they are recomputed, to the same numbers).
     """
     import traceback
 
     records = []
     for index in indices:
+        done = _finished_record(out, index, trials[index])
+        if done is not None:
+            records.append({"index": index, **done, REUSED: True})
+            continue
         try:
             record = run_trial(trials[index], out, index)
         except Exception as exc:  # noqa: BLE001 - one trial's failure must not end the sweep
@@ -84,6 +92,22 @@ def run_task(trials: list[dict[str, Any]], out: str | Path, indices: list[int]) 
             }
         records.append({"index": index, **record})
     return records
+
+
+REUSED = "_reused"
+"""Marks a record :func:`run_task` found already written (the driver does not write it again)."""
+
+
+def _finished_record(out: str | Path, index: int, trial: dict[str, Any]) -> dict[str, Any] | None:
+    """Trial ``index``'s record in ``out/trials`` if it finished (ok or rejected) with ``trial``'s config."""
+    path = record_path(Path(out), index)
+    try:
+        record = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
+    if record.get("status") not in ("ok", "rejected") or record.get("config") != strict_json.to_strict(trial):
+        return None
+    return {k: v for k, v in record.items() if k not in ("index", "config")}
 
 
 def _trainable(trials: list[dict[str, Any]], out: Path) -> Any:
