@@ -54,13 +54,13 @@ def demo() -> None:
     run(cvpst, "reproduce", "--out", "out/reproduce")
     models = ROOT / "agents" / "models"
     if (models / "residual_ppo_accel.zip").exists():
-        ppo = f"ppo:{models / 'residual_ppo_accel.zip'}"
+        learnt = f"ppo:{models / 'residual_ppo_accel.zip'}"
         for algo in ("ppo", "sac"):  # the agents from scratch beside the residual one
             if (models / f"{algo}_accel.zip").exists():
-                ppo += f",{algo}:{models / f'{algo}_accel.zip'}"
+                learnt += f",{algo}:{models / f'{algo}_accel.zip'}"
         run(
             cvpst, "evaluate", "--env", "cvpst_gym/Accel-v0",
-            "--agents", f"redline,thesis-bfe,ool,optimal,{ppo}",
+            "--agents", f"redline,thesis-bfe,ool,optimal,{learnt}",
             "--episodes", "10", "--out", "out/evaluate-accel",
         )  # fmt: skip
     if (models / "residual_ppo_ecoaccel.zip").exists():

@@ -29,7 +29,7 @@ def _setup(tmp: Path) -> None:
     (tmp / "folder").mkdir()
     (tmp / "home").mkdir()
     (tmp / "home" / "thesis.tex").write_text("precious")
-    shutil.copy(MODELS / "residual_ppo_accel.zip", tmp / "bare.zip")  # no sidecar, no run directory
+    shutil.copy(RESIDUAL, tmp / "bare.zip")  # no sidecar, no run directory
     (tmp / "nan.yml").write_text("cvpst_gym/Accel-v0:\n  n_steps: 128\n  gamma: .nan\n")
     (tmp / "notzip.zip").write_text("not a zip")
 
@@ -47,7 +47,7 @@ CASES = [
             "--env",
             "cvpst_gym/EcoAccel-v0",
             "--agents",
-            f"ppo:{MODELS / 'residual_ppo_accel.zip'}",
+            f"ppo:{RESIDUAL}",
             "--episodes",
             "1",
             "--random-episodes",
@@ -67,11 +67,11 @@ CASES = [
     ([*TR, "--threads", "0"], "--threads", ">= 1"),
     ([*TR, "--resume", "/nonexistent.zip"], "--resume", "existing file"),
     ([*TR, "--resume", "{tmp}/notzip.zip"], "--resume", "saved by SB3"),
-    ([*TR, "--resume", f"{MODELS / 'residual_ppo_accel.zip'}"], "n_envs", "must match"),
+    ([*TR, "--resume", f"{RESIDUAL}"], "n_envs", "must match"),
     ([*TR, "--algo", "sac", "--resume", f"{RESIDUAL}"], "--resume", "trained with ppo"),
     ([*TR, "--algo", "sac", "--config", "ppo.yml"], "for algo sac: ['clip_range'", "unknown keys"),
     ([*TR, "--algo", "td3", "--timesteps", "5000"], "--timesteps", "exceed learning_starts (5000"),
-    ([*EV, "--agents", f"td3:{MODELS / 'residual_ppo_accel.zip'}"], "td3:", "trained with ppo"),
+    ([*EV, "--agents", f"td3:{RESIDUAL}"], "td3:", "trained with ppo"),
     ([*TR, "--export", "/proc/x.zip"], "--export", "writable"),
     ([*TR, "--timesteps", "0"], "--timesteps", ">= 1"),
     ([*TR, "--timesteps", "1000"], "--timesteps", "one rollout"),
