@@ -15,6 +15,22 @@ if TYPE_CHECKING:  # pragma: no cover
 
 COLORS = ("tab:blue", "tab:orange", "tab:green", "tab:purple", "tab:brown", "tab:pink")
 """Agent colours (no red: the map draws its best-efficiency line in red)."""
+MARKERS = "osD^vP"
+"""Agent markers on the engine map."""
+
+
+def agent_style(k: int) -> dict[str, str]:
+    """Colour, line style and marker of the ``k``-th agent of a figure, distinct for 12 agents.
+
+    Colours cycle every 6 agents; line style and marker shift by one each cycle, so the 7th agent
+    is not drawn as the 1st (both were solid blue when the style alternated with ``k`` alone).
+    """
+    shift = k + k // len(COLORS)
+    return {
+        "color": COLORS[k % len(COLORS)],
+        "ls": ("-", "--")[shift % 2],
+        "marker": MARKERS[shift % len(MARKERS)],
+    }
 
 
 def _figure(**kwargs) -> Figure:
@@ -37,9 +53,9 @@ def plot_trajectories(traces: dict[str, dict[str, np.ndarray]], env_id: str) -> 
     )
     for ax, (key, label) in zip(axes.flat, panels, strict=True):
         for k, (name, tr) in enumerate(traces.items()):
-            style = "-" if k % 2 == 0 else "--"
+            st = agent_style(k)
             ax.step(tr["time_s"], tr[key], where="pre" if key == "throttle" else "post",
-                    color=COLORS[k % len(COLORS)], ls=style, lw=1.4, label=name)  # fmt: skip
+                    color=st["color"], ls=st["ls"], lw=1.4, label=name)  # fmt: skip
         ax.set_ylabel(label)
         ax.grid(True, lw=0.3, alpha=0.6)
     first = next(iter(traces.values()))
@@ -63,11 +79,11 @@ def plot_operating_points(traces: dict[str, dict[str, np.ndarray]], env_id: str)
         title=f"{env_id}: engine operating points per agent\n(nominal episode, one marker per 0.1 s step)",
     )
     ax = fig.axes[0]
-    markers = "osD^vP"
     for k, (name, tr) in enumerate(traces.items()):
         powered = tr["engine_torque_nm"] > 0
-        ax.plot(tr["engine_speed_rpm"][powered], tr["engine_torque_nm"][powered], marker=markers[k % 6],
-                ms=4, lw=0.8, alpha=0.85, color=COLORS[k % len(COLORS)], label=name, zorder=7)  # fmt: skip
+        st = agent_style(k)
+        ax.plot(tr["engine_speed_rpm"][powered], tr["engine_torque_nm"][powered], marker=st["marker"],
+                ms=4, lw=0.8, alpha=0.85, color=st["color"], label=name, zorder=7)  # fmt: skip
     ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.11), ncol=2, fontsize=8.5, frameon=False)
     return fig
 
@@ -89,10 +105,10 @@ def plot_cycle_trajectories(
         (axes[3], "total_ratio", "Total ratio rtf (–)"),
     )
     for k, (name, tr) in enumerate(traces.items()):
-        style = "-" if k % 2 == 0 else "--"
+        st = agent_style(k)
         outside = 100.0 * (1.0 - tr["outside_band_frac"][-1])
         for ax, key, _ in panels:
-            ax.plot(tr[t_key], tr[key], color=COLORS[k % len(COLORS)], ls=style, lw=0.9,
+            ax.plot(tr[t_key], tr[key], color=st["color"], ls=st["ls"], lw=0.9,
                     label=f"{name} ({outside:.2f} % in band)" if key == "speed_kmh" else name)  # fmt: skip
     for ax, _, label in panels:
         ax.set_ylabel(label)

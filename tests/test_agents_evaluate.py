@@ -82,3 +82,13 @@ def test_episode_recorder_from_arrays_checks_its_input():
         EpisodeRecorder.from_arrays({"time_s": np.arange(3.0), "speed_kmh": np.ones(4)})
     with pytest.raises(ValueError, match="from_arrays"):
         rec.add({"time_s": 4.0})
+
+
+def test_agents_of_one_figure_are_drawn_distinctly():
+    """Up to 12 agents get 12 different (colour, line style) and (colour, marker) pairs."""
+    from agents.plots import agent_style
+
+    styles = [agent_style(k) for k in range(12)]
+    assert len({(s["color"], s["ls"]) for s in styles}) == 12
+    assert len({(s["color"], s["marker"]) for s in styles}) == 12
+    assert [s["ls"] for s in styles[:6]] == ["-", "--"] * 3  # the first six as before
