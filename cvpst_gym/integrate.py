@@ -264,9 +264,10 @@ W_ROWS, W_COLS = 9, max(N_STATE, N_OUT, N_U)
 (and at ``[4, N_STATE]`` the last step's end speed before its clamp), 5 the outputs, 6 and 7 trial
 states, 8 the control row."""
 
-Q_INPUT_SPEED, Q_SPEED = 0, 1
+Q_INPUT_SPEED, Q_SPEED = np.int64(0), np.int64(1)
 """Quantities :func:`locate_k` watches: the input shaft's speed (rad/s) and the vehicle speed (m/s).
-The car coming to rest is found by :func:`rest_time_k`."""
+The car coming to rest is found by :func:`rest_time_k`. ``np.int64``, not ``int``, so that
+:func:`locate_k` compiles once for both (:func:`cvpst_gym.physics.jit.njit`)."""
 
 
 @njit_inline
@@ -277,7 +278,7 @@ def watched_k(P: np.ndarray, y: np.ndarray, gear: int, which: int) -> float:
     return input_speed_k(P, y[SPEED], y[VARIATOR_RATIO], gear)
 
 
-@njit_inline
+@njit
 def hermite_root_k(
     P: np.ndarray,
     y0: np.ndarray,
@@ -496,7 +497,7 @@ def ratio_mode_k(
         return False, commanded, rc_hold < rc_min and gear < int(P[P_N_GEARS]) - 1
     u[U_RATE] = 0.0
     u[U_HOLD] = speed_limit
-    derivatives_k(P, y, gear, u, grade, wind, mass, CLUTCH_LOCKED, dy, out)
+    derivatives_k(P, y, gear, u, grade, wind, mass, np.int64(CLUTCH_LOCKED), dy, out)
     hold_rate = out[O_VARIATOR_RATIO_RATE]
     if rc_rate < hold_rate and not (rc <= rc_min + 1e-12 and hold_rate < 0.0):
         return False, commanded, False
@@ -615,7 +616,7 @@ def input_speed_slope_k(
     return (rtf_rc * rate * max(speed, 0.0) + rtf * accel) / P[V_RADIUS]
 
 
-@njit_inline
+@njit
 def run_max_engine_speed_k(
     P: np.ndarray,
     y0: np.ndarray,
@@ -644,7 +645,7 @@ def run_max_engine_speed_k(
     return max(best, hermite_max_k(w0, w1, d0, d1))
 
 
-@njit_inline
+@njit
 def shift_at_stop_k(
     P: np.ndarray,
     y: np.ndarray,
@@ -955,7 +956,7 @@ def advance_car_k(
     return gear
 
 
-@njit_inline
+@njit
 def settle_modes_k(P: np.ndarray, y: np.ndarray, gear: int, clock: np.ndarray) -> None:
     """The held modes after a run and what followed it (a shift, the end of a sub-step), in ``clock``.
 

@@ -142,7 +142,7 @@ def target_k(
     return S[S_TARGET, i]
 
 
-@njit_inline
+@njit
 def measure_k(
     P: np.ndarray,
     E: np.ndarray,
@@ -182,7 +182,7 @@ def measure_k(
     return dy[itg.SPEED]
 
 
-@njit_inline
+@njit
 def observe_k(
     P: np.ndarray,
     E: np.ndarray,
@@ -237,7 +237,7 @@ def brake_fraction_k(E: np.ndarray, brake: float, mass: float) -> float:
     return brake / full if full > 0.0 else 0.0
 
 
-@njit_inline
+@njit
 def info_k(
     P: np.ndarray,
     E: np.ndarray,
@@ -251,7 +251,7 @@ def info_k(
     out: np.ndarray,
     deg: np.ndarray,
     terms: np.ndarray,
-    reached: bool,
+    reached: bool | np.bool_,
     target: float,
     max_engine_speed: float,
     target_time: float,
@@ -354,7 +354,7 @@ def degrees_of_k(
     )  # fmt: skip
 
 
-@njit_inline
+@njit
 def step_car_k(
     P: np.ndarray,
     E: np.ndarray,
@@ -464,7 +464,7 @@ def step_car_k(
     return bad
 
 
-@njit_inline
+@njit
 def start_car_k(
     P: np.ndarray,
     E: np.ndarray,
@@ -490,7 +490,10 @@ def start_car_k(
     terms = work[W_TERMS, :N_TERMS]
     terms[:] = 0.0
     target = target_k(E, S, G, i, times, speeds, lengths, 0.0)
-    info_k(P, E, S, G, i, times, speeds, lengths, accel, out, deg, terms, False, target, w, NO_CROSSING, info)
+    reached = np.bool_(False)  # not a literal: info_k compiles once (physics.jit.njit)
+    info_k(
+        P, E, S, G, i, times, speeds, lengths, accel, out, deg, terms, reached, target, w, NO_CROSSING, info
+    )  # fmt: skip
     return -1 if observe_k(P, E, S, G, i, times, speeds, lengths, accel, out, target, obs[i]) else itg.N_STATE
 
 

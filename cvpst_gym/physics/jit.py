@@ -88,6 +88,12 @@ def njit(fn: F) -> F:
 
     Typed as returning ``fn``'s own type: the dispatcher is called like the function it
     compiles, so callers are checked against the kernel's annotated signature.
+
+    Numba compiles one specialisation per distinct argument type, and a Python ``int`` or
+    ``bool`` constant written at a call site in compiled code is typed as a *literal* of its
+    value: passing ``0`` in one place and ``1`` in another compiles the callee twice. Constants
+    that select a mode are therefore passed as ``np.int64``/``np.bool_`` (e.g.
+    :data:`cvpst_gym.integrate.Q_SPEED`), which Numba types as plain ``int64``/``bool``.
     """
     return cast(F, numba.njit(cache=True, nogil=True, error_model="numpy")(fn))
 
@@ -95,8 +101,12 @@ def njit(fn: F) -> F:
 def njit_inline(fn: F) -> F:
     """:func:`njit`, inlined into its callers by Numba.
 
-    No call, and no reference counting of array arguments, at each use: for the small kernels
-    that the per-car step calls many times.
+    No call, and no reference counting of array arguments, at each use: for the small leaf
+    kernels that the per-car step calls many times per RK4 stage. Not for large or composite
+    functions: Numba inlines at the level of its own IR and types the body again in every caller,
+    so the compile time grows with the size times the number of callers (inlining the per-car
+    step, its info, observation and reward, and the integrator's stop and monitor logic made a
+    cold first step 40 s instead of 24 s, at the same run-time speed: ``benchmarks/bench_compile.py``).
     """
     return cast(F, numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")(fn))
 
