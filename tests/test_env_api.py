@@ -193,6 +193,28 @@ def test_info_reports_physics_and_reward_terms(env_id):
     assert info["engine_speed_rpm"] >= 1000 - 1e-9  # the clutch slips: never below idle
 
 
+@pytest.mark.parametrize("env_id", [*IDS, "cvpst_gym/Cycle-v0"])
+def test_info_is_a_new_dict_of_python_scalars_each_step(env_id):
+    # The scalar env reuses its step buffers: an info already returned must not change, and each
+    # value is the same Python scalar the vector env's car 0 reports.
+    env = gym.make(env_id)
+    venv = gym.make_vec(env_id, num_envs=1, vectorization_mode="vector_entry_point")
+    env.reset(seed=3)
+    venv.reset(seed=3)
+    kept = []
+    for t in range(30):
+        a = np.array([np.sin(t), 0.8])
+        _, _, _, _, info = env.step(a)
+        _, _, _, _, vinfo = venv.step(a[None])
+        kept.append((info, dict(info)))
+        for k, v in info.items():
+            kind = vinfo[k].dtype.kind
+            assert type(v) is {"b": bool, "i": int, "f": float}[kind], k
+            assert v == vinfo[k][0], k
+    assert all(info == snapshot for info, snapshot in kept)
+    assert len({id(info) for info, _ in kept}) == len(kept)
+
+
 def test_render_dashboard_and_fps():
     env = gym.make("cvpst_gym/Accel-v0", render_mode="rgb_array")
     assert env.metadata["render_fps"] == 10

@@ -158,6 +158,8 @@ class CVPSTAccelEnv(gym.Env[np.ndarray, np.ndarray]):
         self.action_space = spaces.Box(-1.0, 1.0, (2,), dtype=np.float32)
         self._state: state_mod.EnvState | None = None
         self._info: dict[str, Any] | None = None
+        self._info_of = obs_mod.InfoScalars(self.params.kernel.info_keys)
+        self._buffers = state_mod.step_buffers(self.params, 1)
         self._dashboard: Any = None
 
     def reset(
@@ -166,15 +168,16 @@ class CVPSTAccelEnv(gym.Env[np.ndarray, np.ndarray]):
         """Start an episode (options: see the class docstring)."""
         super().reset(seed=seed)
         self._state, obs, rows = state_mod.reset_batch(self.params, [self.np_random], options)
-        self._info = info = obs_mod.info_scalars(self.params.kernel.info_keys, rows)
+        self._info = info = self._info_of(rows)
         return obs[0], info
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         """Advance 0.1 s (``dt``) under ``action``."""
         if self._state is None:
             raise RuntimeError("call reset() before step()")
-        _, obs, reward, term, trunc, rows = state_mod.step_batch(self.params, self._state, action)
-        self._info = info = obs_mod.info_scalars(self.params.kernel.info_keys, rows)
+        step = state_mod.step_batch(self.params, self._state, action, self._buffers)
+        _, obs, reward, term, trunc, rows = step
+        self._info = info = self._info_of(rows)
         return obs[0], float(reward[0]), bool(term[0]), bool(trunc[0]), info
 
     def render(self) -> np.ndarray | None:

@@ -142,7 +142,7 @@ def target_k(
     return S[S_TARGET, i]
 
 
-@njit
+@njit_inline
 def measure_k(
     P: np.ndarray,
     E: np.ndarray,
@@ -354,7 +354,7 @@ def degrees_of_k(
     )  # fmt: skip
 
 
-@njit
+@njit_inline
 def step_car_k(
     P: np.ndarray,
     E: np.ndarray,

@@ -258,13 +258,30 @@ def info_views(keys: tuple[str, ...], rows: np.ndarray) -> dict[str, np.ndarray]
     return info
 
 
-def info_scalars(keys: tuple[str, ...], rows: np.ndarray) -> dict[str, float | int | bool]:
-    """``info`` of car 0 as Python scalars (flags bools, indices ints)."""
-    column = rows.ravel() if rows.shape[1] == 1 else rows[:, 0]
-    info: dict[str, float | int | bool] = dict(zip(keys, column.tolist(), strict=True))
-    for k in BOOL_KEYS:
-        info[k] = info[k] != 0.0
-    for k in INT_KEYS:
-        if k in info:
-            info[k] = int(info[k])
-    return info
+class InfoScalars:
+    """The ``info`` dict of one car as Python scalars (flags bools, indices ints), from its column.
+
+    Built once per env from its info keys; a call copies a dict already holding every key (no
+    rehashing as it grows) and fills it. A new dict each call: an info kept by the caller is
+    never changed by a later step.
+    """
+
+    __slots__ = ("_counts", "_flags", "_template", "keys")
+
+    def __init__(self, keys: tuple[str, ...]) -> None:
+        """Plan the dict of ``keys`` (the env's ``params.kernel.info_keys``)."""
+        self.keys = keys
+        self._template: dict[str, float | int | bool] = dict.fromkeys(keys, 0.0)
+        self._flags = tuple((k, keys.index(k)) for k in BOOL_KEYS)
+        self._counts = tuple((k, keys.index(k)) for k in INT_KEYS if k in keys)
+
+    def __call__(self, rows: np.ndarray, car: int = 0) -> dict[str, float | int | bool]:
+        """Info of car ``car`` from the info rows ``(n_info, n)``."""
+        values = rows[:, car].tolist()
+        info = self._template.copy()
+        info.update(zip(self.keys, values, strict=True))
+        for k, j in self._flags:
+            info[k] = values[j] != 0.0
+        for k, j in self._counts:
+            info[k] = int(values[j])
+        return info

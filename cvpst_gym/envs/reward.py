@@ -46,7 +46,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from cvpst_gym.physics.jit import njit
+from cvpst_gym.physics.jit import njit_inline
 
 TERMS = ("progress", "time", "fuel", "overspeed", "belt", "stop", "slip", "miss", "tracking", "shift")
 """Reward terms, in the order they are summed and reported (``info["reward_<term>"]``)."""
@@ -104,7 +104,7 @@ def weights_vector(w: RewardWeights) -> np.ndarray:
     return np.array([getattr(w, k) for k in TERMS], dtype=float)
 
 
-@njit
+@njit_inline
 def reward_terms_k(
     w: np.ndarray,
     dt: float,

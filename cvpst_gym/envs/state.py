@@ -186,25 +186,48 @@ def _raise_non_finite_actions(a: np.ndarray) -> None:
     raise ValueError(f"actions must be finite, got {a[~np.isfinite(a).all(axis=1)][:3].tolist()}")
 
 
+@dataclass(slots=True)
+class StepBuffers:
+    """Arrays a step writes besides the observation, kept by a caller that reads them at once.
+
+    The scalar env converts the reward, the end flags and the info rows to Python values right
+    after each step, so it passes the same buffers every time (:func:`step_buffers`); callers that
+    hand the arrays on (the vector env) let :func:`step_batch` allocate new ones.
+    """
+
+    reward: np.ndarray
+    ends: np.ndarray
+    info: np.ndarray
+    bad: np.ndarray
+
+
+def step_buffers(params: EnvParams, n: int) -> StepBuffers:
+    """Buffers for steps of ``n`` cars of ``params`` (contents undefined until a step)."""
+    k = params.kernel
+    info = np.empty((len(k.info_keys), n))
+    return StepBuffers(np.empty(n), np.empty((2, n), dtype=bool), info, np.empty(n, dtype=np.int64))
+
+
 def step_batch(
-    params: EnvParams, state: EnvState, actions: Any
+    params: EnvParams, state: EnvState, actions: Any, out: StepBuffers | None = None
 ) -> tuple[EnvState, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Advance every car by one step under its action (held for ``dt``), in place.
 
     Returns:
         ``(state, observation, reward, terminated, truncated, info)``: the same state object, then
-        new arrays: observations ``(n, n_obs)`` float32, rewards, end flags, and the info rows
-        ``(n_info, n)`` (physical quantities in the units their keys say, reward terms, constraint
-        degrees; :func:`cvpst_gym.envs.observation.info_views` names them).
+        observations ``(n, n_obs)`` float32 (always a new array), rewards, end flags, and the info
+        rows ``(n_info, n)`` (physical quantities in the units their keys say, reward terms,
+        constraint degrees; :func:`cvpst_gym.envs.observation.info_views` names them). These last
+        are new arrays, or views of ``out``'s buffers when it is given (overwritten by the next
+        step that uses them).
     """
     n = state.n
     a = check_actions(actions, n)
     k = params.kernel
     obs = np.empty((n, k.n_obs), dtype=np.float32)
-    reward = np.empty(n)
-    ends = np.empty((2, n), dtype=bool)
-    info = np.empty((len(k.info_keys), n))
-    bad = np.empty(n, dtype=np.int64)
+    if out is None:
+        out = step_buffers(params, n)
+    reward, ends, info, bad = out.reward, out.ends, out.info, out.bad
     step = kn.step_parallel_k if n >= PARALLEL_MIN_CARS else kn.step_k
     n_bad = step(
         k.powertrain, k.env, state.S, state.G, a, k.times, k.speeds, k.lengths, obs, reward, ends, info, bad

@@ -168,7 +168,7 @@ class CVPSTVectorEnv(VectorEnv):
             self._dashboards.append(Dashboard(self.params))
         frames = []
         for i in range(k):
-            one = obs_mod.info_scalars(self.params.kernel.info_keys, self._info[:, i : i + 1])
+            one = obs_mod.InfoScalars(self.params.kernel.info_keys)(self._info, i)
             frames.append(self._dashboards[i].draw(one))
         return tuple(frames)
 

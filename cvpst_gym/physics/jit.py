@@ -102,11 +102,13 @@ def njit_inline(fn: F) -> F:
     """:func:`njit`, inlined into its callers by Numba.
 
     No call, and no reference counting of array arguments, at each use: for the small leaf
-    kernels that the per-car step calls many times per RK4 stage. Not for large or composite
-    functions: Numba inlines at the level of its own IR and types the body again in every caller,
-    so the compile time grows with the size times the number of callers (inlining the per-car
-    step, its info, observation and reward, and the integrator's stop and monitor logic made a
-    cold first step 40 s instead of 24 s, at the same run-time speed: ``benchmarks/bench_compile.py``).
+    kernels that the per-car step calls many times per RK4 stage, and for the per-car step with its
+    measurement and reward, whose array arguments are shared by the threads of the parallel
+    kernel (as calls, their reference counts made the vector env at N = 4096 8 % slower). Not for
+    other large or composite functions: Numba inlines at the level of its own IR and types the
+    body again in every caller, so the compile time grows with the size times the number of
+    callers (inlining also the info, the observation, the reset and the integrator's stop and
+    monitor logic made a cold first step 39–40 s instead of 24 s: ``benchmarks/bench_compile.py``).
     """
     return cast(F, numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")(fn))
 
