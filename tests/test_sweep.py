@@ -308,6 +308,29 @@ def test_a_training_trial_is_a_cvpst_train_run_scored_on_the_nominal_episode(tmp
     assert m["timesteps_done"] >= 256 and math.isfinite(m["fuel_g"]) and m["fuel_g"] > 0
 
 
+def test_a_training_trial_on_the_drive_cycle_is_scored_on_its_selection_cycle(tmp_path):
+    # Cycle-v0 has no time to target: the trial drives the EvalCallback's cycle (here a 20 s window
+    # of UDDS, so no whole-cycle optimum applies) and reports fuel and tracking.
+    from agents.sweep.report import _train_summary
+    from agents.sweep.train_trial import CYCLE_TRIAL_KEYS, run_train_trial
+
+    algo = _write(tmp_path, "a.yml", (
+        "agents:\n  cvpst_gym/Cycle-v0:\n    eval_env_kwargs: {cycle: udds, window_s: 20.0}\n"
+        "cvpst_gym/Cycle-v0:\n  policy: MlpPolicy\n  n_steps: 64\n  batch_size: 64\n"
+        "  env_kwargs: {cycle: udds, window_s: 20.0}\n"
+    ))  # fmt: skip
+    text = "kind: train\nenv: cvpst_gym/Cycle-v0\nseeds: [3]\ntimesteps: 128\nn_envs: 2\n"
+    cfg = _write(tmp_path, "t.yml", text + f"algos: {{ppo: {{config: {algo}}}}}\n")
+    [trial] = load_sweep(cfg).trials
+    rec = run_train_trial(trial, tmp_path / "sweep", 0)
+    assert rec["status"] == "ok", rec
+    m = rec["metrics"]
+    assert set(CYCLE_TRIAL_KEYS) <= set(m) and m["fraction_of_optimum"] is None
+    assert m["fuel_g"] > 0 and 0.0 <= m["time_in_band"] <= 1.0 and math.isfinite(m["tracking_rms_kmh"])
+    summary = _train_summary([{**rec, "index": 0, "config": trial}])
+    assert summary["ppo"]["n"] == 1 and summary["ppo"]["fuel_l_per_100km_mean"] == m["fuel_l_per_100km"]
+
+
 def test_a_resumed_task_keeps_the_finished_records_it_finds_and_reruns_the_others(tmp_path, monkeypatch):
     """After a kill -9 Tune re-runs unfinished tasks; their trials with ok or rejected records do not run."""
     from agents.sweep import tune_runner as tr

@@ -48,7 +48,7 @@ FRONT_COLUMNS = (
 TRAIN_COLUMNS = (
     ("algo", "algo"), ("seed", "seed"), ("hyperparameters", "hyperparameters"), ("status", "status"),
     ("success", "reached target"), ("time_to_target_s", "time to target s"), ("fuel_g", "fuel g"),
-    ("violation_steps", "violations"),
+    ("fuel_l_per_100km", "L/100 km"), ("time_in_band", "in band"), ("violation_steps", "violations"),
     ("fraction_of_optimum", "of optimum"), ("timesteps_done", "steps"), ("train_time_s", "train s"),
     ("reason", "reason"),
 )  # fmt: skip
@@ -299,16 +299,17 @@ def _ratio_figure(records: list[dict[str, Any]]) -> Any:
 
 
 def _train_summary(records: list[dict[str, Any]]) -> dict[str, Any]:
+    """Per algorithm: the mean and spread of the main metric (time to target; fuel on a cycle)."""
     out: dict[str, Any] = {}
     for algo in sorted({r["config"]["algo"] for r in records}):
-        vals = [(r.get("metrics") or {}).get("time_to_target_s") for r in records
-                if r["config"]["algo"] == algo and r.get("status") == "ok"]  # fmt: skip
-        vals = [v for v in vals if v is not None]
-        vals = [v for v in vals if math.isfinite(v)]
+        mine = [r for r in records if r["config"]["algo"] == algo]
+        ok = [r.get("metrics") or {} for r in mine if r.get("status") == "ok"]
+        key = "fuel_l_per_100km" if any("time_in_band" in m for m in ok) else "time_to_target_s"
+        vals = [v for v in (m.get(key) for m in ok) if v is not None and math.isfinite(v)]
         out[algo] = {
-            "trials": sum(r["config"]["algo"] == algo for r in records),
-            "time_to_target_s_mean": float(np.mean(vals)) if vals else None,
-            "time_to_target_s_std": float(np.std(vals)) if vals else None,
+            "trials": len(mine),
+            f"{key}_mean": float(np.mean(vals)) if vals else None,
+            f"{key}_std": float(np.std(vals)) if vals else None,
             "n": len(vals),
         }
     return out
@@ -358,6 +359,11 @@ def write_reports(
     else:
         summary["by_algo"] = _train_summary(records)
         for algo, a in summary["by_algo"].items():
+            if "fuel_l_per_100km_mean" in a:
+                mean = a["fuel_l_per_100km_mean"]
+                tail = f": {mean:.3f} ± {a['fuel_l_per_100km_std']:.3f} L/100 km" if mean is not None else ""
+                md.append(f"- {algo}: {a['n']} of {a['trials']} trials drove the selection cycle{tail}.\n")
+                continue
             mean = a["time_to_target_s_mean"]
             tail = f", {mean:.3f} ± {a['time_to_target_s_std']:.3f} s over those" if mean is not None else ""
             md.append(f"- {algo}: {a['n']} of {a['trials']} trials reached the target{tail}.\n")

@@ -11,7 +11,9 @@
    ``cvpst train`` would;
 3. the best model drives the registered env's nominal episode (``eval_episodes`` of them) through
    :func:`agents.runner.run_episodes`, and its metrics, with the fraction of the optimum
-   (:func:`agents.optimize.reference.fraction_of_optimum`), are the trial's.
+   (:func:`agents.optimize.reference.fraction_of_optimum`), are the trial's. On Cycle-v0 that
+   episode is the whole cycle the EvalCallback selected the model on (the config's
+   ``eval_env_kwargs``), and the metrics are fuel, time in band, tracking and violations.
 """
 
 from __future__ import annotations
@@ -24,7 +26,12 @@ from typing import Any
 import numpy as np
 import yaml
 
-__all__ = ["run_train_trial", "trial_config_file"]
+__all__ = ["CYCLE_TRIAL_KEYS", "REACH_TRIAL_KEYS", "run_train_trial", "trial_config_file"]
+
+REACH_TRIAL_KEYS = ("time_to_target_s", "fuel_g", "success", "violation_steps")
+"""Metrics of a trial on Accel-v0 or EcoAccel-v0 (means over its nominal episodes)."""
+CYCLE_TRIAL_KEYS = ("fuel_g", "fuel_l_per_100km", "time_in_band", "tracking_rms_kmh", "violation_steps")
+"""Metrics of a trial on Cycle-v0 (the whole selection cycle: :func:`run_train_trial`)."""
 
 
 def trial_config_file(trial: dict[str, Any], path: Path) -> Path:
@@ -68,18 +75,27 @@ def run_train_trial(trial: dict[str, Any], out: str | Path, index: int) -> dict[
     )
     train_s = time.perf_counter() - t0
     model = str(run / "best_model.zip")
-    recs = run_episodes(
-        trial["env"], lambda p: make_agent(trial["algo"], model, p), int(trial["eval_episodes"]), 0
-    )
+    resolved = yaml.safe_load((run / "config.yml").read_text())
+    task = gym_task(trial["env"])
+    # A drive cycle is scored on the whole cycle its best model was selected on (the config's
+    # eval_env_kwargs, UDDS in the shipped configs), as the EvalCallback scored it.
+    eval_kwargs = dict(resolved.get("eval_env_kwargs") or {}) if task == "cycle" else {}
+    cycle = eval_kwargs.get("cycle")
+    whole = isinstance(cycle, str) and eval_kwargs.get("window_s") is None  # the optima are whole cycles
+    episodes = int(trial["eval_episodes"])
+    recs = run_episodes(trial["env"], lambda p: make_agent(trial["algo"], model, p), episodes, 0, eval_kwargs)
     summaries = [r.summary() for r in recs]
+    keys = CYCLE_TRIAL_KEYS if task == "cycle" else REACH_TRIAL_KEYS
     metrics: dict[str, Any] = {
         k: float(np.nanmean([s[k] for s in summaries]))
         if any(np.isfinite(s[k]) for s in summaries)
         else float("nan")
-        for k in ("time_to_target_s", "fuel_g", "success", "violation_steps")
+        for k in keys
     }
-    metrics["fraction_of_optimum"] = fraction_of_optimum(gym_task(trial["env"]), summaries[0])
-    resolved = yaml.safe_load((run / "config.yml").read_text())
+    if task != "cycle":
+        metrics["fraction_of_optimum"] = fraction_of_optimum(task, summaries[0])
+    else:
+        metrics["fraction_of_optimum"] = fraction_of_optimum(task, summaries[0], cycle) if whole else None
     metrics["timesteps_done"] = int(resolved.get("timesteps_done", timesteps))
     metrics["train_time_s"] = train_s
     return {
