@@ -3,7 +3,8 @@
 Each run directory of ``cvpst train`` holds its checkpoints (``checkpoints/<algo>_<steps>_steps.zip``,
 ``algo`` ppo, sac or td3, with the VecNormalize statistics beside them) and ``config.yml``, written
 when the run started (with ``algo``: the class each checkpoint is loaded with).
-For every checkpoint this module drives the task's **nominal episode** with the checkpoint's
+For every checkpoint this module drives the task's **nominal episode** (on Cycle-v0: the whole
+cycle the run's best model was selected on, its ``eval_env_kwargs``) with the checkpoint's
 deterministic policy (loaded as ``cvpst evaluate`` loads it: :class:`agents.load.ModelAgent`,
 with that checkpoint's VecNormalize statistics) and scores it with
 :mod:`agents.metrics` — the same numbers ``cvpst evaluate`` reports — and, where a shipped optimum
@@ -53,20 +54,32 @@ def run_curve(run: Path, env_id: str) -> dict[str, Any]:
     task = gym_task(env_id)
     # The run's start: versions.json is written once then; config.yml is rewritten when a run ends.
     start = min((run / f).stat().st_mtime for f in ("versions.json", "config.yml") if (run / f).exists())
+    cycle = selection_cycle(run) if task == "cycle" else None
+    kwargs = {"cycle": cycle} if cycle else None
     rows = []
     for steps, model in checkpoints(run):
-        (rec,) = run_episodes(env_id, lambda p, model=model: ModelAgent(model, p), 1, 0)
+        (rec,) = run_episodes(env_id, lambda p, model=model: ModelAgent(model, p), 1, 0, kwargs)
         s = rec.summary()
         rows.append({
             "steps": steps,
             "wall_s": model.stat().st_mtime - start,
             "time_to_target_s": s.get("time_to_target_s"),
             "fuel_g": s.get("fuel_g"),
-            "success": s.get("success"),
+            "success": s.get("success", 1.0 if cycle else None),
             "violation_steps": s.get("violation_steps"),
-            "fraction_of_optimum": fraction_of_optimum(task, s),
+            "time_in_band": s.get("time_in_band"),
+            "fraction_of_optimum": fraction_of_optimum(task, s, cycle),
         })  # fmt: skip
-    return {"run": str(run), "checkpoints": rows}
+    return {"run": str(run), "checkpoints": rows, "cycle": cycle}
+
+
+def selection_cycle(run: Path) -> str:
+    """The whole cycle a Cycle-v0 run's best model was selected on (its ``eval_env_kwargs``; UDDS)."""
+    import yaml
+
+    cfg = yaml.safe_load((run / "config.yml").read_text()) or {}
+    cycle = (cfg.get("eval_env_kwargs") or {}).get("cycle", "udds")
+    return cycle if isinstance(cycle, str) else "udds"
 
 
 def iqm(values: np.ndarray) -> float:
@@ -134,7 +147,9 @@ def plot_curves(curves: list[dict[str, Any]], env_id: str, metric: str, optimum:
         ax.grid(True, lw=0.3, alpha=0.6)
     ax_s.set_xlabel("env steps")
     ax_w.set_xlabel("wall-clock time (min, 2 shared cores)")
-    ax_s.set_ylabel(f"{metric} on the nominal episode (reached only)")
+    cycle = next((c.get("cycle") for c in curves if c.get("cycle")), None)
+    where = f"the whole {cycle.upper()}" if cycle else "the nominal episode (reached only)"
+    ax_s.set_ylabel(f"{metric} on {where}")
     ax_s.legend(fontsize=8)
     fig.suptitle(f"{env_id}: learning curves of each seed (every checkpoint, deterministic policy)")
     return fig
@@ -161,9 +176,10 @@ def main(argv: list[str] | None = None) -> int:
         "final": {k: seed_statistics([f[k] for f in finals]) for k in (metric, "fraction_of_optimum")},
         "final_success": [f["success"] for f in finals],
         "final_violation_steps": [f["violation_steps"] for f in finals],
+        "final_time_in_band": [f.get("time_in_band") for f in finals],
         "runs": curves,
     }
-    opt = load(task)
+    opt = load(task, next((c["cycle"] for c in curves if c.get("cycle")), None))
     with output_dir(Path(args.out), "python -m agents.curves") as staging:
         (staging / "curves.json").write_text(strict_json.dumps(summary) + "\n")
         fig = plot_curves(curves, args.env, metric, None if opt is None else float(opt[0]["replayed"]))

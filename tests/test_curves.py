@@ -32,3 +32,12 @@ def test_checkpoint_names():
     assert CHECKPOINT.match("ppo_150000_steps.zip")["steps"] == "150000"
     assert CHECKPOINT.match("td3_200_steps.zip")["algo"] == "td3"  # a digit in the prefix
     assert CHECKPOINT.match("ppo_vecnormalize_150000_steps.pkl") is None
+
+
+def test_a_cycle_run_is_scored_on_the_cycle_it_was_selected_on(tmp_path):
+    from agents.curves import selection_cycle
+
+    (tmp_path / "config.yml").write_text("env_id: cvpst_gym/Cycle-v0\neval_env_kwargs: {cycle: hwfet}\n")
+    assert selection_cycle(tmp_path) == "hwfet"
+    (tmp_path / "config.yml").write_text("env_id: cvpst_gym/Cycle-v0\neval_env_kwargs: {}\n")
+    assert selection_cycle(tmp_path) == "udds"
