@@ -71,9 +71,12 @@ def demo() -> None:
         )  # fmt: skip
     if (models / "residual_ppo_cycle.zip").exists():  # one held-out cycle, ~25 s; all four: ~3 min
         optimal = "optimal," if (ROOT / "agents" / "optima" / "cycle_us06").exists() else ""
+        learnt = f"ppo:{models / 'residual_ppo_cycle.zip'}"
+        if (models / "ppo_cycle.zip").exists():  # from scratch, beside the residual
+            learnt += f",ppo:{models / 'ppo_cycle.zip'}"
         run(
             cvpst, "evaluate", "--env", "cvpst_gym/Cycle-v0",
-            "--agents", f"cycle-tracker,{optimal}ppo:{models / 'residual_ppo_cycle.zip'}",
+            "--agents", f"cycle-tracker,{optimal}{learnt}",
             "--cycles", "us06", "--out", "out/evaluate-cycle",
         )  # fmt: skip
 

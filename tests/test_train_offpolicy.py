@@ -190,13 +190,14 @@ def test_valid_off_policy_values_become_sb3_keywords():
     assert type(ou["action_noise"]).__name__ == "OrnsteinUhlenbeckActionNoise"
 
 
-def test_the_shipped_models_record_no_algo_and_load_as_ppo():
+def test_the_shipped_ppo_models_load_as_ppo_with_or_without_a_recorded_algo():
     from agents.model_meta import read_model_meta
 
     ppo = sorted([*MODELS.glob("ppo_*.zip"), *MODELS.glob("residual_ppo_*.zip")])
-    assert len(ppo) >= 4
-    for model in ppo:  # exported before models recorded their algorithm
-        assert "algo" not in json.loads(model.with_suffix(".json").read_text()), model.name
+    legacy = [m for m in ppo if "algo" not in json.loads(m.with_suffix(".json").read_text())]
+    assert len(legacy) >= 4  # exported before models recorded their algorithm: read as ppo's
+    for model in ppo:
+        assert json.loads(model.with_suffix(".json").read_text()).get("algo", "ppo") == "ppo", model.name
         assert read_model_meta(model).algo == "ppo" and read_model_meta(model, "ppo").algo == "ppo"
         assert _saved_algo(model) == "ppo"
     sac = MODELS / "sac_accel.zip"  # exported since: its algorithm is recorded, and is what SB3 saved

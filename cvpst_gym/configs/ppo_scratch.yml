@@ -22,6 +22,12 @@ default: &default
     log_std_init: -0.5          # exploration std 0.61 on the [-1, 1] actions
   callback: agents.callbacks.PhysicsMetricsCallback   # cvpst/* metrics (cvpst train always adds it)
 
+# Not an rl-zoo3 key (it ignores this section): the EvalCallback's env of cvpst train, as ppo.yml
+# (Cycle-v0 selects on the whole UDDS; rl-zoo3: --eval-env-kwargs cycle:"'udds'").
+agents:
+  cvpst_gym/Cycle-v0:
+    eval_env_kwargs: {cycle: udds}
+
 cvpst_gym/Accel-v0:
   <<: *default
   n_timesteps: !!float 1e6    # ~4.2 min on one shared core
@@ -30,3 +36,12 @@ cvpst_gym/Accel-v0:
   # episodes at the same nominal time.
   env_kwargs:
     randomize: {grade_percent: [-3, 5], payload_kg: [0, 300], wind_kmh: [-20, 30], initial_speed_kmh: [0, 30]}
+
+cvpst_gym/Cycle-v0:
+  <<: *default
+  n_timesteps: !!float 1e6    # ~14 min on one core shared with another training run
+  env_kwargs:
+    # As ppo.yml: 150 s windows from random offsets of UDDS and HWFET (US06 and WLTC 3b held out).
+    cycle: [udds, hwfet]
+    window_s: 150.0
+    random_offset: true
