@@ -65,7 +65,7 @@ def run_curve(run: Path, env_id: str) -> dict[str, Any]:
             "wall_s": model.stat().st_mtime - start,
             "time_to_target_s": s.get("time_to_target_s"),
             "fuel_g": s.get("fuel_g"),
-            "success": s.get("success", 1.0 if cycle else None),
+            "success": s.get("success"),  # none on a drive cycle (no target to reach)
             "violation_steps": s.get("violation_steps"),
             "time_in_band": s.get("time_in_band"),
             "fraction_of_optimum": fraction_of_optimum(task, s, cycle),

@@ -77,11 +77,12 @@ def run_train_trial(trial: dict[str, Any], out: str | Path, index: int) -> dict[
     model = str(run / "best_model.zip")
     resolved = yaml.safe_load((run / "config.yml").read_text())
     task = gym_task(trial["env"])
-    # A drive cycle is scored on the whole cycle its best model was selected on (the config's
+    # A drive cycle is scored on the episode its best model was selected on (the config's
     # eval_env_kwargs, UDDS in the shipped configs), as the EvalCallback scored it.
     eval_kwargs = dict(resolved.get("eval_env_kwargs") or {}) if task == "cycle" else {}
     cycle = eval_kwargs.get("cycle")
-    whole = isinstance(cycle, str) and eval_kwargs.get("window_s") is None  # the optima are whole cycles
+    # The drive-cycle optima are of whole cycles: a window of one has none.
+    has_optimum = task != "cycle" or (isinstance(cycle, str) and eval_kwargs.get("window_s") is None)
     episodes = int(trial["eval_episodes"])
     recs = run_episodes(trial["env"], lambda p: make_agent(trial["algo"], model, p), episodes, 0, eval_kwargs)
     summaries = [r.summary() for r in recs]
@@ -92,10 +93,7 @@ def run_train_trial(trial: dict[str, Any], out: str | Path, index: int) -> dict[
         else float("nan")
         for k in keys
     }
-    if task != "cycle":
-        metrics["fraction_of_optimum"] = fraction_of_optimum(task, summaries[0])
-    else:
-        metrics["fraction_of_optimum"] = fraction_of_optimum(task, summaries[0], cycle) if whole else None
+    metrics["fraction_of_optimum"] = fraction_of_optimum(task, summaries[0], cycle) if has_optimum else None
     metrics["timesteps_done"] = int(resolved.get("timesteps_done", timesteps))
     metrics["train_time_s"] = train_s
     return {

@@ -166,10 +166,8 @@ class CVPSTVectorEnv(VectorEnv):
         k = min(self.num_envs, 4)
         while len(self._dashboards) < k:
             self._dashboards.append(Dashboard(self.params))
-        frames = []
-        for i in range(k):
-            one = obs_mod.InfoScalars(self.params.kernel.info_keys)(self._info, i)
-            frames.append(self._dashboards[i].draw(one))
+        info_of = obs_mod.InfoScalars(self.params.kernel.info_keys)
+        frames = [self._dashboards[i].draw(info_of(self._info, i)) for i in range(k)]
         return tuple(frames)
 
     def close_extras(self, **kwargs: Any) -> None:
