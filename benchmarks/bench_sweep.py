@@ -13,10 +13,16 @@ The trials are the first ``--trials`` of a design sweep file (default the shippe
    shutdown (the reports, which a serial run writes too, not included), and ``W_fit``, the time
    in ``Tuner.fit`` (the workers' start and imports, every trial, the result round trips).
 
-4. **Tune with sleeping trials**: as many trials of 1 s that only sleep, on the same Tune
+4. **Tune on one worker**: the same trials through ``run_sweep`` with ``max_concurrent_trials: 1``,
+   so that one trial computes at a time, as in the serial run: everything Tune adds to a trial
+   (its worker's start and imports, the kernels' load, scheduling, result round trips), without
+   the slowdown of two trials sharing a 2-vCPU machine, which no scheduler can remove; then the
+   serial run again, and the one-worker overhead taken against the two serial runs' mean;
+5. **Tune with sleeping trials**: as many trials of 1 s that only sleep, on the same Tune
    settings: Tune's scheduling alone, without CPU contention.
 
-Printed: the per-trial overhead ``(W_fit · P − S) / n`` as a fraction of the mean serial trial
+Printed: the per-trial overhead on one worker ``(W_fit,1 − S) / n`` (Tune's own cost per trial),
+the per-trial overhead on ``P`` workers ``(W_fit · P − S) / n`` as a fraction of the mean serial trial
 time ``S / n`` (issue 13's target: ≤ 10 %), the same with Ray's start included, and Tune's wall
 over the pool's per trial. The first holds everything Tune adds (scheduling, the workers' start
 and imports, result handling) and, on a 2-core machine, the slowdown of two trials computing side
@@ -113,6 +119,28 @@ def main(argv: list[str] | None = None) -> int:
           f"Tune over that: {over_pool * 1000:.0f} ms per trial = {over_pool / per:.1%}")  # fmt: skip
     print(f"Tune's own overhead (its wall x CPUs less the trials' times inside it): {own * 1000:.0f} ms = "
           f"{own / per:.1%}")  # fmt: skip
+    raw1 = dict(raw, max_concurrent_trials=1)
+    cfg1 = tmp / "sweep1.yml"
+    cfg1.write_text(yaml.safe_dump(raw1))
+    t0 = time.perf_counter()
+    run_sweep(cfg1, tmp / "out1", progress=False)
+    wall1 = time.perf_counter() - t0
+    fit1 = json.loads((tmp / "out1" / "summary.json").read_text())["tune_fit_s"]
+    s_after = 0.0  # the serial run again, right after: the shared machine's speed drifts by minutes
+    for t in trials:
+        t0 = time.perf_counter()
+        run_design_trial(t)
+        s_after += time.perf_counter() - t0
+    s_mean = 0.5 * (s_sum + s_after)
+    over1 = (fit1 - s_mean) / n
+    verdict1 = "met" if over1 / per <= TARGET else "missed"
+    print(f"serial again, after the Tune runs: {s_after:.1f} s ({s_after / n * 1000:.0f} ms per trial; "
+          f"the first serial run {s_sum:.1f} s)")  # fmt: skip
+    print(f"Tune on one worker (max_concurrent_trials 1): Tuner.fit {fit1:.1f} s ({wall1:.1f} s with Ray's "
+          f"start and end) for the serial runs' mean {s_mean:.1f} s: {over1 * 1000:.0f} ms per trial = "
+          f"{over1 / per:.1%} of a serial trial (Tune's own cost; target <= {TARGET:.0%}: {verdict1}; "
+          f"against the serial run before {(fit1 - s_sum) / s_sum:.1%}, "
+          f"after {(fit1 - s_after) / s_after:.1%})")  # fmt: skip
     sleep_wall = _sleeping_tune(n, sweep.trials_per_task, tmp / "sleep")
     over_sleep = (sleep_wall * cpus - n * SLEEP_S) / n
     print(f"Tune with trials that sleep {SLEEP_S:g} s (no compute), {sweep.trials_per_task} per task: "
