@@ -93,8 +93,84 @@ def test_the_bound_lies_above_the_grip_limited_time():
     a_grip = np.array([veh.grip_acceleration_k(p, m, 1.0, x, 0.0) for x in r])
     t_grip = float(np.sum(np.diff(v) / (0.5 * (a_grip[1:] + a_grip[:-1]))))
     assert b["time_s"] > t_grip  # the engine's power binds above ~25 km/h
-    assert b["v_release_kmh"] < params.task.target_speed * 3.6
+    assert b["time_s"] < b["time_without_credit_s"]  # the stored energy shortens it
     assert 0.85 < b["eta_max"] < 1.0 and b["credit_j"] > 0
+    # Tighter than the constant-power relaxation it replaced: the car's power at its own speed
+    # lies under the engine's best power through the best efficiency, at every speed.
+    assert all(0 < p < b["eta_max"] * b["p_max_w"] / 1e3 for p in b["p_car_kw_at"].values())
+
+
+def _step_energies(venv, policy, steps: int):
+    """Per step and car: the energy that reached the car and the most the bound's laws allow."""
+    from agents.optimize.bounds import car_power_bound
+
+    params = venv.unwrapped.params
+    pt = params.powertrain
+    v, e = pt.vehicle, pt.engine
+    m = v.total_mass + params.payload
+    m_eff = m + v.wheel_side_inertia / v.wheel_radius**2
+    i_in = e.inertia + v.transmission_inertia
+    eta_max = accel_time_bound(params)["eta_max"]
+    grid = np.linspace(0.0, 40.0, 8001)  # m/s; the bound's power is smooth between its points
+    p_grid = car_power_bound(pt, grid)
+
+    def state(info):
+        return (
+            info["speed_kmh"] / 3.6,
+            info["road_work_j"],
+            info["engine_speed_rpm"] * np.pi / 30,
+            info["time_s"],
+        )
+
+    obs, info = venv.reset(seed=0)
+    prev, got, cap = state(info), [], []
+    for _ in range(steps):
+        obs, _, term, trunc, info = venv.step(policy(obs))
+        cur = state(info)
+        (v0, w0, we0, t0), (v1, w1, we1, t1) = prev, cur
+        ok = (t1 > t0) & ~(term | trunc)  # a reset's info is not the step's end
+        lo, hi = np.minimum(v0, v1), np.maximum(v0, v1)
+        inside = [p_grid[(grid >= a) & (grid <= b)] for a, b in zip(lo, hi, strict=True)]
+        ends = np.maximum(car_power_bound(pt, v0), car_power_bound(pt, v1))
+        p_most = np.array([max(x.max(initial=-np.inf), y) for x, y in zip(inside, ends, strict=True)])
+        released = eta_max * np.maximum(0.5 * i_in * (we0**2 - we1**2), 0.0)
+        got.append(np.where(ok, 0.5 * m_eff * (v1**2 - v0**2) + (w1 - w0), 0.0))
+        cap.append(np.where(ok, (t1 - t0) * p_most + released, np.inf))
+        prev = cur
+    return np.concatenate(got), np.concatenate(cap)
+
+
+@pytest.mark.parametrize("who", ["redline", "ool", "random"])
+def test_no_step_passes_more_energy_to_the_car_than_the_bound_allows(who):
+    """The bound's power law and stored-energy credit hold step by step on real trajectories.
+
+    The energy that reaches the car in a step (its kinetic energy, the wheels' included, plus the
+    road's work) is at most the step's length times the bound's largest power at the speeds the
+    step passes, plus what the input side's rotational energy gave back, at the best efficiency.
+    """
+    import gymnasium as gym
+
+    import cvpst_gym  # noqa: F401
+    from agents.load import make_agent
+
+    n = 1 if who != "random" else 32
+    venv = gym.make_vec(ACCEL, num_envs=n, vectorization_mode="vector_entry_point")
+    if who == "random":
+        rng = np.random.default_rng(3)
+
+        def policy(obs):
+            a = rng.uniform(-1.0, 1.0, (n, 2))
+            a[:, 1] = np.where(rng.random(n) < 0.8, 1.0, a[:, 1])  # mostly wide open: power binds
+            return a
+    else:
+        agent = make_agent(who, None, venv.unwrapped.params)
+
+        def policy(obs):
+            return agent.predict(obs, deterministic=True)[0]
+
+    got, cap = _step_energies(venv, policy, 120)
+    assert np.max(got) > 0.3 * np.max(cap[np.isfinite(cap)])  # the runs do accelerate hard
+    assert np.all(got <= cap), float(np.max(got / cap))
 
 
 def test_eco_accel_optimum_and_front(tmp_path):

@@ -31,8 +31,9 @@ SHOOTING_ASSUMPTIONS = (
     "decision: one (ratio rate, pedal) action per 0.1 s step, held over the step, as any agent acts",
     "method: cross-entropy shooting started from the best baseline's own sequence; the value is the "
     "sequence replayed in the env, an upper bound on the true optimum",
-    "lower bound: Accel, the relaxation of agents.optimize.bounds (grip, best efficiency, full power, "
-    "all storable rotational energy free at the end), which no controller can beat; EcoAccel: none",
+    "lower bound: Accel, the relaxation of agents.optimize.bounds (grip; at each speed the most power "
+    "any ratio and gear passes at full load; the storable rotational energy given back where a joule "
+    "saves the most time, each joule once); EcoAccel: none",
     "a step with the engine over the redline or belt slip is penalised (1 s or 10 g each), so the "
     "optimum has none",
 )
