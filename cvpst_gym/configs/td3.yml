@@ -5,8 +5,8 @@
 # (learning rate 1e-3, a 300k buffer, Gaussian exploration noise of std 0.1 on the [-1, 1] actions:
 # `noise_type`/`noise_std`, which cvpst train reads as rl-zoo3 does), SB3's TD3 defaults for the
 # target policy (delay 2, smoothing noise 0.2 clipped at 0.5), and sac.yml's n_envs 4 with one
-# update per transition. Speed here: ~220 steps/s on one shared core (200k steps ~15 min). Not
-# tuned yet: no run of these settings is reported in docs/results.md.
+# update per transition. Speed here: ~220 steps/s on one shared core (150k steps 11 min with two runs
+# side by side). Runs of these settings: docs/results.md.
 default: &default
   policy: MlpPolicy
   n_envs: 4
@@ -36,11 +36,12 @@ agents:
 cvpst_gym/Accel-v0:
   <<: *default
   n_timesteps: !!float 2e5
-  # Checked once, not tuned: 40k steps (seed 0, 3 min) reached 100 km/h in 10.04 s on the nominal
-  # episode and in 2/2 randomised ones, 0 violation steps.
-  # Reward as registered; training starts drawn from agents.evaluate's RANDOMIZE ranges (sac.yml).
+  # Training starts drawn from agents.evaluate's RANDOMIZE ranges and time paid at 1.0/s, as
+  # sac.yml. Three seeds of 150k steps (docs/results.md): 9.36 s, 9.29 s and 10.05 s (10 violation
+  # steps) at the best checkpoints of their EvalCallbacks, no better than SAC's 9.14-9.29 s.
   env_kwargs:
     randomize: {grade_percent: [-3, 5], payload_kg: [0, 300], wind_kmh: [-20, 30], initial_speed_kmh: [0, 30]}
+    reward: {time: 1.0}
 
 cvpst_gym/EcoAccel-v0:
   <<: *default
