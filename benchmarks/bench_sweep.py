@@ -21,7 +21,8 @@ The trials are the first ``--trials`` of a design sweep file (default the shippe
 5. **Tune with sleeping trials**: as many trials of 1 s that only sleep, on the same Tune
    settings: Tune's scheduling alone, without CPU contention.
 
-Printed: the per-trial overhead on one worker ``(W_fit,1 − S) / n`` (Tune's own cost per trial),
+Printed: the per-trial overhead on one worker ``(W_fit,1 − S̄) / n``, ``S̄`` the two serial runs'
+mean (Tune's own cost per trial),
 the per-trial overhead on ``P`` workers ``(W_fit · P − S) / n`` as a fraction of the mean serial trial
 time ``S / n`` (issue 13's target: ≤ 10 %), the same with Ray's start included, and Tune's wall
 over the pool's per trial. The first holds everything Tune adds (scheduling, the workers' start
@@ -74,11 +75,7 @@ def main(argv: list[str] | None = None) -> int:
     n = len(trials)
 
     run_design_trial(trials[0])  # warm-up: compile or load the kernels
-    serial = []
-    for t in trials:
-        t0 = time.perf_counter()
-        run_design_trial(t)
-        serial.append(time.perf_counter() - t0)
+    serial = _serial_times(trials)
     s_sum = sum(serial)
 
     import multiprocessing as mp
@@ -126,11 +123,7 @@ def main(argv: list[str] | None = None) -> int:
     run_sweep(cfg1, tmp / "out1", progress=False)
     wall1 = time.perf_counter() - t0
     fit1 = json.loads((tmp / "out1" / "summary.json").read_text())["tune_fit_s"]
-    s_after = 0.0  # the serial run again, right after: the shared machine's speed drifts by minutes
-    for t in trials:
-        t0 = time.perf_counter()
-        run_design_trial(t)
-        s_after += time.perf_counter() - t0
+    s_after = sum(_serial_times(trials))  # again, right after: the shared machine's speed drifts
     s_mean = 0.5 * (s_sum + s_after)
     over1 = (fit1 - s_mean) / n
     verdict1 = "met" if over1 / per <= TARGET else "missed"
@@ -148,6 +141,18 @@ def main(argv: list[str] | None = None) -> int:
           f"per trial = {over_sleep / SLEEP_S:.1%} of a trial (Tune's scheduling alone)")  # fmt: skip
     shutil.rmtree(tmp, ignore_errors=True)
     return 0
+
+
+def _serial_times(trials: list[dict]) -> list[float]:
+    """Each trial's wall time, run one after the other in this process, s."""
+    from agents.sweep.design_trial import run_design_trial
+
+    times = []
+    for t in trials:
+        t0 = time.perf_counter()
+        run_design_trial(t)
+        times.append(time.perf_counter() - t0)
+    return times
 
 
 SLEEP_S = 1.0

@@ -102,7 +102,7 @@ def test_the_bound_lies_above_the_grip_limited_time():
 
 def _step_energies(venv, policy, steps: int):
     """Per step and car: the energy that reached the car and the most the bound's laws allow."""
-    from agents.optimize.bounds import car_power_bound
+    from agents.optimize.bounds import car_power_bound, ratio_extremes
 
     params = venv.unwrapped.params
     pt = params.powertrain
@@ -110,7 +110,7 @@ def _step_energies(venv, policy, steps: int):
     m = v.total_mass + params.payload
     m_eff = m + v.wheel_side_inertia / v.wheel_radius**2
     i_in = e.inertia + v.transmission_inertia
-    eta_max = accel_time_bound(params)["eta_max"]
+    eta_max, _ = ratio_extremes(pt)
     grid = np.linspace(0.0, 40.0, 8001)  # m/s; the bound's power is smooth between its points
     p_grid = car_power_bound(pt, grid)
 

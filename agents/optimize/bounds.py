@@ -49,6 +49,14 @@ from cvpst_gym.physics import engine as eng
 from cvpst_gym.physics import vehicle as veh
 
 
+def ratio_extremes(pt: Any, n_ratio: int = 801) -> tuple[float, float]:
+    """The best efficiency of any ratio and gear, and the smallest total ratio engine → wheels."""
+    rc = np.linspace(pt.cvpst.rc_min, pt.cvpst.rc_max, n_ratio)
+    eta_max = max(float(np.max(pt.transmission_efficiency(rc, g))) for g in range(pt.n_gears))
+    rtf_min = min(float(np.min(pt.transmission_ratio(rc, g))) for g in range(pt.n_gears))
+    return eta_max, rtf_min * pt.vehicle.final_drive_ratio
+
+
 def car_power_bound(pt: Any, speeds: np.ndarray, n_ratio: int = 801) -> np.ndarray:
     """The most power (W) any ratio and gear can pass to the car at each of ``speeds`` (m/s).
 
@@ -63,13 +71,9 @@ def car_power_bound(pt: Any, speeds: np.ndarray, n_ratio: int = 801) -> np.ndarr
     speeds = np.asarray(speeds, dtype=float)
     rc = np.linspace(pt.cvpst.rc_min, pt.cvpst.rc_max, n_ratio)
     best = np.full(speeds.shape, -np.inf)
-    eta_max = 0.0
-    rtf_min = np.inf
     for g in range(pt.n_gears):
         rtf = np.asarray(pt.transmission_ratio(rc, g), dtype=float) * v.final_drive_ratio
         eta = np.asarray(pt.transmission_efficiency(rc, g), dtype=float) * np.ones_like(rc)
-        eta_max = max(eta_max, float(eta.max()))
-        rtf_min = min(rtf_min, float(rtf.min()))
         for part in np.array_split(np.arange(speeds.size), max(1, speeds.size // 500)):
             w = np.outer(speeds[part], rtf / v.wheel_radius)  # engine = input shaft, locked
             p = eta * (w * np.asarray(eng.wot_torque(w, e), dtype=float) - e.accessory_power)
@@ -85,6 +89,7 @@ def car_power_bound(pt: Any, speeds: np.ndarray, n_ratio: int = 801) -> np.ndarr
         p = eta * (w * np.asarray(eng.wot_torque(w, e), dtype=float) - e.accessory_power)
         best = np.maximum(best, p)
     if pt.launch == "clutch":
+        eta_max, rtf_min = ratio_extremes(pt, n_ratio)
         w_l = pt.clutch_speed
         slip = eta_max * (w_l * float(eng.wot_torque(w_l, e)) - e.accessory_power)
         can_slip = speeds * rtf_min / v.wheel_radius < w_l
@@ -111,10 +116,7 @@ def accel_time_bound(params: Any, n: int = 10001) -> dict[str, float]:
     m_eff = m + v.wheel_side_inertia / v.wheel_radius**2
     w = np.linspace(e.idle_speed, e.fuel_cut_speed, 2001)
     p_max = float(np.max(w * np.asarray(eng.wot_torque(w, e)))) - e.accessory_power
-    rc = np.linspace(pt.cvpst.rc_min, pt.cvpst.rc_max, 801)
-    eta_max = max(float(np.max(pt.transmission_efficiency(rc, g))) for g in range(pt.n_gears))
-    rtf_min = min(float(np.min(pt.transmission_ratio(rc, g))) for g in range(pt.n_gears))
-    rtf_min *= v.final_drive_ratio
+    eta_max, rtf_min = ratio_extremes(pt)
     i_in = e.inertia + v.transmission_inertia
     v_t = task.target_speed
     e_end = 0.5 * i_in * (rtf_min * v_t / v.wheel_radius) ** 2
@@ -137,6 +139,8 @@ def accel_time_bound(params: Any, n: int = 10001) -> dict[str, float]:
     t0 = min(t_trap, t_mid)  # the two rules agree to < 1e-6 s on this grid; the smaller is kept
     limited = (fine > 0) & (a_power < a_grip)
     min_net = float(np.min(net[limited])) if np.any(limited) else np.inf
+    kmh = (20, 40, 60, 80, 100)
+    p_at = car_power_bound(pt, np.array(kmh) / 3.6)
     return {
         "time_s": t0 - credit / min_net,
         "time_without_credit_s": t0,
@@ -144,8 +148,5 @@ def accel_time_bound(params: Any, n: int = 10001) -> dict[str, float]:
         "min_net_power_w": min_net,
         "eta_max": eta_max,
         "p_max_w": p_max,
-        "p_car_kw_at": {
-            f"{k} km/h": float(car_power_bound(pt, np.array([k / 3.6]))[0]) / 1e3
-            for k in (20, 40, 60, 80, 100)
-        },
+        "p_car_kw_at": {f"{k} km/h": float(p_k) / 1e3 for k, p_k in zip(kmh, p_at, strict=True)},
     }
