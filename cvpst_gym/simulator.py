@@ -1,11 +1,12 @@
 """Time-domain acceleration simulator: a schedule drives the powertrain, events are located exactly.
 
 :func:`simulate` integrates :func:`cvpst_gym.integrate.rk4` with a fixed step (default 0.1 s)
-under the controls supplied by a :class:`Schedule` (the thesis's schedules live
-in :mod:`cvpst_gym.schedules`). A schedule also names *event functions* of the state; when one of
-them changes sign inside a step the step is cut back to the root (secant/Illinois iteration on
-the RK4 step length, to 1e-9 s), the schedule's transition is applied (gear shift, stage change)
-and integration resumes from there. Events are therefore located, not smeared over a step.
+under the controls of a :class:`~cvpst_gym.schedules.Schedule` (the thesis's schedules, as data).
+A schedule's mode also has an *event function* of the state; when it, the target speed or the
+launch clutch's lock-up changes sign inside a step, the step is cut back to the root (secant/Illinois
+iteration on the RK4 step length, to 1e-9 s), the schedule's transition is applied (gear shift,
+stage change) and integration resumes from there. Events are therefore located, not smeared over
+a step. The whole loop, with its record of every point, is one compiled call (:func:`simulate_k`).
 
 Times to speed are read from the trajectory by inverting the cubic Hermite interpolant of speed
 between the two recorded points that bracket the speed (speed and acceleration known at both),
@@ -15,43 +16,44 @@ which keeps the RK4 step's O(h⁴) accuracy.
 from __future__ import annotations
 
 import csv
+import math
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Protocol
 
 import numpy as np
 
 from cvpst_gym import integrate as itg
+from cvpst_gym import schedules as sch
 from cvpst_gym.ledger import energy_balance
-from cvpst_gym.powertrain import Powertrain, Road
+from cvpst_gym.physics.jit import njit
+from cvpst_gym.powertrain import (
+    N_OUT,
+    O_BELT_POWER_SHARE,
+    O_BELT_TORQUE,
+    O_EFFICIENCY,
+    O_ENGINE_SPEED,
+    O_ENGINE_TORQUE,
+    O_FUEL_RATE,
+    O_INPUT_SPEED,
+    O_SLIPPING,
+    O_THROTTLE,
+    O_TOTAL_RATIO,
+    O_VARIATOR_RATIO,
+    P_CLUTCH_SPEED,
+    P_RIGID,
+    P_STEP,
+    V_RF,
+    Powertrain,
+    Road,
+    gear_ratio_k,
+    input_speed_k,
+    pack,
+)  # fmt: skip
 from cvpst_gym.units import KMH_PER_MS
 
 THRESHOLDS_KMH = (20, 40, 60, 80, 100, 120)
 """The speeds of table 6-4, km/h."""
-
-
-class Schedule(Protocol):
-    """A controller for the simulator: modes, a control law per mode, and mode transitions."""
-
-    name: str
-
-    def start(self, pt: Powertrain) -> tuple[str, int, float]:
-        """Initial (mode, gear, variator ratio)."""
-        ...
-
-    def law(self, pt: Powertrain, mode: str) -> itg.Controls:
-        """The controls in ``mode`` (:class:`~cvpst_gym.integrate.Controls`)."""
-        ...
-
-    def events(self, pt: Powertrain, mode: str, t: float, y: np.ndarray, gear: int) -> np.ndarray:
-        """Event functions; an event fires when one goes from negative to ≥ 0."""
-        ...
-
-    def transition(
-        self, pt: Powertrain, mode: str, event: int, t: float, y: np.ndarray, gear: int
-    ) -> tuple[str, int, np.ndarray]:
-        """New (mode, gear, state) after event ``event`` fired."""
-        ...
 
 
 @dataclass
@@ -137,7 +139,7 @@ class Trajectory:
                 break
         return float(t0 + s * h)
 
-    def times_to_speed(self, speeds_kmh=THRESHOLDS_KMH) -> dict[str, float | None]:
+    def times_to_speed(self, speeds_kmh: Iterable[float] = THRESHOLDS_KMH) -> dict[str, float | None]:
         """Times to each speed in km/h, keyed by the speed as a string (None = not reached)."""
         return {f"{s:g}": self.time_to_speed(s / KMH_PER_MS) for s in speeds_kmh}
 
@@ -182,64 +184,111 @@ class Trajectory:
                 w.writerow([f"{c[1][i]:.6g}" for c in cols])
 
 
-def _record(pt: Powertrain, law: itg.Controls, t, y, gear, road, locked) -> dict:
-    dy, out = itg.derivatives(pt, y, gear, law, road, locked)
-    accel = dy[itg.SPEED]
-    return {
-        "time": t,
-        "speed": y[itg.SPEED, 0],
-        "acceleration": accel[0],
-        "distance": y[itg.DISTANCE, 0],
-        "engine_speed": out.engine_speed[0],
-        "engine_torque": out.engine_torque[0],
-        "throttle": out.throttle[0],
-        "variator_ratio": out.variator_ratio[0],
-        "cvpst_ratio": out.total_ratio[0] / (pt.vehicle.final_drive_ratio * pt.gear_ratio(gear[0]))
-        if pt.transmission == "cvpst"
-        else np.nan,
-        "gear": gear[0] + 1,
-        "total_ratio": out.total_ratio[0],
-        "efficiency": out.efficiency[0],
-        "belt_power_share": out.belt_power_share[0] if pt.transmission == "cvpst" else np.nan,
-        "belt_torque": out.belt_torque[0] if pt.transmission == "cvpst" else np.nan,
-        "fuel_rate": out.fuel_rate[0],
-        "fuel": y[itg.FUEL, 0],
-        "engine_work": y[itg.ENGINE_WORK, 0],
-        "road_work": y[itg.ROAD_WORK, 0],
-        "transmission_loss": y[itg.TRANSMISSION_LOSS, 0],
-        "clutch_loss": y[itg.CLUTCH_LOSS, 0],
-        "brake_work": y[itg.BRAKE_WORK, 0],
-        "shift_loss": y[itg.SHIFT_LOSS, 0],
-        "accessory_work": y[itg.ACCESSORY_WORK, 0],
-        "kinetic_energy": kinetic_energy(pt, y[itg.SPEED, 0], out, road),
-        "slipping": out.slipping[0],
-        "_rc_out": out.variator_ratio[0],
-    }
+RECORD = (
+    "time", "speed", "acceleration", "distance", "engine_speed", "engine_torque", "throttle",
+    "variator_ratio", "cvpst_ratio", "gear", "total_ratio", "efficiency", "belt_power_share",
+    "belt_torque", "fuel_rate", "fuel", "engine_work", "road_work", "transmission_loss",
+    "clutch_loss", "brake_work", "shift_loss", "accessory_work", "kinetic_energy", "slipping",
+)  # fmt: skip
+"""The columns of :func:`simulate_k`'s record: the arrays of :class:`Trajectory`, in order."""
+(
+    R_TIME, R_SPEED, R_ACCELERATION, R_DISTANCE, R_ENGINE_SPEED, R_ENGINE_TORQUE, R_THROTTLE,
+    R_VARIATOR_RATIO, R_CVPST_RATIO, R_GEAR, R_TOTAL_RATIO, R_EFFICIENCY, R_BELT_POWER_SHARE,
+    R_BELT_TORQUE, R_FUEL_RATE, R_FUEL, R_ENGINE_WORK, R_ROAD_WORK, R_TRANSMISSION_LOSS,
+    R_CLUTCH_LOSS, R_BRAKE_WORK, R_SHIFT_LOSS, R_ACCESSORY_WORK, R_KINETIC_ENERGY, R_SLIPPING,
+) = range(len(RECORD))  # fmt: skip
+N_RECORD = len(RECORD)
+
+EV_TARGET, EV_CLUTCH_LOCKED, EV_SCHEDULE = range(3)
+"""What an entry of :func:`simulate_k`'s event list is: the target speed reached, the launch clutch
+locked, a schedule transition (its columns: time, kind, mode after, gear after, gear changed)."""
+N_EVENT_COLS = 5
+DONE, FULL, STUCK = 0, 1, 2
+""":func:`simulate_k`'s status: finished; out of record rows (the caller retries with more); no progress."""
+N_G = 3
+"""Event functions of the loop: the schedule's, the target speed, the clutch's lock-up."""
 
 
-def kinetic_energy(pt: Powertrain, speed: float, out: itg.Outputs, road: Road | None) -> float:
-    """Kinetic energy of car and rotating parts at one recorded point, J."""
-    mass = np.nan if road is None or road.mass is None else float(road.mass)
-    p = pt.packed
-    return float(itg.kinetic_energy_k(p, mass, speed, float(out.input_speed[0]), float(out.engine_speed[0])))
+@njit
+def record_k(
+    P: np.ndarray, u: np.ndarray, t: float, y: np.ndarray, gear: int, grade: float, wind: float,
+    mass: float, clutch_mode: int, row: np.ndarray, work: np.ndarray,
+) -> None:  # fmt: skip
+    """One recorded point (columns ``R_*``) of the state ``y`` at ``t`` into ``row``."""
+    dy = work[6, : itg.N_STATE]
+    out = work[5, :N_OUT]
+    itg.derivatives_k(P, y, gear, u, grade, wind, mass, clutch_mode, dy, out)
+    cvpst = P[P_STEP] == 0.0
+    row[R_TIME] = t
+    row[R_SPEED] = y[itg.SPEED]
+    row[R_ACCELERATION] = dy[itg.SPEED]
+    row[R_DISTANCE] = y[itg.DISTANCE]
+    row[R_ENGINE_SPEED] = out[O_ENGINE_SPEED]
+    row[R_ENGINE_TORQUE] = out[O_ENGINE_TORQUE]
+    row[R_THROTTLE] = out[O_THROTTLE]
+    row[R_VARIATOR_RATIO] = out[O_VARIATOR_RATIO]
+    row[R_CVPST_RATIO] = out[O_TOTAL_RATIO] / (P[V_RF] * gear_ratio_k(P, gear)) if cvpst else math.nan
+    row[R_GEAR] = gear + 1
+    row[R_TOTAL_RATIO] = out[O_TOTAL_RATIO]
+    row[R_EFFICIENCY] = out[O_EFFICIENCY]
+    row[R_BELT_POWER_SHARE] = out[O_BELT_POWER_SHARE] if cvpst else math.nan
+    row[R_BELT_TORQUE] = out[O_BELT_TORQUE] if cvpst else math.nan
+    row[R_FUEL_RATE] = out[O_FUEL_RATE]
+    for r, j in (
+        (R_FUEL, itg.FUEL), (R_ENGINE_WORK, itg.ENGINE_WORK), (R_ROAD_WORK, itg.ROAD_WORK),
+        (R_TRANSMISSION_LOSS, itg.TRANSMISSION_LOSS), (R_CLUTCH_LOSS, itg.CLUTCH_LOSS),
+        (R_BRAKE_WORK, itg.BRAKE_WORK), (R_SHIFT_LOSS, itg.SHIFT_LOSS),
+        (R_ACCESSORY_WORK, itg.ACCESSORY_WORK),
+    ):  # fmt: skip
+        row[r] = y[j]
+    speed = y[itg.SPEED]
+    row[R_KINETIC_ENERGY] = itg.kinetic_energy_k(P, mass, speed, out[O_INPUT_SPEED], out[O_ENGINE_SPEED])
+    row[R_SLIPPING] = out[O_SLIPPING]
 
 
-def _locate(pt, y, gear, t, h, law, road, locked, g_fun, k, tol=1e-9):
-    """Root of event function ``k`` in (0, h]: Illinois-modified regula falsi on the step length."""
+@njit
+def events_k(
+    P: np.ndarray, S: np.ndarray, mode: int, t: float, t_end: float, y: np.ndarray, gear: int,
+    target: float, clutch_open: bool, g: np.ndarray,
+) -> None:  # fmt: skip
+    """The loop's event functions (``N_G``) at ``(t, y)``; one not watched stays at -1."""
+    g[0] = sch.event_k(P, S, mode, t, t_end, y, gear)
+    g[1] = y[itg.SPEED] - target
+    g[2] = -1.0
+    if clutch_open:
+        g[2] = input_speed_k(P, y[itg.SPEED], y[itg.VARIATOR_RATIO], gear) - P[P_CLUTCH_SPEED]
+
+
+@njit
+def locate_event_k(
+    P: np.ndarray, S: np.ndarray, mode: int, t: float, t_end: float, y: np.ndarray, y1: np.ndarray,
+    gear: int, h: float, u: np.ndarray, grade: float, wind: float, mass: float, clutch_mode: int,
+    target: float, clutch_open: bool, k: int, g_a: float, y_out: np.ndarray, work: np.ndarray,
+    tol: float = 1e-9,
+) -> float:  # fmt: skip
+    """Root in (0, h] of event function ``k``: Illinois-modified regula falsi on the step length.
+
+    ``g_a`` is its value at ``y`` (< 0) and ``y1`` the end of the RK4 step of ``h`` (where it is ≥ 0);
+    the root is returned from the ≥ 0 side, its state in ``y_out``.
+    """
+    g = np.empty(N_G)
+    y_c = np.empty(itg.N_STATE)
     a, b = 0.0, h
-    ga = g_fun(t, y, gear)[k]
-    yb = itg.rk4(pt, y, gear, b, law, road, locked)
-    gb = g_fun(t + b, yb, gear)[k]
+    ga = g_a
+    events_k(P, S, mode, t + b, t_end, y1, gear, target, clutch_open, g)
+    gb = g[k]
+    y_out[:] = y1
     side = 0
-    yc = yb
     for _ in range(60):
         c = b - gb * (b - a) / (gb - ga) if gb != ga else 0.5 * (a + b)
         if not (a < c < b):
             c = 0.5 * (a + b)
-        yc = itg.rk4(pt, y, gear, c, law, road, locked)
-        gc = g_fun(t + c, yc, gear)[k]
+        itg.rk4_k(P, y, gear, c, u, grade, wind, mass, clutch_mode, y_c, work)
+        events_k(P, S, mode, t + c, t_end, y_c, gear, target, clutch_open, g)
+        gc = g[k]
         if gc >= 0:
-            b, gb, yb = c, gc, yc
+            b, gb = c, gc
+            y_out[:] = y_c
             if side == 1:
                 ga *= 0.5
             side = 1
@@ -250,12 +299,99 @@ def _locate(pt, y, gear, t, h, law, road, locked, g_fun, k, tol=1e-9):
             side = -1
         if b - a < tol:
             break
-    return b, yb
+    return b
+
+
+@njit
+def simulate_k(
+    P: np.ndarray, S: np.ndarray, y0: np.ndarray, gear0: int, mode0: int, target: float, dt: float,
+    t_max: float, grade: float, wind: float, mass: float, rows: np.ndarray, events: np.ndarray,
+) -> tuple[int, int, int]:  # fmt: skip
+    """Run the schedule ``S`` from ``y0`` (module docstring): (status, recorded rows, events).
+
+    ``rows`` (``(capacity, N_RECORD)``) receives one point per step plus one at every event, and two
+    at a transition (before and after it); ``events`` (``(capacity, N_EVENT_COLS)``) the events.
+    """
+    y = y0.copy()
+    y1 = np.empty(itg.N_STATE)
+    y_k = np.empty(itg.N_STATE)
+    y_best = np.empty(itg.N_STATE)
+    g_old = np.empty(N_G)
+    g_new = np.empty(N_G)
+    u = np.empty(itg.N_U)
+    work = np.zeros((itg.W_ROWS, itg.W_COLS))
+    gear, mode = gear0, mode0
+    t, t_end = 0.0, math.nan
+    clutch = P[P_RIGID] == 0.0
+    locked = itg.clutch_locks_k(P, y[itg.SPEED], y[itg.VARIATOR_RATIO], gear)
+    sch.controls_k(P, S, mode, u)
+    n_rows, n_events = 0, 0
+    capacity = rows.shape[0]
+    record_k(P, u, t, y, gear, grade, wind, mass, int(locked), rows[0], work)
+    n_rows = 1
+    n_steps = 0
+    while t < t_max - 1e-12:
+        n_steps += 1
+        if n_steps > 100000:
+            return STUCK, n_rows, n_events
+        if n_rows + 2 > capacity or n_events + 1 > events.shape[0]:
+            return FULL, n_rows, n_events
+        h = min(dt, t_max - t)
+        clutch_mode = int(locked)
+        clutch_open = clutch and not locked
+        itg.rk4_k(P, y, gear, h, u, grade, wind, mass, clutch_mode, y1, work)
+        events_k(P, S, mode, t, t_end, y, gear, target, clutch_open, g_old)
+        events_k(P, S, mode, t + h, t_end, y1, gear, target, clutch_open, g_new)
+        best_k, best_t = -1, math.inf
+        for k in range(N_G):
+            if g_old[k] < 0 and g_new[k] >= 0:
+                tk = locate_event_k(
+                    P, S, mode, t, t_end, y, y1, gear, h, u, grade, wind, mass, clutch_mode, target,
+                    clutch_open, k, g_old[k], y_k, work,
+                )  # fmt: skip
+                if best_k < 0 or tk < best_t:
+                    best_k, best_t = k, tk
+                    y_best[:] = y_k
+        if best_k < 0:
+            y[:] = y1
+            t = t + h
+            record_k(P, u, t, y, gear, grade, wind, mass, clutch_mode, rows[n_rows], work)
+            n_rows += 1
+            continue
+        t = t + best_t
+        y[:] = y_best
+        record_k(P, u, t, y, gear, grade, wind, mass, clutch_mode, rows[n_rows], work)
+        n_rows += 1
+        ev = events[n_events]
+        ev[0] = t
+        n_events += 1
+        if best_k == 1:  # target speed reached
+            ev[1], ev[2], ev[3], ev[4] = EV_TARGET, mode, gear, 0.0
+            break
+        if best_k == 2:  # clutch locked: a kink in the dynamics, nothing to switch
+            ev[1], ev[2], ev[3], ev[4] = EV_CLUTCH_LOCKED, mode, gear, 0.0
+            locked = True
+            continue
+        ke_before = rows[n_rows - 1, R_KINETIC_ENERGY]
+        mode, new_gear, t_end_new = sch.transition_k(P, S, mode, t, y, gear)
+        if mode == sch.M_SHIFTING:
+            t_end = t_end_new
+        sch.controls_k(P, S, mode, u)
+        if new_gear != gear:
+            # An instantaneous shift changes the engine speed at a fixed car speed: the clutch
+            # absorbs the rotational energy that changes (book it, so that the ledger closes).
+            record_k(P, u, t, y, new_gear, grade, wind, mass, int(locked), rows[n_rows], work)
+            y[itg.SHIFT_LOSS] += ke_before - rows[n_rows, R_KINETIC_ENERGY]
+        ev[1], ev[2], ev[3], ev[4] = EV_SCHEDULE, mode, new_gear, 1.0 if new_gear != gear else 0.0
+        gear = new_gear
+        record_k(P, u, t, y, gear, grade, wind, mass, int(locked), rows[n_rows], work)
+        n_rows += 1
+    return DONE, n_rows, n_events
 
 
 def simulate(
     pt: Powertrain,
-    schedule: Schedule,
+    schedule: sch.Schedule,
     target_speed: float = 120.0 / KMH_PER_MS,
     dt: float = 0.1,
     t_max: float = 60.0,
@@ -279,6 +415,8 @@ def simulate(
     """
     if not (dt > 0 and np.isfinite(dt)):
         raise ValueError(f"dt must be a positive finite number of seconds, got dt={dt}")
+    if not (t_max > 0 and np.isfinite(t_max)):
+        raise ValueError(f"t_max must be a positive finite number of seconds, got t_max={t_max}")
     if not (target_speed > initial_speed >= 0):
         raise ValueError(
             "target_speed must exceed initial_speed >= 0, got "
@@ -286,71 +424,27 @@ def simulate(
         )
     mode, g0, rc0 = schedule.start(pt)
     state = itg.DriveState.initial(pt, 1, speed=initial_speed, rc=rc0, gear=g0)
-    y, gear = state.y, state.gear
-    t = 0.0
-    rows = []
-    events: list[tuple[float, str]] = []
-    law = schedule.law(pt, mode)
-
-    clutch = pt.launch == "clutch"
-    locked = state.clutch_locked
-
-    def g_fun(tt, yy, gg):
-        ev = schedule.events(pt, mode, tt, yy, int(gg[0]))
-        extra = [yy[itg.SPEED, 0] - target_speed]
-        if clutch and not locked[0]:  # lock-up: wheels bring the input shaft to the held speed
-            extra.append(float(itg.input_speed(pt, yy[:, 0], int(gg[0]))) - pt.clutch_speed)
-        return np.append(ev, extra)
-
-    rows.append(_record(pt, law, t, y, gear, road, locked))
-    n_guard = 0
-    while t < t_max - 1e-12:
-        n_guard += 1
-        if n_guard > 100000:
-            raise RuntimeError("simulator did not progress")
-        h = min(dt, t_max - t)
-        y1 = itg.rk4(pt, y, gear, h, law, road, locked)
-        g_old = g_fun(t, y, gear)
-        g_new = g_fun(t + h, y1, gear)
-        fired = np.nonzero((g_old < 0) & (g_new >= 0))[0]
-        if fired.size == 0:
-            y, t = y1, t + h
-            rows.append(_record(pt, law, t, y, gear, road, locked))
-            continue
-        best = None
-        for k in fired:
-            tk, yk = _locate(pt, y, gear, t, h, law, road, locked, g_fun, int(k))
-            if best is None or tk < best[0]:
-                best = (tk, yk, int(k))
-        tk, y, k = best
-        t = t + tk
-        rows.append(_record(pt, law, t, y, gear, road, locked))
-        n_schedule = len(g_old) - (2 if clutch and not locked[0] else 1)
-        if k == n_schedule:  # target speed reached
-            events.append((t, "target speed"))
+    road = road or Road()
+    given = (road.grade_percent, road.wind, road.mass)
+    grade, wind, mass = (np.nan if x is None else float(x) for x in given)
+    capacity = int(t_max / dt) + 64
+    while True:
+        rows = np.empty((capacity, N_RECORD))
+        events = np.empty((capacity // 4 + 16, N_EVENT_COLS))
+        status, n_rows, n_events = simulate_k(
+            pack(pt), schedule.spec(pt), np.ascontiguousarray(state.y[:, 0]), g0, mode, float(target_speed),
+            float(dt), float(t_max), grade, wind, mass, rows, events,
+        )  # fmt: skip
+        if status != FULL:
             break
-        if k == n_schedule + 1:  # clutch locked: a kink in the dynamics, nothing to switch
-            events.append((t, "clutch locked"))
-            locked = np.ones(1, dtype=bool)
-            continue
-        ke_before = rows[-1]["kinetic_energy"]
-        mode, g_new_gear, y = schedule.transition(pt, mode, k, t, y, int(gear[0]))
-        if g_new_gear != gear[0]:
-            # An instantaneous shift changes the engine speed at a fixed car speed: the clutch
-            # absorbs the rotational energy that changes (book it, so that the ledger closes).
-            _, out_new = itg.derivatives(pt, y, np.array([g_new_gear]), schedule.law(pt, mode), road, locked)
-            y = y.copy()
-            y[itg.SHIFT_LOSS, 0] += ke_before - kinetic_energy(pt, y[itg.SPEED, 0], out_new, road)
-        events.append((t, f"{mode}" if g_new_gear == gear[0] else f"{mode} (gear {g_new_gear + 1})"))
-        gear = np.array([g_new_gear], dtype=np.int64)
-        law = schedule.law(pt, mode)
-        rows.append(_record(pt, law, t, y, gear, road, locked))
-
-    cols = {k: np.array([r[k] for r in rows], dtype=float) for k in rows[0] if not k.startswith("_")}
-    cols["slipping"] = cols["slipping"].astype(bool)
+        capacity *= 2
+    if status == STUCK:
+        raise RuntimeError("simulator did not progress")
+    cols = {name: rows[:n_rows, j].copy() for j, name in enumerate(RECORD)}
+    cols["slipping"] = cols["slipping"] != 0.0
     return Trajectory(
         **cols,
-        events=events,
+        events=[_event_name(e) for e in events[:n_events]],
         meta={
             "transmission": pt.transmission,
             "launch": pt.launch,
@@ -360,3 +454,14 @@ def simulate(
         },
         lower_heating_value=pt.engine.lower_heating_value,
     )
+
+
+def _event_name(e: np.ndarray) -> tuple[float, str]:
+    """(time, name) of one row of :func:`simulate_k`'s event list."""
+    kind = int(e[1])
+    if kind == EV_TARGET:
+        return float(e[0]), "target speed"
+    if kind == EV_CLUTCH_LOCKED:
+        return float(e[0]), "clutch locked"
+    mode = sch.MODE_NAMES[int(e[2])]
+    return float(e[0]), mode if e[4] == 0.0 else f"{mode} (gear {int(e[3]) + 1})"

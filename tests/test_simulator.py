@@ -61,24 +61,9 @@ def test_constant_ratio_matches_eq_5_8_to_5_10():
     np.testing.assert_allclose(traj.distance[1:], d_ref[1:], rtol=1e-6)
 
 
-@dataclasses.dataclass
-class _HoldRedline:
-    """Engine held at the redline from the start, no step-up shift (a test-only schedule)."""
-
-    rc0: float
-    name: str = "hold"
-
-    def start(self, pt):
-        return "hold", 0, self.rc0
-
-    def law(self, pt, mode):
-        return itg.Controls(0.0, 1.0, pt.engine.max_speed)
-
-    def events(self, pt, mode, t, y, gear):
-        return np.array([-1.0])
-
-    def transition(self, pt, mode, event, t, y, gear):  # pragma: no cover - no events
-        raise AssertionError
+def _hold_redline(rc0: float) -> schedules.CVPSTTorqueLimited:
+    """Engine held at the redline from the start (stage II at ``rc0``), no step-up shift."""
+    return schedules.CVPSTTorqueLimited(initial_stage="stage II", initial_rc=rc0, step_up=False)
 
 
 def _constant_power_powertrain(rolling: float, accessory: float = 0.0, **vehicle_kw) -> Powertrain:
@@ -98,7 +83,7 @@ def test_constant_power_matches_eq_5_23(accessory):
     """Engine held at the redline (stage II): times to speed follow eq. 5-23 (less the accessories)."""
     pt = _constant_power_powertrain(rolling=0.012, accessory=accessory)
     v0 = 30 * KMH
-    traj = simulate(pt, _HoldRedline(_rc_at(pt, v0)), target_speed=78 * KMH, initial_speed=v0)
+    traj = simulate(pt, _hold_redline(_rc_at(pt, v0)), target_speed=78 * KMH, initial_speed=v0)
     v = pt.vehicle
     m_eff = v.mass + v.wheel_side_inertia / v.wheel_radius**2  # engine inertia drops out when held
     from cvpst_gym.physics.engine import wot_torque
@@ -116,7 +101,7 @@ def test_power_limited_without_load_matches_eq_5_25():
     """No road load at all: V = sqrt(2 Q t + V0²) (eq. 5-25 … 5-27)."""
     pt = _constant_power_powertrain(rolling=0.0)
     v0 = 30 * KMH
-    traj = simulate(pt, _HoldRedline(_rc_at(pt, v0)), target_speed=78 * KMH, initial_speed=v0)
+    traj = simulate(pt, _hold_redline(_rc_at(pt, v0)), target_speed=78 * KMH, initial_speed=v0)
     v = pt.vehicle
     from cvpst_gym.physics.engine import wot_torque
 
@@ -134,7 +119,7 @@ def test_grip_limited_acceleration_is_the_closed_form():
         rolling=0.012, tyre_friction=0.8, front_weight_share=0.6, cg_height_ratio=0.2
     )
     v0 = 30 * KMH
-    traj = simulate(pt, _HoldRedline(_rc_at(pt, v0)), target_speed=45 * KMH, initial_speed=v0)
+    traj = simulate(pt, _hold_redline(_rc_at(pt, v0)), target_speed=45 * KMH, initial_speed=v0)
     v = pt.vehicle
     a_grip = (0.8 * 0.6 * v.mass * G - 0.012 * v.mass * G) / (v.mass * (1 + 0.8 * 0.2))
     power = 0.9 * float(eng.wot_torque(pt.engine.max_speed, pt.engine)) * pt.engine.max_speed
@@ -259,3 +244,29 @@ def test_bad_simulate_input_names_the_field():
         simulate(pt, schedules.CVPSTTorqueLimited(), target_speed=0.0)
     with pytest.raises(ValueError, match="transmission"):
         simulate(pt, schedules.StepTorqueLimited())
+    with pytest.raises(ValueError, match="t_max=inf"):
+        simulate(pt, schedules.CVPSTTorqueLimited(), t_max=float("inf"))
+    with pytest.raises(ValueError, match="initial_stage"):
+        simulate(pt, schedules.CVPSTTorqueLimited(initial_stage="stage III"))
+
+
+def test_a_full_record_is_reported_not_truncated():
+    """The compiled loop stops with FULL when its record is out of rows (simulate then retries with
+    twice the rows); with rows enough it records the run simulate returns, point for point."""
+    from cvpst_gym import simulator as sim
+    from cvpst_gym.powertrain import pack
+
+    pt = Powertrain(transmission="step", launch="clutch")
+    schedule = schedules.StepTorqueLimited(shift_time=0.3)
+    y0 = itg.DriveState.initial(pt, 1, rc=np.nan).y[:, 0].copy()
+    road = (np.nan, np.nan, np.nan)
+    args = (pack(pt), schedule.spec(pt), y0, 0, schedules.M_GEAR, 100 * KMH, 0.1, 60.0, *road)
+    small = np.empty((20, sim.N_RECORD)), np.empty((20, sim.N_EVENT_COLS))
+    status, n_small, _ = sim.simulate_k(*args, *small)
+    assert status == sim.FULL and n_small <= 20
+    big = np.empty((2000, sim.N_RECORD)), np.empty((200, sim.N_EVENT_COLS))
+    status, n_rows, n_events = sim.simulate_k(*args, *big)
+    assert status == sim.DONE and n_rows > 20 and n_events >= 9  # 4 shifts, 4 ends of shift, target
+    traj = simulate(pt, schedule, target_speed=100 * KMH)
+    np.testing.assert_array_equal(traj.speed, big[0][:n_rows, sim.R_SPEED])
+    assert [e for _, e in traj.events][-1] == "target speed"
