@@ -34,10 +34,13 @@ frozen while the pedal saturates or the car stands, and clamped to ±``integral_
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
 
+from cvpst_gym.envs import kernel as kn
+from cvpst_gym.envs import state as state_mod
 from cvpst_gym.envs.params import EnvParams
 from cvpst_gym.envs.policy import ObservationPolicy
 from cvpst_gym.envs.tasks import FollowCycle
@@ -166,6 +169,37 @@ class CycleTracker(ObservationPolicy):
         tracker_k(self._P, self._T, line.power, line.speed, self._cols, sc.half, sc.centre, o, integral, a)
         self._integral = integral
         return a, (integral,)
+
+    def closed_loop(
+        self, env: Any, obs: np.ndarray, rows: np.ndarray, kinds: np.ndarray, trace: np.ndarray
+    ) -> np.ndarray:
+        """Drive every car of the native vector env ``env`` to the end of its episode in one compiled loop.
+
+        What :func:`agents.runner.run_episodes` does with :meth:`predict` and ``env.step``, with no
+        Python per step (:func:`closed_loop_k`): the same control law and the same env step, so the
+        same episodes to the last bit (``tests/test_cycle_tracker.py``). ``obs`` are the cars'
+        observations after ``reset``; ``trace[t, j, i]`` receives info row ``rows[j]`` of car ``i``
+        after step ``t`` (``kinds``: 0 a number, 1 a flag, 2 a count, converted as ``info`` does).
+        Returns the number of rows of each car's episode, its reset's included. ``env`` has to be
+        reset before it is stepped again.
+        """
+        n = obs.shape[0]
+        k, state = env.params.kernel, env.kernel_state()
+        buf = state_mod.step_buffers(env.params, n)
+        buf.bad[:] = -1  # cars that are not stepped keep it
+        length = np.ones(n, dtype=np.int64)
+        line, sc = self.line, self.scaling
+        o = np.array(obs, dtype=np.float32)
+        code = closed_loop_k(
+            self._P, self._T, line.power, line.speed, self._cols, sc.half, sc.centre, k.env, state.S,
+            state.G, k.times, k.speeds, k.lengths, o, buf.reward, buf.ends, buf.info, buf.bad, np.zeros(n),
+            rows, kinds, trace, length, env.max_episode_steps or 0,
+        )  # fmt: skip
+        if code == LOOP_BAD_ACTION:
+            raise ValueError("the tracker's actions must be finite (a non-finite observation reached it)")
+        if code == LOOP_BAD_STATE:
+            state_mod.raise_non_finite(buf.bad)
+        return length
 
 
 # ---------------------------------------------------------------------------------------------
@@ -385,6 +419,55 @@ def tracker_k(P, T, line_power, line_speed, cols, half, centre, obs, integral, a
         a0, pedal, integral[i] = tracker_car_k(P, T, line_power, line_speed, x, integral[i])
         actions[i, 0] = a0
         actions[i, 1] = pedal
+
+
+LOOP_DONE, LOOP_BAD_ACTION, LOOP_BAD_STATE = 0, 1, 2
+""":func:`closed_loop_k`'s outcome: every episode ended (or the trace is full); a non-finite action; a
+non-finite state (its car and quantity in ``bad``, as the env's step reports them)."""
+
+
+@njit
+def closed_loop_k(
+    P, T, line_power, line_speed, cols, half, centre, E, S, G, times, speeds, lengths, obs, reward, ends,
+    info, bad, integral, rows, kinds, trace, length, max_steps,
+) -> int:  # fmt: skip
+    """The tracker and the env step, car by car, until every car's episode ends (``LOOP_*``).
+
+    Per step and car still running: :func:`tracker_k` on its observation row (its action rounded
+    to float32 as ``predict`` returns it), one :func:`cvpst_gym.envs.kernel.step_range_k`, the
+    info rows ``rows`` into ``trace[t, :, i]``, ``length[i] += 1``; the car stops at its
+    termination, its truncation, or at ``max_steps`` (> 0) steps, as the vector env's are.
+    """
+    n = obs.shape[0]
+    a32 = np.empty((n, 2), dtype=np.float32)
+    actions = np.empty((n, 2))
+    done = np.zeros(n, dtype=np.bool_)
+    for t in range(1, trace.shape[0]):
+        for i in range(n):
+            if done[i]:
+                continue
+            tracker_k(P, T, line_power, line_speed, cols, half, centre, obs[i : i + 1], integral[i : i + 1],
+                      a32[i : i + 1])  # fmt: skip
+            actions[i, 0] = a32[i, 0]
+            actions[i, 1] = a32[i, 1]
+            if not (math.isfinite(actions[i, 0]) and math.isfinite(actions[i, 1])):
+                return LOOP_BAD_ACTION
+            if kn.step_range_k(P, E, S, G, actions, times, speeds, lengths, obs, reward, ends, info, bad, i,
+                               i + 1) > 0:  # fmt: skip
+                return LOOP_BAD_STATE
+            for j in range(rows.size):
+                v = info[rows[j], i]
+                if kinds[j] == 1:
+                    v = 1.0 if v != 0.0 else 0.0
+                elif kinds[j] == 2:
+                    v = float(int(v))
+                trace[t, j, i] = v
+            length[i] += 1
+            if ends[0, i] or ends[1, i] or (max_steps > 0 and t >= max_steps):
+                done[i] = True
+        if done.all():
+            break
+    return LOOP_DONE
 
 
 def run_cycles(

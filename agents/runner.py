@@ -17,18 +17,27 @@ import numpy as np
 
 from agents.load import make_agent
 from agents.metrics import SUMMARY_KEYS, TRACE_KEYS, EpisodeRecorder
+from cvpst_gym.envs.observation import BOOL_KEYS, INT_KEYS
 
 __all__ = ["aggregate", "run_agent", "run_episodes"]
 
 
 def run_episodes(
-    env_id: str, agent_factory: Any, episodes: int, seed: int, env_kwargs: dict[str, Any] | None = None
+    env_id: str,
+    agent_factory: Any,
+    episodes: int,
+    seed: int,
+    env_kwargs: dict[str, Any] | None = None,
+    compiled: bool = True,
 ) -> list[EpisodeRecorder]:
     """Run ``episodes`` episodes (one car each, seeds ``seed + i``) and record every step's info.
 
     ``agent_factory(params)`` builds the agent from the env's parameters. Each step copies only
     the quantities the recorders keep (:data:`agents.metrics.TRACE_KEYS`) into one preallocated
-    array, so the loop costs little beside the env's step and the agent's ``predict``.
+    array, so the loop costs little beside the env's step and the agent's ``predict``. An agent
+    whose control law is compiled offers ``closed_loop`` (the cycle tracker,
+    :meth:`agents.cycle_baselines.CycleTracker.closed_loop`): then, unless ``compiled`` is False,
+    the whole loop runs in one compiled call, with the same episodes as through ``predict``.
     """
     import gymnasium as gym
 
@@ -45,16 +54,22 @@ def run_episodes(
     limit = params.max_episode_steps + 1
     trace = np.empty((limit + 1, len(keys), episodes))  # step (the reset first), quantity, episode
     trace[0] = values(info)
-    length = np.ones(episodes, dtype=np.int64)  # rows of each episode: up to and with its last step
-    done = np.zeros(episodes, dtype=bool)
-    for t in range(1, limit + 1):
-        action, _ = agent.predict(obs, deterministic=True)
-        obs, _, term, trunc, info = venv.step(action)
-        trace[t] = values(info)
-        length += ~done
-        done |= term | trunc
-        if done.all():
-            break
+    closed_loop = getattr(agent, "closed_loop", None)
+    if closed_loop is not None and compiled:
+        rows = np.array([params.kernel.info_keys.index(k) for k in keys], dtype=np.int64)
+        kinds = np.array([1 if k in BOOL_KEYS else 2 if k in INT_KEYS else 0 for k in keys], dtype=np.int64)
+        length = closed_loop(venv.unwrapped, obs, rows, kinds, trace)
+    else:
+        length = np.ones(episodes, dtype=np.int64)  # rows of each episode: up to and with its last step
+        done = np.zeros(episodes, dtype=bool)
+        for t in range(1, limit + 1):
+            action, _ = agent.predict(obs, deterministic=True)
+            obs, _, term, trunc, info = venv.step(action)
+            trace[t] = values(info)
+            length += ~done
+            done |= term | trunc
+            if done.all():
+                break
     venv.close()
     return [
         EpisodeRecorder.from_arrays(dict(zip(keys, trace[: length[i], :, i].T, strict=True)))

@@ -15,6 +15,11 @@ accessory power and UDDS's equivalent rolling coefficient) or the resource as sh
 ``SimDrive`` and ``run()``, per run; the repeats interleave with ours. The target (issue 9) is ours
 ≤ 2 × FASTSim's.
 
+``cvpst evaluate`` runs the tracker as one compiled loop (its control law and the env's step,
+:meth:`agents.cycle_baselines.CycleTracker.closed_loop`). The same episode through ``predict`` and
+``env.step`` in Python (``run_episodes(..., compiled=False)``) is timed beside it, and the two must
+give the same fuel to the last bit.
+
     pip install -e '.[bench]'   # fastsim, only for this benchmark
     .venv/bin/python benchmarks/bench_cycle.py [--repeats 7] [--fastsim-vehicle ours|fusion]
 """
@@ -32,6 +37,8 @@ import fastsim_car
 import numpy as np
 
 from agents import evaluate as ev
+from agents import runner
+from agents.load import make_agent
 
 ENV_ID = "cvpst_gym/Cycle-v0"
 TARGET = 2.0
@@ -45,6 +52,16 @@ def ours_once() -> tuple[float, dict[str, float]]:
     elapsed = time.perf_counter() - t0
     assert recs[0].n_steps == 13_691, recs[0].n_steps  # the reset and 13,690 steps: the whole cycle
     return elapsed, summaries[0]
+
+
+def predict_once() -> tuple[float, float]:
+    """Seconds of the same UDDS through ``predict`` and ``env.step`` (Python per step), and its fuel (g)."""
+    t0 = time.perf_counter()
+    recs = runner.run_episodes(
+        ENV_ID, lambda p: make_agent("cycle-tracker", None, p, None), 1, 0, {"cycle": "udds"}, compiled=False
+    )
+    elapsed = time.perf_counter() - t0
+    return elapsed, recs[0].summary()["fuel_g"]
 
 
 def fastsim_vehicle(fsim: Any, which: str) -> Any:
@@ -81,16 +98,20 @@ def main() -> int:
     except ImportError:
         fsim = None
     ours_once()  # warm-up: Numba compiles (or loads its cache), first imports
+    predict_once()
     veh = cyc = None
     if fsim is not None:
         veh = fastsim_vehicle(fsim, args.fastsim_vehicle)
         cyc = fsim.Cycle.from_resource("udds.csv")
         fastsim_once(fsim, veh, cyc)
-    ours, theirs, sd = [], [], None
+    ours, theirs, slow, sd = [], [], [], None
     metrics: dict[str, float] = {}
+    slow_fuel = float("nan")
     for _ in range(args.repeats):
         t, metrics = ours_once()
         ours.append(t)
+        t, slow_fuel = predict_once()
+        slow.append(t)
         for _ in range(args.fastsim_runs if fsim is not None else 0):
             t, sd = fastsim_once(fsim, veh, cyc)
             theirs.append(t)
@@ -104,6 +125,12 @@ def main() -> int:
         f"(min {min(ours) * 1e3:.1f}, max {max(ours) * 1e3:.1f}), {t_ours / 13_690 * 1e6:.1f} µs/step; "
         f"{metrics['fuel_l_per_100km']:.2f} L/100 km, tracking RMS {metrics['tracking_rms_kmh']:.3f} km/h, "
         f"{metrics['shift_count']:.0f} shifts"
+    )
+    t_slow = statistics.median(slow)
+    same = "the same fuel" if slow_fuel == metrics["fuel_g"] else f"NOT the same fuel ({slow_fuel!r} g)"
+    print(
+        f"the same episode through predict + env.step: median {t_slow * 1e3:9.1f} ms of {len(slow)} "
+        f"({t_slow / t_ours:.1f}× the compiled loop), {same}"
     )
     if fsim is None:
         print(f"FASTSim not installed: {fastsim_car.INSTALL_HINT}", file=sys.stderr)

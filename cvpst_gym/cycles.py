@@ -13,6 +13,7 @@ from __future__ import annotations
 import csv
 import math
 from dataclasses import dataclass
+from functools import cache
 from pathlib import Path
 
 import numpy as np
@@ -195,6 +196,15 @@ def cycle_from_csv(
     return DriveCycle(name or path.stem, ta, va)
 
 
+@cache
+def _shipped(key: str) -> DriveCycle:
+    """A shipped cycle, read once per process (every env build reads them); its arrays read-only."""
+    cycle = cycle_from_csv(DATA_DIR / CYCLES[key], "m/s", "time_s", "speed_mps", name=key)
+    cycle.time.flags.writeable = False
+    cycle.speed.flags.writeable = False
+    return cycle
+
+
 def load_cycle(name_or_path: str | Path) -> DriveCycle:
     """A shipped cycle by name (:data:`CYCLES`) or a CSV file by path (time s, speed m/s).
 
@@ -202,7 +212,7 @@ def load_cycle(name_or_path: str | Path) -> DriveCycle:
     """
     key = str(name_or_path)
     if key in CYCLES:
-        return cycle_from_csv(DATA_DIR / CYCLES[key], "m/s", "time_s", "speed_mps", name=key)
+        return _shipped(key)
     path = Path(name_or_path)
     if path.suffix.lower() == ".csv" or path.exists():
         return cycle_from_csv(path)

@@ -192,3 +192,39 @@ def test_state_is_not_written_in_place():
     assert given[0][0] == 0.7 and state[0][0] != 0.7 and state[0] is not given[0]
     with pytest.raises(ValueError, match="drive-cycle env"):
         CycleTracker(gym.make("cvpst_gym/Accel-v0").unwrapped.params)
+
+
+def test_closed_loop_drives_the_same_episodes_as_predict():
+    """The compiled closed loop (what ``cvpst evaluate`` runs for the tracker) records the episodes
+    ``predict`` + ``env.step`` give, bit for bit, for cars whose episodes end at different steps."""
+    from agents.load import make_agent
+    from agents.runner import run_episodes
+
+    kwargs = {"cycle": ["hwfet", "us06"]}  # 7,650 and 6,000 steps: the cars end apart
+
+    def factory(p):
+        return make_agent("cycle-tracker", None, p, None)
+
+    fast = run_episodes(ID, factory, 3, 4, kwargs)
+    slow = run_episodes(ID, factory, 3, 4, kwargs, compiled=False)
+    lengths = {r.n_steps for r in fast}
+    assert len(lengths) == 2, lengths  # both cycles drawn, so both ends are exercised
+    for a, b in zip(fast, slow, strict=True):
+        ta, tb = a.trace(), b.trace()
+        assert a.n_steps == b.n_steps
+        for k in ta:
+            np.testing.assert_array_equal(ta[k], tb[k], err_msg=k)
+        assert a.summary() == b.summary()
+
+
+def test_closed_loop_names_a_non_finite_state():
+    """A state that is not finite stops the compiled loop with the env step's own error."""
+    venv = gym.make_vec(ID, num_envs=2, vectorization_mode="vector_entry_point", cycle="udds")
+    obs, info = venv.reset(seed=0)
+    env = venv.unwrapped
+    env.kernel_state().S[0, 1] = np.nan  # car 1's speed
+    tracker = CycleTracker(env.params)
+    trace = np.zeros((20, 1, 2))
+    rows = np.array([env.params.kernel.info_keys.index("speed_kmh")])
+    with pytest.raises(ValueError, match="non-finite speed for car 1"):
+        tracker.closed_loop(env, obs, rows, np.zeros(1, dtype=np.int64), trace)

@@ -392,7 +392,7 @@ def pedal_car_k(
         for j in range(G.shape[0]):
             G[j, i] = G0[j, i]
         actions[i, 1] = a
-        kn._step_range_k(P, E, S, G, actions, times, speeds, lengths, obs, reward, ends, info, bad, i, i + 1)
+        kn.step_range_k(P, E, S, G, actions, times, speeds, lengths, obs, reward, ends, info, bad, i, i + 1)
         n += 1
         p_fuel, fuel = fuel, S[itg.FUEL, i]
         if n > 1:

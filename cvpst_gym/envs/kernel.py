@@ -531,7 +531,7 @@ def place_k(P: np.ndarray, S: np.ndarray, G: np.ndarray, idx: np.ndarray) -> Non
 
 
 @njit
-def _step_range_k(
+def step_range_k(
     P: np.ndarray,
     E: np.ndarray,
     S: np.ndarray,
@@ -548,6 +548,11 @@ def _step_range_k(
     start: int,
     stop: int,
 ) -> int:
+    """Step the cars ``start … stop − 1`` (:func:`step_car_k`); returns how many went non-finite.
+
+    :func:`step_k` runs it over chunks of cars; compiled loops that step some cars only (a
+    closed-loop rollout, the drive-cycle DP) call it directly.
+    """
     work = np.zeros((W_ROWS, itg.W_COLS))
     n_bad = 0
     for i in range(start, stop):
@@ -593,7 +598,7 @@ def step_k(
     n = G.shape[1]
     n_bad = 0
     for k in range((n + CHUNK - 1) // CHUNK):
-        n_bad += _step_range_k(
+        n_bad += step_range_k(
             P, E, S, G, actions, times, speeds, lengths, obs, reward, ends, info, bad, k * CHUNK,
             min((k + 1) * CHUNK, n),
         )  # fmt: skip
@@ -626,7 +631,7 @@ def step_parallel_k(
     n = G.shape[1]
     n_bad = 0
     for k in numba.prange((n + CHUNK - 1) // CHUNK):
-        n_bad += _step_range_k(
+        n_bad += step_range_k(
             P, E, S, G, actions, times, speeds, lengths, obs, reward, ends, info, bad, k * CHUNK,
             min((k + 1) * CHUNK, n),
         )  # fmt: skip

@@ -121,7 +121,8 @@ def _values(params: EnvParams, rng: np.random.Generator, options: Mapping[str, f
     return values
 
 
-def _raise_non_finite(bad: np.ndarray) -> None:
+def raise_non_finite(bad: np.ndarray) -> None:
+    """Raise the ``ValueError`` that names the first car of ``bad`` (≥ 0) and its non-finite quantity."""
     cars = np.flatnonzero(bad >= 0)
     if cars.size:
         i = int(cars[0])
@@ -170,7 +171,7 @@ def reset_batch(
     info = np.empty((len(k.info_keys), n))
     bad = np.empty(n, dtype=np.int64)
     kn.start_k(k.powertrain, k.env, S, G, np.arange(n), k.times, k.speeds, k.lengths, obs, info, bad)
-    _raise_non_finite(bad)
+    raise_non_finite(bad)
     return state, obs, info
 
 
@@ -235,5 +236,5 @@ def step_batch(
     if n_bad < 0:
         _raise_non_finite_actions(a)  # nothing was stepped
     if n_bad > 0:
-        _raise_non_finite(bad)
+        raise_non_finite(bad)
     return state, obs, reward, ends[0], ends[1], info

@@ -150,6 +150,17 @@ class CVPSTVectorEnv(VectorEnv):
         self._autoreset = term | trunc
         return obs, reward, term, trunc, self._vector_info(info)
 
+    def kernel_state(self) -> state_mod.EnvState:
+        """The cars' state arrays, which the compiled step changes in place (after ``reset``).
+
+        For compiled loops that step the cars themselves (a controller's closed-loop rollout,
+        :meth:`agents.cycle_baselines.CycleTracker.closed_loop`); they leave this env's own step count
+        and autoreset flags behind, so ``reset()`` it before it is stepped again.
+        """
+        if self._state is None:
+            raise RuntimeError("call reset() before kernel_state()")
+        return self._state
+
     def _vector_info(self, rows: np.ndarray) -> dict[str, Any]:
         info: dict[str, Any] = obs_mod.info_views(self.params.kernel.info_keys, rows)
         info.update(self._masks)  # the "_key" masks, built once (52 f-strings a step cost ~7 µs)
