@@ -1,11 +1,11 @@
 """Time integration of the powertrain: classical Runge-Kutta with exactly located ratio events.
 
 One integrator for everything: the simulator (the thesis's schedules, event location by secant
-iteration) and the environments (zero-order-hold actions, :func:`advance_car_k`, which the env
-step of :mod:`cvpst_gym.envs.kernel` calls per car). Both run the compiled per-car kernels of
-this module (:func:`rk4_k`, :func:`advance_car_k`), which call :func:`cvpst_gym.powertrain.evaluate_k`.
-Each car has its own events and its own convergence test, so a car's trajectory does not depend
-on the batch it is in.
+iteration, :func:`cvpst_gym.simulator.simulate_k`) and the environments (zero-order-hold actions,
+:func:`advance_car_k`, which the env step of :mod:`cvpst_gym.envs.kernel` calls per car). Both run the
+compiled per-car kernels of this module (:func:`rk4_k`, :func:`advance_car_k`), which call
+:func:`cvpst_gym.powertrain.evaluate_k`. Each car has its own events and its own convergence test,
+so a car's trajectory does not depend on the batch it is in.
 
 The integrated state is a ``(N_STATE, n_cars)`` float64 array with rows :data:`SPEED`,
 :data:`DISTANCE`, :data:`VARIATOR_RATIO`, :data:`FUEL` and five energy accumulators (engine work,
@@ -23,23 +23,22 @@ remains unresolved inside a sub-step is the kink of the redline fuel cut. Inside
 largest engine speed (a cubic Hermite between its ends) and the instant a watched speed is crossed
 (the RK4 dense output) are located too, for the env's constraint monitor and times to speed.
 
-Controls are data, not callbacks (:class:`Controls`): a ratio rate, a throttle, an engine speed to
-hold, a torque interruption, a brake force, and optionally a straight torque line ``Te(N)`` that the
-throttle follows at every RK4 stage (the thesis's best-fuel-economy schedules).
+Controls are data, not callbacks: a row ``u`` (layout ``U_*``) of a ratio rate, a throttle, an engine
+speed to hold (NaN: none), a torque interruption, a brake force, optionally a straight torque line
+``Te(N)`` that the throttle follows at every RK4 stage (the thesis's best-fuel-economy schedules) and
+the rev limiter's mode.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import NamedTuple
 
 import numpy as np
 import numpy.typing as npt
 
 from cvpst_gym.physics.cvpst import C_RC_MAX, C_RC_MIN, C_RCG, C_RG, cvpst_ratio_derivative_k
 from cvpst_gym.physics.engine import E_CUT, E_INERTIA, E_MAX, friction_torque_k, wot_torque_k
-from cvpst_gym.physics.gearbox import GearIndex
 from cvpst_gym.physics.jit import njit, njit_inline
 from cvpst_gym.physics.vehicle import V_IT, V_IW, V_RADIUS, total_mass_k
 from cvpst_gym.powertrain import (
@@ -58,13 +57,10 @@ from cvpst_gym.powertrain import (
     P_N_GEARS,
     P_RIGID,
     P_STEP,
-    REV_CUT_FROM_SPEED,
     REV_CUT_OFF,
     REV_CUT_ON,
     V_RF,
-    Outputs,
     Powertrain,
-    Road,
     evaluate_k,
     gear_ratio_k,
     input_speed_k,
@@ -74,7 +70,7 @@ from cvpst_gym.powertrain import (
 )  # fmt: skip
 from cvpst_gym.units import RAD_S_PER_RPM
 
-__all__ = ["Controls", "DriveState", "Outputs", "advance_car_k", "derivatives", "rk4", "step_up_shift"]
+__all__ = ["DriveState", "advance_car_k", "rk4_k"]
 
 SPEED, DISTANCE, VARIATOR_RATIO, FUEL, ENGINE_WORK, ROAD_WORK, TRANSMISSION_LOSS, CLUTCH_LOSS = range(8)
 BRAKE_WORK = 8
@@ -88,57 +84,9 @@ STATE_NAMES = (
 )  # fmt: skip
 """Names of the state rows, for error messages."""
 
-# Layout of a control row (:class:`Controls` as the kernels read it).
+# Layout of a control row (what the kernels read as the controls ``u``).
 U_RATE, U_THROTTLE, U_HOLD, U_DISENGAGED, U_BRAKE, U_LINE_C, U_LINE_TOP, U_LINE_RPM, U_REV_CUT = range(9)
 N_U = 9
-
-
-class Controls(NamedTuple):
-    """Controls applied to the powertrain (floats or arrays, one value per car).
-
-    Attributes:
-        rc_rate: Variator ratio rate d rc/dt, 1/s (rate mode).
-        throttle: Throttle in [0, 1] (ignored where ``torque_line`` is given).
-        hold_speed: Engine speed to hold, rad/s; NaN = rate mode. None = all cars in rate mode.
-        disengaged: True while a shift interrupts the torque; None = never.
-        brake_force: Friction brake force at the tyres, N (≥ 0); None = no brake
-            (:func:`cvpst_gym.powertrain.evaluate`).
-        torque_line: ``(c, top, top_rpm)``: at every instant the throttle puts the engine on the
-            straight torque line ``Te = min(c + (top − c) N / top_rpm, top)`` (N·m, N in rpm);
-            None = the fixed ``throttle``.
-    """
-
-    rc_rate: np.ndarray | float
-    throttle: np.ndarray | float
-    hold_speed: np.ndarray | float | None = None
-    disengaged: np.ndarray | bool | None = None
-    brake_force: np.ndarray | float | None = None
-    torque_line: tuple[float, float, float] | None = None
-
-
-def _control_rows(controls: Controls, n: int) -> np.ndarray:
-    """The controls as an ``(n, N_U)`` float array (layout ``U_*``)."""
-    u = np.empty((n, N_U))
-    u[:, U_RATE] = controls.rc_rate
-    u[:, U_THROTTLE] = controls.throttle
-    u[:, U_HOLD] = np.nan if controls.hold_speed is None else controls.hold_speed
-    u[:, U_DISENGAGED] = 0.0 if controls.disengaged is None else np.asarray(controls.disengaged, dtype=float)
-    u[:, U_BRAKE] = 0.0 if controls.brake_force is None else controls.brake_force
-    line = (np.nan, np.nan, np.nan) if controls.torque_line is None else controls.torque_line
-    u[:, U_LINE_C], u[:, U_LINE_TOP], u[:, U_LINE_RPM] = line
-    u[:, U_REV_CUT] = REV_CUT_FROM_SPEED  # the simulator's schedules: decided from the engine speed
-    return u
-
-
-def _road_rows(road: Road | None, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Grade, wind and mass per car (NaN = the vehicle's)."""
-    road = road or Road()
-    cols = []
-    for x in (road.grade_percent, road.wind, road.mass):
-        c = np.empty(n)
-        c[:] = np.nan if x is None else x
-        cols.append(c)
-    return cols[0], cols[1], cols[2]
 
 
 # ---------------------------------------------------------------------------------------------
@@ -975,116 +923,9 @@ def settle_modes_k(P: np.ndarray, y: np.ndarray, gear: int, clock: np.ndarray) -
         clock[K_REV_CUT] = 1.0
 
 
-@njit
-def _derivatives_batch_k(
-    P: np.ndarray,
-    y: np.ndarray,
-    gear: np.ndarray,
-    u: np.ndarray,
-    grade: np.ndarray,
-    wind: np.ndarray,
-    mass: np.ndarray,
-    clutch: np.ndarray,
-    dy: np.ndarray,
-    rows: np.ndarray,
-) -> None:
-    yi = np.empty(N_STATE)
-    di = np.empty(N_STATE)
-    for i in range(gear.size):
-        for j in range(N_STATE):
-            yi[j] = y[j, i]
-        derivatives_k(P, yi, gear[i], u[i], grade[i], wind[i], mass[i], clutch[i], di, rows[i])
-        for j in range(N_STATE):
-            dy[j, i] = di[j]
-
-
-@njit
-def _rk4_batch_k(
-    P: np.ndarray,
-    y: np.ndarray,
-    gear: np.ndarray,
-    h: np.ndarray,
-    u: np.ndarray,
-    grade: np.ndarray,
-    wind: np.ndarray,
-    mass: np.ndarray,
-    clutch: np.ndarray,
-    y_out: np.ndarray,
-) -> None:
-    work = np.zeros((W_ROWS, W_COLS))
-    yi = np.empty(N_STATE)
-    yo = np.empty(N_STATE)
-    for i in range(gear.size):
-        for j in range(N_STATE):
-            yi[j] = y[j, i]
-        rk4_k(P, yi, gear[i], h[i], u[i], grade[i], wind[i], mass[i], clutch[i], yo, work)
-        for j in range(N_STATE):
-            y_out[j, i] = yo[j]
-
-
 # ---------------------------------------------------------------------------------------------
-# Front-ends for Python callers (the simulator, the envs' reset, tests)
+# The state of Python callers (the simulator, the envs' reset)
 # ---------------------------------------------------------------------------------------------
-
-
-def _gears(gear: npt.ArrayLike, n: int) -> np.ndarray:
-    g = np.empty(n, dtype=np.int64)
-    g[:] = gear
-    return g
-
-
-def _clutch_modes(clutch_locked: np.ndarray | None, n: int) -> np.ndarray:
-    modes = np.empty(n, dtype=np.int64)
-    modes[:] = -1 if clutch_locked is None else clutch_locked
-    return modes
-
-
-def derivatives(
-    pt: Powertrain,
-    y: np.ndarray,
-    gear: np.ndarray,
-    controls: Controls,
-    road: Road | None,
-    clutch_locked: np.ndarray | None = None,
-) -> tuple[np.ndarray, Outputs]:
-    """Time derivative of the integrated state ``(N_STATE, n)``, and the powertrain outputs at ``y``."""
-    n = y.shape[1]
-    gear_i = _gears(gear, n)
-    grade, wind, mass = _road_rows(road, n)
-    dy = np.empty((N_STATE, n))
-    rows = np.empty((n, N_OUT))
-    _derivatives_batch_k(
-        pack(pt), np.ascontiguousarray(y, dtype=float), gear_i, _control_rows(controls, n), grade, wind, mass,
-        _clutch_modes(clutch_locked, n), dy, rows,
-    )  # fmt: skip
-    return dy, Outputs.from_rows(rows)
-
-
-def rk4(
-    pt: Powertrain,
-    y: np.ndarray,
-    gear: np.ndarray,
-    h: float | np.ndarray,
-    controls: Controls,
-    road: Road | None = None,
-    clutch_locked: np.ndarray | None = None,
-) -> np.ndarray:
-    """One classical RK4 step of length ``h`` (scalar, or one length per car; 0 leaves a car as is).
-
-    ``clutch_locked`` (per car) is held for the whole step; None lets the powertrain decide from
-    the speeds at every stage.
-    """
-    n = y.shape[1]
-    out = np.empty((N_STATE, n))
-    grade, wind, mass = _road_rows(road, n)
-    hh = np.empty(n)
-    hh[:] = h
-    _rk4_batch_k(
-        pack(pt), np.ascontiguousarray(y, dtype=float),
-        _gears(gear, n), hh, _control_rows(controls, n),
-        grade, wind, mass, _clutch_modes(clutch_locked, n), out,
-    )  # fmt: skip
-    return out
 
 
 @dataclass(slots=True)
@@ -1123,10 +964,6 @@ class DriveState:
             self.clutch_locked.copy(),
         )  # fmt: skip
 
-    def input_speed(self, pt: Powertrain) -> np.ndarray:
-        """Speed of the transmission input shaft, rad/s."""
-        return input_speed(pt, self.y, self.gear)
-
     def update_clutch(self, pt: Powertrain) -> None:
         """Lock the launch clutch where the input shaft has reached the launch speed, open it below."""
         p = pack(pt)
@@ -1135,21 +972,3 @@ class DriveState:
             [clutch_locks_k(p, y[SPEED, i], y[VARIATOR_RATIO, i], int(gear[i])) for i in range(gear.size)],
             dtype=bool,
         )
-
-
-def input_speed(pt: Powertrain, y: np.ndarray, gear: GearIndex) -> np.ndarray:
-    """Kinematic speed of the transmission input shaft, ``rtf V / r`` (eq. 3-5), rad/s, per car."""
-    rtf = pt.transmission_ratio(y[VARIATOR_RATIO], gear) * pt.vehicle.final_drive_ratio
-    return rtf * np.maximum(y[SPEED], 0.0) / pt.vehicle.wheel_radius
-
-
-def step_up_shift(pt: Powertrain, state: DriveState, mask: np.ndarray, new_gear: np.ndarray) -> None:
-    """Shift the step-up gearbox of the cars in ``mask`` keeping the total ratio (eq. 5-13)."""
-    p = pack(pt)
-    new_gear = np.broadcast_to(np.asarray(new_gear, dtype=np.int64), state.gear.shape)
-    for i in np.flatnonzero(np.broadcast_to(mask, state.gear.shape)):
-        yi = np.ascontiguousarray(state.y[:, i])
-        shift_k(p, yi, int(state.gear[i]), int(new_gear[i]))
-        state.y[:, i] = yi
-        state.gear[i] = new_gear[i]
-        state.since_shift[i] = 0.0

@@ -71,7 +71,7 @@ class TorqueLine:
 
     @property
     def controls(self) -> tuple[float, float, float]:
-        """The line as :class:`~cvpst_gym.integrate.Controls` take it (``torque_line``)."""
+        """The line ``(c, top, top_rpm)`` as the control row takes it (``integrate.U_LINE_*``)."""
         return (self.c, self.top, self.top_rpm)
 
     def throttle(self, pt: Powertrain, y: npt.ArrayLike, gear: npt.ArrayLike) -> float:
@@ -210,7 +210,7 @@ def schedule_for(transmission: str, schedule: str, shift_time: float = 0.0) -> S
 
 @njit_inline
 def controls_k(P: np.ndarray, S: np.ndarray, mode: int, u: np.ndarray) -> None:
-    """The control row (:class:`~cvpst_gym.integrate.Controls`, layout ``U_*``) of ``mode`` into ``u``."""
+    """The control row (layout :data:`cvpst_gym.integrate.U_RATE` …) of ``mode`` into ``u``."""
     u[itg.U_RATE] = 0.0
     u[itg.U_HOLD] = math.nan
     u[itg.U_BRAKE] = 0.0

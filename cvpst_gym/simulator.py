@@ -1,6 +1,6 @@
 """Time-domain acceleration simulator: a schedule drives the powertrain, events are located exactly.
 
-:func:`simulate` integrates :func:`cvpst_gym.integrate.rk4` with a fixed step (default 0.1 s)
+:func:`simulate` integrates :func:`cvpst_gym.integrate.rk4_k` with a fixed step (default 0.1 s)
 under the controls of a :class:`~cvpst_gym.schedules.Schedule` (the thesis's schedules, as data).
 A schedule's mode also has an *event function* of the state; when it, the target speed or the
 launch clutch's lock-up changes sign inside a step, the step is cut back to the root (secant/Illinois
