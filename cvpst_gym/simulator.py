@@ -234,13 +234,14 @@ def record_k(
     row[R_BELT_POWER_SHARE] = out[O_BELT_POWER_SHARE] if cvpst else math.nan
     row[R_BELT_TORQUE] = out[O_BELT_TORQUE] if cvpst else math.nan
     row[R_FUEL_RATE] = out[O_FUEL_RATE]
-    for r, j in (
-        (R_FUEL, itg.FUEL), (R_ENGINE_WORK, itg.ENGINE_WORK), (R_ROAD_WORK, itg.ROAD_WORK),
-        (R_TRANSMISSION_LOSS, itg.TRANSMISSION_LOSS), (R_CLUTCH_LOSS, itg.CLUTCH_LOSS),
-        (R_BRAKE_WORK, itg.BRAKE_WORK), (R_SHIFT_LOSS, itg.SHIFT_LOSS),
-        (R_ACCESSORY_WORK, itg.ACCESSORY_WORK),
-    ):  # fmt: skip
-        row[r] = y[j]
+    row[R_FUEL] = y[itg.FUEL]
+    row[R_ENGINE_WORK] = y[itg.ENGINE_WORK]
+    row[R_ROAD_WORK] = y[itg.ROAD_WORK]
+    row[R_TRANSMISSION_LOSS] = y[itg.TRANSMISSION_LOSS]
+    row[R_CLUTCH_LOSS] = y[itg.CLUTCH_LOSS]
+    row[R_BRAKE_WORK] = y[itg.BRAKE_WORK]
+    row[R_SHIFT_LOSS] = y[itg.SHIFT_LOSS]
+    row[R_ACCESSORY_WORK] = y[itg.ACCESSORY_WORK]
     speed = y[itg.SPEED]
     row[R_KINETIC_ENERGY] = itg.kinetic_energy_k(P, mass, speed, out[O_INPUT_SPEED], out[O_ENGINE_SPEED])
     row[R_SLIPPING] = out[O_SLIPPING]
