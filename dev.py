@@ -82,8 +82,9 @@ def demo() -> None:
 
 
 def test(extra: list[str]) -> None:
-    """Run the default test suite (the slow marker is excluded by pyproject's addopts)."""
-    run(PY, "-m", "pytest", *extra)
+    """Run the default test suite on every core (pytest-xdist; the slow marker is excluded by
+    pyproject's addopts). ``-n 0`` among the extra arguments runs it in one process."""
+    run(PY, "-m", "pytest", "-n", "auto", "--dist", "loadgroup", *extra)
 
 
 def main(argv: list[str]) -> None:

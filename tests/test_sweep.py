@@ -18,6 +18,8 @@ from agents.sweep.design_trial import design_powertrain, run_design_trial
 from agents.sweep.report import pareto_front, thesis_on_front
 from cvpst_gym import cli
 
+pytestmark = pytest.mark.xdist_group("ray")  # one worker runs the Ray sweeps: one local cluster at a time
+
 CVPST = [sys.executable, "-c", "import sys; from cvpst_gym.cli import main; sys.exit(main())"]
 
 TINY = """\
