@@ -195,7 +195,8 @@ def test_the_shipped_ppo_models_load_as_ppo_with_or_without_a_recorded_algo():
 
     ppo = sorted([*MODELS.glob("ppo_*.zip"), *MODELS.glob("residual_ppo_*.zip")])
     legacy = [m for m in ppo if "algo" not in json.loads(m.with_suffix(".json").read_text())]
-    assert len(legacy) >= 4  # exported before models recorded their algorithm: read as ppo's
+    # Some were exported before models recorded their algorithm (read as ppo's), some since: both kinds
+    assert 1 <= len(legacy) < len(ppo), [m.name for m in legacy]
     for model in ppo:
         assert json.loads(model.with_suffix(".json").read_text()).get("algo", "ppo") == "ppo", model.name
         assert read_model_meta(model).algo == "ppo" and read_model_meta(model, "ppo").algo == "ppo"

@@ -1,5 +1,6 @@
 env_id: cvpst_gym/Accel-v0
-seed: 2
+seed: 1
+algo: ppo
 policy: MlpPolicy
 n_envs: 16
 normalize: true
@@ -18,7 +19,7 @@ policy_kwargs:
   - 64
   log_std_init: -0.5
 callback: agents.callbacks.PhysicsMetricsCallback
-n_timesteps: 1000000
+n_timesteps: 2500000
 env_kwargs:
   randomize:
     grade_percent:
@@ -33,9 +34,16 @@ env_kwargs:
     initial_speed_kmh:
     - 0
     - 30
+  reward:
+    time: 1.0
+    overspeed: 10.0
+  constraints:
+    overspeed_margin: 0.01
 residual: null
 residual_scale:
 - 0.5
 - 0.5
 eval_env_kwargs: {}
-config_file: configs/ppo_scratch.yml  # the shipped config; trained at commit 48a8f5d, run dir runs/scratch-accel-s2, seed 2, stopped at 600 k steps
+config_file: ppo_scratch.yml  # the shipped config; the sweep ran it unchanged (runs/sweep-ppo-accel-sharp/runs/00000, seed 1, final model at 2.5 M steps)
+wall_time_s: 3768.0
+timesteps_done: 2502656

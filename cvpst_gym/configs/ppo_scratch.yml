@@ -30,12 +30,16 @@ agents:
 
 cvpst_gym/Accel-v0:
   <<: *default
-  n_timesteps: !!float 1e6    # ~4.2 min on one shared core
-  # Reward as registered. Training starts drawn from agents.evaluate's RANDOMIZE ranges: trained on
-  # the nominal start only (seeds 0 and 1), PPO reached 100 km/h in 0/10 and 1/10 randomised
-  # episodes at the same nominal time.
+  n_timesteps: !!float 2.5e6  # 13 min alone on 2 cores (docs/results.md: 8.990-9.120 s over 3 seeds)
+  # Training starts drawn from agents.evaluate's RANDOMIZE ranges: trained on the nominal start only
+  # (seeds 0 and 1), PPO reached 100 km/h in 0/10 and 1/10 randomised episodes at the same nominal
+  # time. Time is paid at 1.0/s (as sac.yml) and overspeed sharply: weight 10, and the overspeed
+  # degree reaches 1 at 1 % over the redline (35 rpm) instead of the registered 5 %. With the
+  # registered reward the faster checkpoints crossed the redline on 2-30 steps (docs/results.md).
   env_kwargs:
     randomize: {grade_percent: [-3, 5], payload_kg: [0, 300], wind_kmh: [-20, 30], initial_speed_kmh: [0, 30]}
+    reward: {time: 1.0, overspeed: 10.0}
+    constraints: {overspeed_margin: 0.01}
 
 cvpst_gym/Cycle-v0:
   <<: *default
