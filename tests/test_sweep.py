@@ -22,6 +22,13 @@ pytestmark = pytest.mark.xdist_group("ray")  # one worker runs the Ray sweeps: o
 
 CVPST = [sys.executable, "-c", "import sys; from cvpst_gym.cli import main; sys.exit(main())"]
 
+
+def _default_sigint() -> None:
+    """In the child: SIGINT back to Python's default (a suite started in the background, as
+    ``nohup … &`` does, hands its children SIGINT ignored, and Python keeps an ignored SIGINT)."""
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+
+
 TINY = """\
 kind: design
 num_samples: 1
@@ -246,7 +253,9 @@ def test_interrupted_sweep_resumes_without_rerunning_finished_trials(tmp_path):
     cfg = _write(tmp_path, "six.yml", SLOW_SIX)
     out = tmp_path / "out"
     argv = [*CVPST, "sweep", "--config", str(cfg), "--out", str(out), "--no-progress"]
-    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=_default_sigint
+    )
     deadline = time.time() + 240
     while time.time() < deadline and len(list((out / "trials").glob("*.json"))) < 2:
         time.sleep(0.2)
