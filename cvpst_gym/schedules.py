@@ -254,16 +254,20 @@ def event_k(
 def transition_k(
     P: np.ndarray, S: np.ndarray, mode: int, t: float, y: np.ndarray, gear: int
 ) -> tuple[int, int, float]:
-    """New (mode, gear, shift end time) after ``mode``'s event fired at ``t``; ``y`` is changed in place."""
+    """New (mode, gear, shift end time) after ``mode``'s event fired at ``t``; ``y`` is changed in place.
+
+    The shift end time is NaN unless the new mode is ``M_SHIFTING`` (the only mode that reads it).
+    """
     shift = S[S_SHIFT_TIME] > 0.0
+    t_end = t + S[S_SHIFT_TIME] if shift else math.nan
     if S[S_CVPST] == 0.0:
         if mode == M_SHIFTING:
             return M_GEAR, gear, math.nan
-        return (M_SHIFTING if shift else M_GEAR), gear + 1, t + S[S_SHIFT_TIME]
+        return (M_SHIFTING if shift else M_GEAR), gear + 1, t_end
     if mode == M_STAGE_I:
         return M_STAGE_II, gear, math.nan
     if mode == M_SHIFTING:
         return M_STAGE_III, gear, math.nan
     y[itg.VARIATOR_RATIO] = P[C_RC_MIN]  # the step-up shift at rc_min, total ratio kept (eq. 5-13)
     itg.shift_k(P, y, gear, gear + 1)
-    return (M_SHIFTING if shift else M_STAGE_III), gear + 1, t + S[S_SHIFT_TIME]
+    return (M_SHIFTING if shift else M_STAGE_III), gear + 1, t_end

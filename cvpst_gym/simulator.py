@@ -264,20 +264,18 @@ def events_k(
 def locate_event_k(
     P: np.ndarray, S: np.ndarray, mode: int, t: float, t_end: float, y: np.ndarray, y1: np.ndarray,
     gear: int, h: float, u: np.ndarray, grade: float, wind: float, mass: float, clutch_mode: int,
-    target: float, clutch_open: bool, k: int, g_a: float, y_out: np.ndarray, work: np.ndarray,
-    tol: float = 1e-9,
+    target: float, clutch_open: bool, k: int, g_a: float, g_b: float, y_out: np.ndarray,
+    work: np.ndarray, tol: float = 1e-9,
 ) -> float:  # fmt: skip
     """Root in (0, h] of event function ``k``: Illinois-modified regula falsi on the step length.
 
-    ``g_a`` is its value at ``y`` (< 0) and ``y1`` the end of the RK4 step of ``h`` (where it is ≥ 0);
+    ``g_a`` is its value at ``y`` (< 0), ``g_b`` at ``y1``, the end of the RK4 step of ``h`` (≥ 0);
     the root is returned from the ≥ 0 side, its state in ``y_out``.
     """
     g = np.empty(N_G)
     y_c = np.empty(itg.N_STATE)
     a, b = 0.0, h
-    ga = g_a
-    events_k(P, S, mode, t + b, t_end, y1, gear, target, clutch_open, g)
-    gb = g[k]
+    ga, gb = g_a, g_b
     y_out[:] = y1
     side = 0
     for _ in range(60):
@@ -348,7 +346,7 @@ def simulate_k(
             if g_old[k] < 0 and g_new[k] >= 0:
                 tk = locate_event_k(
                     P, S, mode, t, t_end, y, y1, gear, h, u, grade, wind, mass, clutch_mode, target,
-                    clutch_open, k, g_old[k], y_k, work,
+                    clutch_open, k, g_old[k], g_new[k], y_k, work,
                 )  # fmt: skip
                 if best_k < 0 or tk < best_t:
                     best_k, best_t = k, tk
@@ -374,9 +372,7 @@ def simulate_k(
             locked = True
             continue
         ke_before = rows[n_rows - 1, R_KINETIC_ENERGY]
-        mode, new_gear, t_end_new = sch.transition_k(P, S, mode, t, y, gear)
-        if mode == sch.M_SHIFTING:
-            t_end = t_end_new
+        mode, new_gear, t_end = sch.transition_k(P, S, mode, t, y, gear)
         sch.controls_k(P, S, mode, u)
         if new_gear != gear:
             # An instantaneous shift changes the engine speed at a fixed car speed: the clutch

@@ -260,7 +260,6 @@ def test_gillespie_identity_with_default_inertias(rtf):
 # ---------------------------------------------------------------------------------------------
 
 
-@settings(deadline=None)  # the first example compiles the fuel kernels when the Numba cache is cold
 @given(w=engine_speed, load=st.floats(min_value=1e-6, max_value=1.0, **finite))
 def test_bsfc_finite_and_positive_wherever_the_engine_delivers_power(w, load):
     t = load * eng.wot_torque(w)
