@@ -166,7 +166,8 @@ class CycleTracker(ObservationPolicy):
             integral[np.asarray(episode_start, dtype=bool).reshape(-1)] = 0.0
         a = np.empty((n, 2), dtype=np.float32)
         line, sc = self.line, self.scaling
-        tracker_k(self._P, self._T, line.power, line.speed, self._cols, sc.half, sc.centre, o, integral, a)
+        x = np.empty(self._cols.size)
+        tracker_k(self._P, self._T, line.power, line.speed, self._cols, sc.half, sc.centre, o, integral, a, x)
         self._integral = integral
         return a, (integral,)
 
@@ -178,7 +179,7 @@ class CycleTracker(ObservationPolicy):
         What :func:`agents.runner.run_episodes` does with :meth:`predict` and ``env.step``, with no
         Python per step (:func:`closed_loop_k`): the same control law and the same env step, so the
         same episodes to the last bit (``tests/test_cycle_tracker.py``). ``obs`` are the cars'
-        observations after ``reset``; ``trace[t, j, i]`` receives info row ``rows[j]`` of car ``i``
+        observations after ``reset``; ``trace[i, j, t]`` receives info row ``rows[j]`` of car ``i``
         after step ``t`` (``kinds``: 0 a number, 1 a flag, 2 a count, converted as ``info`` does).
         Returns the number of rows of each car's episode, its reset's included. ``env`` has to be
         reset before it is stepped again.
@@ -405,13 +406,12 @@ def tracker_car_k(
 
 
 @njit
-def tracker_k(P, T, line_power, line_speed, cols, half, centre, obs, integral, actions) -> None:
+def tracker_k(P, T, line_power, line_speed, cols, half, centre, obs, integral, actions, x) -> None:
     """Every car of ``obs`` ``(n, n_obs)``: actions into ``actions`` ``(n, 2)``, integrals in place.
 
     ``cols`` are the observation columns of the ``X_*`` entries; ``half`` and ``centre`` unscale
-    the observation (``x = o · half + centre``).
+    the observation (``x = o · half + centre``, into the scratch ``x`` of ``cols.size`` entries).
     """
-    x = np.empty(cols.size)
     for i in range(obs.shape[0]):
         for k in range(cols.size):
             c = cols[k]
@@ -433,27 +433,34 @@ def closed_loop_k(
 ) -> int:  # fmt: skip
     """The tracker and the env step, car by car, until every car's episode ends (``LOOP_*``).
 
-    Per step and car still running: :func:`tracker_k` on its observation row (its action rounded
-    to float32 as ``predict`` returns it), one :func:`cvpst_gym.envs.kernel.step_range_k`, the
-    info rows ``rows`` into ``trace[t, :, i]``, ``length[i] += 1``; the car stops at its
+    Per step and car still running: the tracker's law (:func:`tracker_car_k`, as :func:`tracker_k`
+    runs it) on its observation row, its action rounded to float32 as ``predict`` returns it; one
+    env step (:func:`cvpst_gym.envs.kernel.step_car_k`, inlined as in ``step_range_k``: a call per
+    car and step cost 6 % of the loop; one work buffer for the whole loop); the
+    info rows ``rows`` into ``trace[i, :, t]``, ``length[i] += 1``; the car stops at its
     termination, its truncation, or at ``max_steps`` (> 0) steps, as the vector env's are.
     """
     n = obs.shape[0]
-    a32 = np.empty((n, 2), dtype=np.float32)
     actions = np.empty((n, 2))
     done = np.zeros(n, dtype=np.bool_)
-    for t in range(1, trace.shape[0]):
+    x = np.empty(cols.size)
+    work = kn.work_k(E)
+    for t in range(1, trace.shape[2]):
         for i in range(n):
             if done[i]:
                 continue
-            tracker_k(P, T, line_power, line_speed, cols, half, centre, obs[i : i + 1], integral[i : i + 1],
-                      a32[i : i + 1])  # fmt: skip
-            actions[i, 0] = a32[i, 0]
-            actions[i, 1] = a32[i, 1]
+            for k in range(cols.size):
+                c = cols[k]
+                x[k] = obs[i, c] * half[c] + centre[c]
+            a0, pedal, integral[i] = tracker_car_k(P, T, line_power, line_speed, x, integral[i])
+            actions[i, 0] = np.float32(a0)  # as predict returns it
+            actions[i, 1] = np.float32(pedal)
             if not (math.isfinite(actions[i, 0]) and math.isfinite(actions[i, 1])):
                 return LOOP_BAD_ACTION
-            if kn.step_range_k(P, E, S, G, actions, times, speeds, lengths, obs, reward, ends, info, bad, i,
-                               i + 1) > 0:  # fmt: skip
+            bad[i] = kn.step_car_k(
+                P, E, S, G, i, actions, times, speeds, lengths, obs, reward, ends, info, work
+            )  # fmt: skip
+            if bad[i] >= 0:
                 return LOOP_BAD_STATE
             for j in range(rows.size):
                 v = info[rows[j], i]
@@ -461,7 +468,7 @@ def closed_loop_k(
                     v = 1.0 if v != 0.0 else 0.0
                 elif kinds[j] == 2:
                     v = float(int(v))
-                trace[t, j, i] = v
+                trace[i, j, t] = v
             length[i] += 1
             if ends[0, i] or ends[1, i] or (max_steps > 0 and t >= max_steps):
                 done[i] = True

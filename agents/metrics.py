@@ -82,8 +82,11 @@ class EpisodeRecorder:
 
     @classmethod
     def from_arrays(cls, arrays: dict[str, np.ndarray]) -> EpisodeRecorder:
-        """An episode as one array per info key, one entry per step (keys beyond TRACE_KEYS dropped)."""
-        kept = {k: np.array(v, dtype=np.float64) for k, v in arrays.items() if k in TRACE_KEYS}
+        """An episode as one array per info key, one entry per step (keys beyond TRACE_KEYS dropped).
+
+        Float64 arrays are kept as they are, not copied (:meth:`trace` hands out copies).
+        """
+        kept = {k: np.asarray(v, dtype=np.float64) for k, v in arrays.items() if k in TRACE_KEYS}
         if len({v.shape for v in kept.values()}) > 1 or any(v.ndim != 1 for v in kept.values()):
             raise ValueError(
                 f"arrays must be 1-D and of one length, got shapes {[v.shape for v in kept.values()]}"
@@ -101,11 +104,16 @@ class EpisodeRecorder:
         """Number of recorded steps (the reset included)."""
         return len(next(iter(self.arrays.values()))) if self.arrays else len(self.rows)
 
-    def trace(self) -> dict[str, np.ndarray]:
-        """The recorded quantities as arrays, one entry per recorded step (NaN where a key is missing)."""
+    def trace(self, copy: bool = True) -> dict[str, np.ndarray]:
+        """The recorded quantities as arrays, one entry per recorded step (NaN where a key is missing).
+
+        ``copy=False`` hands out the recorder's own arrays (to read, not to write).
+        """
         if self.arrays:
-            n = self.n_steps
-            return {k: self.arrays[k].copy() if k in self.arrays else np.full(n, np.nan) for k in TRACE_KEYS}
+            n, own = self.n_steps, self.arrays
+            return {
+                k: (own[k].copy() if copy else own[k]) if k in own else np.full(n, np.nan) for k in TRACE_KEYS
+            }
         return {k: np.array([r.get(k, np.nan) for r in self.rows]) for k in TRACE_KEYS}
 
     @property
@@ -117,7 +125,8 @@ class EpisodeRecorder:
 
     def summary(self) -> dict[str, float]:
         """The metrics of the module docstring (:data:`CYCLE_SUMMARY_KEYS` on a drive cycle)."""
-        return summarize_cycle(self.trace()) if self.is_cycle else summarize(self.trace())
+        tr = self.trace(copy=False)  # the summaries only read
+        return summarize_cycle(tr) if self.is_cycle else summarize(tr)
 
 
 def time_to_target(time: np.ndarray, speed: np.ndarray, target: float) -> float:

@@ -52,8 +52,8 @@ def run_episodes(
     keys = [k for k in TRACE_KEYS if k in info]
     values = operator.itemgetter(*keys)
     limit = params.max_episode_steps + 1
-    trace = np.empty((limit + 1, len(keys), episodes))  # step (the reset first), quantity, episode
-    trace[0] = values(info)
+    trace = np.empty((episodes, len(keys), limit + 1))  # episode, quantity, step (the reset first)
+    trace[:, :, 0].T[:] = values(info)
     closed_loop = getattr(agent, "closed_loop", None)
     if closed_loop is not None and compiled:
         rows = np.array([params.kernel.info_keys.index(k) for k in keys], dtype=np.int64)
@@ -65,14 +65,14 @@ def run_episodes(
         for t in range(1, limit + 1):
             action, _ = agent.predict(obs, deterministic=True)
             obs, _, term, trunc, info = venv.step(action)
-            trace[t] = values(info)
+            trace[:, :, t].T[:] = values(info)
             length += ~done
             done |= term | trunc
             if done.all():
                 break
     venv.close()
     return [
-        EpisodeRecorder.from_arrays(dict(zip(keys, trace[: length[i], :, i].T, strict=True)))
+        EpisodeRecorder.from_arrays(dict(zip(keys, trace[i, :, : length[i]], strict=True)))
         for i in range(episodes)
     ]
 

@@ -204,3 +204,21 @@ def test_parameter_blocks_do_not_overlap():
     layout.check_blocks(blocks)
     with pytest.raises(ValueError, match="overlaps"):
         layout.check_blocks({**blocks, "gearbox": (blocks["cvpst"][1], blocks["gearbox"][1])})
+
+
+def test_trace_index_is_searchsorted_for_any_hint():
+    """The trace lookup started at a hint finds NumPy's ``searchsorted`` index whatever the hint.
+
+    The env step looks its target up, then its preview from there: a hint that is past the answer,
+    before it, far before it (beyond the scan) or out of range must all give the same index.
+    """
+    rng = np.random.default_rng(3)
+    env = gym.make("cvpst_gym/Cycle-v0", cycle=["udds", "us06"]).unwrapped
+    times = env.params.kernel.times
+    assert np.all(np.diff(times) > 0), "the stacked table must be sorted for one search to serve all rows"
+    probes = np.concatenate([rng.uniform(times[0] - 5.0, times[-1] + 5.0, 300), times[::97]])
+    for tt in probes:
+        want = int(np.searchsorted(times, tt, side="right"))
+        hints = (0, want, want - 1, want - 5, want - 40, want + 1, want + 50, times.size, -3, times.size + 9)
+        for hint in hints:
+            assert kn.trace_index_k(times, float(tt), int(hint)) == want, (tt, hint)

@@ -371,6 +371,7 @@ def pedal_car_k(
     ends: np.ndarray,
     info: np.ndarray,
     bad: np.ndarray,
+    work: np.ndarray,
 ) -> tuple[float, float, int, float, float]:
     """Car ``i``'s pedal iteration (:func:`solve_pedal`) to an end speed error within ``tol``.
 
@@ -392,7 +393,9 @@ def pedal_car_k(
         for j in range(G.shape[0]):
             G[j, i] = G0[j, i]
         actions[i, 1] = a
-        kn.step_range_k(P, E, S, G, actions, times, speeds, lengths, obs, reward, ends, info, bad, i, i + 1)
+        kn.step_range_k(
+            P, E, S, G, actions, times, speeds, lengths, obs, reward, ends, info, bad, i, i + 1, work
+        )  # fmt: skip
         n += 1
         p_fuel, fuel = fuel, S[itg.FUEL, i]
         if n > 1:
@@ -470,10 +473,11 @@ def solve_pedal_k(
     n_chunks = (n + CHUNK - 1) // CHUNK
     steps = np.zeros(n_chunks, dtype=np.int64)
     for c in numba.prange(n_chunks):
+        work = kn.work_k(E)  # the chunk's scratch (each thread its own)
         for i in range(c * CHUNK, min((c + 1) * CHUNK, n)):
             a, f, k, dv_da, dfuel_dv = pedal_car_k(
                 P, E, S0, G0, S, G, i, actions, target, guess[i], s_t[i], s_b[i], tol, s_f[i], times, speeds,
-                lengths, obs, reward, ends, info, bad,
+                lengths, obs, reward, ends, info, bad, work,
             )  # fmt: skip
             pedal[i] = a
             error[i] = f

@@ -94,33 +94,69 @@ N_INFO_BASE = 40 + N_TERMS
 N_INFO_CYCLE = 12
 
 # Work rows of one car: the physics' work buffer, then the env's scratch.
-W_DY, W_DEG, W_TERMS, W_CLOCK = range(itg.W_ROWS, itg.W_ROWS + 4)
+W_DY, W_DEG, W_TERMS, W_CLOCK, W_Y, W_RAW, W_METRICS = range(itg.W_ROWS, itg.W_ROWS + 7)
 NO_CROSSING = 0.0
 """``target_time_s`` before the target is reached (info must stay comparable step for step: no NaN)."""
-W_ROWS = itg.W_ROWS + 4
+W_ROWS = itg.W_ROWS + 7
+"""Rows of a car's work buffer (:func:`work_k`): the integrator's, then the env's slopes, degrees,
+reward terms, clock, state, raw observation and cycle metrics. One buffer serves every car of a
+range (:func:`step_range_k`), so a step allocates nothing."""
+
+
+@njit
+def work_k(E: np.ndarray) -> np.ndarray:
+    """A zeroed work buffer for the env ``E``: :data:`W_ROWS` rows, wide enough for its observation."""
+    return np.zeros((W_ROWS, max(itg.W_COLS, int(E[E_N_OBS]))))
 
 
 @njit_inline
-def speed_at_k(
-    times: np.ndarray, speeds: np.ndarray, lengths: np.ndarray, shift: float, k: int, t: float
-) -> float:
-    """Trace speed (m/s) of cycle ``k`` at cycle time ``t`` (s), held beyond its ends.
+def trace_index_k(times: np.ndarray, tt: float, hint: int) -> int:
+    """The first index ``j`` with ``times[j] > tt`` (NumPy's ``searchsorted``, ``side="right"``).
 
-    The cycles are stacked into one padded, row-shifted table (:class:`cvpst_gym.envs.tasks.FollowCycle`):
-    row ``k``'s times are offset by ``k · shift`` so that one binary search serves every row.
+    ``hint`` is where the search starts if it lies at or before the answer (``times[hint - 1] <=
+    tt``): a few entries are scanned from there, then the rest is bisected. A wrong hint costs
+    only the full bisection; the answer is the same for any hint.
     """
-    tt = min(max(t, 0.0), lengths[k]) + k * shift
-    lo, hi = 0, times.size  # first index with times[j] > tt (searchsorted, side="right")
+    n = times.size
+    lo, hi = 0, n
+    if 0 < hint <= n and times[hint - 1] <= tt:
+        lo = hint
+        for _ in range(8):
+            if lo >= n or times[lo] > tt:
+                return lo
+            lo += 1
     while lo < hi:
         mid = (lo + hi) // 2
         if times[mid] <= tt:
             lo = mid + 1
         else:
             hi = mid
+    return lo
+
+
+@njit_inline
+def speed_near_k(
+    times: np.ndarray, speeds: np.ndarray, lengths: np.ndarray, shift: float, k: int, t: float, hint: int
+) -> tuple[float, int]:
+    """:func:`speed_at_k`, the table search started at ``hint`` (:func:`trace_index_k`); also its index.
+
+    The stacked table (:class:`cvpst_gym.envs.tasks.FollowCycle`) offsets row ``k``'s times by
+    ``k · shift`` so that one search serves every row.
+    """
+    tt = min(max(t, 0.0), lengths[k]) + k * shift
+    lo = trace_index_k(times, tt, hint)
     j = min(max(lo, 1), times.size - 1)
     t0, t1 = times[j - 1], times[j]
     w = min(max((tt - t0) / (t1 - t0), 0.0), 1.0)
-    return speeds[j - 1] + w * (speeds[j] - speeds[j - 1])
+    return speeds[j - 1] + w * (speeds[j] - speeds[j - 1]), lo
+
+
+@njit_inline
+def speed_at_k(
+    times: np.ndarray, speeds: np.ndarray, lengths: np.ndarray, shift: float, k: int, t: float
+) -> float:
+    """Trace speed (m/s) of cycle ``k`` at cycle time ``t`` (s), linear between points, held past the ends."""
+    return speed_near_k(times, speeds, lengths, shift, k, t, 0)[0]
 
 
 @njit_inline
@@ -133,13 +169,18 @@ def target_k(
     speeds: np.ndarray,
     lengths: np.ndarray,
     ahead: float,
-) -> float:
-    """Car ``i``'s target speed ``ahead`` seconds after its current time, m/s."""
+    hint: int,
+) -> tuple[float, int]:
+    """Car ``i``'s target speed ``ahead`` seconds after its current time (m/s), and its table index.
+
+    The index (0 on a reach-speed task) is a ``hint`` for the next lookup at a later time
+    (:func:`trace_index_k`): the step looks the target up now, then its preview from there.
+    """
     if E[E_TASK] == TASK_CYCLE:
-        return speed_at_k(
-            times, speeds, lengths, E[E_SHIFT], G[G_CYCLE, i], S[S_OFFSET, i] + S[S_TIME, i] + ahead
+        return speed_near_k(
+            times, speeds, lengths, E[E_SHIFT], G[G_CYCLE, i], S[S_OFFSET, i] + S[S_TIME, i] + ahead, hint
         )
-    return S[S_TARGET, i]
+    return S[S_TARGET, i], 0
 
 
 @njit_inline
@@ -195,15 +236,20 @@ def observe_k(
     accel: float,
     out: np.ndarray,
     target: float,
+    hint: int,
     obs_row: np.ndarray,
+    raw: np.ndarray,
 ) -> bool:
-    """Car ``i``'s observation into ``obs_row`` (float32, scaled, clipped); False if one is not finite."""
+    """Car ``i``'s observation into ``obs_row`` (float32, scaled, clipped); False if one is not finite.
+
+    ``target`` is the target speed now and ``hint`` its trace index (:func:`target_k`), where the
+    preview's lookups start. ``raw`` is scratch of at least ``n_obs`` entries (the unscaled observation).
+    """
     n_preview = int(E[E_N_PREVIEW])
     n_obs = int(E[E_N_OBS])
     centre = E_DATA + n_preview
     inv_half = centre + n_obs
     speed = S[itg.SPEED, i]
-    raw = np.empty(n_obs)
     raw[0] = speed
     raw[1] = accel
     raw[2] = out[O_ENGINE_SPEED]
@@ -217,8 +263,8 @@ def observe_k(
     raw[10] = out[O_BELT_TORQUE] / P[C_BELT_CAPACITY]
     raw[11] = S[S_GRADE, i]
     if E[E_TASK] == TASK_CYCLE:
-        for k in range(n_preview):
-            raw[12 + k] = target_k(E, S, G, i, times, speeds, lengths, E[E_DATA + k])
+        for k in range(n_preview):  # each lookup starts where the one before ended (the times increase)
+            raw[12 + k], hint = target_k(E, S, G, i, times, speeds, lengths, E[E_DATA + k], hint)
         raw[12 + n_preview] = speed - target
         raw[13 + n_preview] = brake_fraction_k(E, S[S_BRAKE, i], S[S_MASS, i])
     finite = True
@@ -256,11 +302,13 @@ def info_k(
     max_engine_speed: float,
     target_time: float,
     info: np.ndarray,
+    m: np.ndarray,
 ) -> None:
     """Car ``i``'s info into column ``i`` of ``info`` (rows in the order of the info keys).
 
     ``max_engine_speed`` is the largest engine speed inside the step (rad/s), ``target_time`` the
     located time the speed reached the target (s; :data:`NO_CROSSING` if it did not in this step).
+    ``m`` is scratch of 6 entries (the cycle metrics).
     """
     y = S
     gear = G[G_GEAR, i]
@@ -322,7 +370,6 @@ def info_k(
         info[b + 3, i] = out[O_BRAKE_POWER] / 1000.0
         info[b + 4, i] = float(G[G_CYCLE, i])
         info[b + 5, i] = S[S_OFFSET, i] + S[S_TIME, i]
-        m = np.empty(6)
         cycle_metrics_k(
             y[itg.FUEL, i], y[itg.DISTANCE, i], S[S_TIME, i], S[S_SQ_ERROR, i], S[S_OUTSIDE, i],
             S[S_ENGINE_WORK_POS, i], S[S_SHIFTS, i], P[E_LHV], m,
@@ -389,7 +436,7 @@ def step_car_k(
     fuel0 = S[itg.FUEL, i]
     work0 = S[itg.ENGINE_WORK, i]
     gear0 = G[G_GEAR, i]
-    y_car = np.empty(itg.N_STATE)  # the car's state, integrated in place
+    y_car = work[W_Y, : itg.N_STATE]  # the car's state, integrated in place
     for j in range(itg.N_STATE):
         y_car[j] = S[j, i]
     clock = work[W_CLOCK, : itg.N_CLOCK]
@@ -428,7 +475,7 @@ def step_car_k(
     dt = E[E_DT]
     S[S_BELT_OVER, i] = S[S_BELT_OVER, i] + dt if belt_slip else 0.0
     speed1 = S[itg.SPEED, i]
-    target = target_k(E, S, G, i, times, speeds, lengths, 0.0)
+    target, hint = target_k(E, S, G, i, times, speeds, lengths, 0.0, 0)
     reached = (not cycle) and (speed1 >= target or crossing < math.inf)
     target_time = crossing if crossing < math.inf else (S[S_TIME, i] if reached else NO_CROSSING)
     slip_end = S[S_BELT_OVER, i] >= E[E_SLIP_TIME] - 1e-9 and belt_slip and not reached
@@ -454,9 +501,10 @@ def step_car_k(
     ends[1, i] = truncated
     info_k(
         P, E, S, G, i, times, speeds, lengths, accel, out, deg, terms, reached, target, max_engine_speed,
-        target_time, info,
+        target_time, info, work[W_METRICS],
     )  # fmt: skip
-    finite_obs = observe_k(P, E, S, G, i, times, speeds, lengths, accel, out, target, obs[i])
+    raw = work[W_RAW]
+    finite_obs = observe_k(P, E, S, G, i, times, speeds, lengths, accel, out, target, hint, obs[i], raw)
     if bad < 0 and not finite_obs:
         bad = itg.N_STATE
     if bad < 0 and not math.isfinite(r):
@@ -489,12 +537,14 @@ def start_car_k(
     degrees_of_k(P, E, out, w, G[G_GEAR, i], 0.0, deg)
     terms = work[W_TERMS, :N_TERMS]
     terms[:] = 0.0
-    target = target_k(E, S, G, i, times, speeds, lengths, 0.0)
+    target, hint = target_k(E, S, G, i, times, speeds, lengths, 0.0, 0)
     reached = np.bool_(False)  # not a literal: info_k compiles once (physics.jit.njit)
     info_k(
-        P, E, S, G, i, times, speeds, lengths, accel, out, deg, terms, reached, target, w, NO_CROSSING, info
+        P, E, S, G, i, times, speeds, lengths, accel, out, deg, terms, reached, target, w, NO_CROSSING, info,
+        work[W_METRICS],
     )  # fmt: skip
-    return -1 if observe_k(P, E, S, G, i, times, speeds, lengths, accel, out, target, obs[i]) else itg.N_STATE
+    finite = observe_k(P, E, S, G, i, times, speeds, lengths, accel, out, target, hint, obs[i], work[W_RAW])
+    return -1 if finite else itg.N_STATE
 
 
 @njit
@@ -547,13 +597,14 @@ def step_range_k(
     bad: np.ndarray,
     start: int,
     stop: int,
+    work: np.ndarray,
 ) -> int:
     """Step the cars ``start … stop − 1`` (:func:`step_car_k`); returns how many went non-finite.
 
     :func:`step_k` runs it over chunks of cars; compiled loops that step some cars only (a
-    closed-loop rollout, the drive-cycle DP) call it directly.
+    closed-loop rollout, the drive-cycle DP) call it directly. ``work`` is scratch from
+    :func:`work_k`, reused from call to call (one per thread).
     """
-    work = np.zeros((W_ROWS, itg.W_COLS))
     n_bad = 0
     for i in range(start, stop):
         bad[i] = step_car_k(P, E, S, G, i, actions, times, speeds, lengths, obs, reward, ends, info, work)
@@ -597,10 +648,11 @@ def step_k(
         return -1
     n = G.shape[1]
     n_bad = 0
+    work = work_k(E)
     for k in range((n + CHUNK - 1) // CHUNK):
         n_bad += step_range_k(
             P, E, S, G, actions, times, speeds, lengths, obs, reward, ends, info, bad, k * CHUNK,
-            min((k + 1) * CHUNK, n),
+            min((k + 1) * CHUNK, n), work,
         )  # fmt: skip
     return n_bad
 
@@ -633,7 +685,7 @@ def step_parallel_k(
     for k in numba.prange((n + CHUNK - 1) // CHUNK):
         n_bad += step_range_k(
             P, E, S, G, actions, times, speeds, lengths, obs, reward, ends, info, bad, k * CHUNK,
-            min((k + 1) * CHUNK, n),
+            min((k + 1) * CHUNK, n), work_k(E),
         )  # fmt: skip
     return n_bad
 
@@ -653,6 +705,6 @@ def start_k(
     bad: np.ndarray,
 ) -> None:
     """Observation and info of the cars ``idx`` after a reset (their rows of ``obs`` and ``info``)."""
-    work = np.zeros((W_ROWS, itg.W_COLS))
+    work = work_k(E)
     for i in idx:
         bad[i] = start_car_k(P, E, S, G, i, times, speeds, lengths, obs, info, work)

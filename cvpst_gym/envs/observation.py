@@ -40,6 +40,7 @@ carries the full value), and the last brake pedal (rows 12–17). Row 7 is then 
 
 from __future__ import annotations
 
+from functools import lru_cache
 from typing import NamedTuple
 
 import numpy as np
@@ -104,11 +105,8 @@ def acceleration_span(
     rf = v.final_drive_ratio
     rtf_max = float(pt.transmission_ratio(c.rc_max, 0)) * rf
     rc = np.linspace(c.rc_min, c.rc_max, 201)
-    slope = max(
-        float(cv.cvpst_ratio_derivative(x, c.rg, c.rcg)) * float(pt.gear_ratio(g)) * rf
-        for x in rc
-        for g in range(pt.n_gears)
-    )
+    gears = [float(pt.gear_ratio(g)) for g in range(pt.n_gears)]
+    slope = max(float(cv.cvpst_ratio_derivative(x, c.rg, c.rcg)) * g * rf for x in rc for g in gears)
     inertia = (pt.engine.inertia + v.transmission_inertia) * slope * rc_rate_max * engine_speed_limit / r
     t_low, t_high = _torque_span(pt, engine_speed_limit)
     v_top = max(top_speed(pt, engine_speed_limit), MAX_SPEED)
@@ -119,6 +117,7 @@ def acceleration_span(
     return low, high
 
 
+@lru_cache(maxsize=64)
 def table(
     pt: Powertrain,
     time_limit: float,
@@ -130,6 +129,8 @@ def table(
 
     ``engine_speed_limit`` (rad/s) is the overspeed protection's; ``max_brake_decel`` (m/s²) the
     full brake's; ``rc_rate_max`` (1/s; None = the powertrain's) the ratio rate at full action.
+    Computed once per argument set (a few ms: every env build asks for it); the table is a tuple
+    of immutable entries.
     """
     c = pt.cvpst
     rtf_max = float(pt.transmission_ratio(c.rc_max, 0)) * pt.vehicle.final_drive_ratio

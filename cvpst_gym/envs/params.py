@@ -11,6 +11,7 @@ Once built, the parameters are also flattened into the arrays the compiled step 
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -46,8 +47,12 @@ def _option_rule(key: str, unit: str = "") -> Rule:
     return number(lo * factor, hi * factor, lo_incl=True, hi_incl=True, unit=unit)
 
 
+@functools.lru_cache(maxsize=1)
 def default_powertrain() -> Powertrain:
-    """The environments' car: CVPST, slipping launch clutch, consistent inertia model (defaults)."""
+    """The environments' car: CVPST, slipping launch clutch, consistent inertia model (defaults).
+
+    Built and checked once per process (it is frozen; every env build asks for it).
+    """
     return Powertrain(transmission="cvpst", launch="clutch")
 
 
@@ -96,10 +101,23 @@ class EnvParams:
     smallest total ratio (298 km/h with the default car)."""
     kernel: KernelInputs = field(init=False, repr=False, compare=False)
     """The parameters as the compiled step reads them (built once, in ``__post_init__``)."""
+    _table: tuple[obs_mod.Entry, ...] = field(init=False, repr=False, compare=False)
+    """:meth:`observation_table`, computed once (the params are frozen)."""
 
     def __post_init__(self) -> None:
         """Check every field against the rule it declares, then a CVPST and the randomisation ranges."""
         check(self, "", _cross_env)
+        table = (
+            obs_mod.table(
+                self.powertrain,
+                self.task.time_limit,
+                self.engine_speed_limit,
+                self.task.max_brake_decel,
+                self.rc_rate_max,
+            )  # fmt: skip
+            + self.task.observation_entries()
+        )
+        object.__setattr__(self, "_table", table)
         object.__setattr__(self, "kernel", _kernel_inputs(self))
 
     @property
@@ -113,17 +131,8 @@ class EnvParams:
         return int(math.ceil(self.task.time_limit / self.dt - 1e-9))
 
     def observation_table(self) -> tuple[obs_mod.Entry, ...]:
-        """The observation entries: the base table, then the task's."""
-        return (
-            obs_mod.table(
-                self.powertrain,
-                self.task.time_limit,
-                self.engine_speed_limit,
-                self.task.max_brake_decel,
-                self.rc_rate_max,
-            )  # fmt: skip
-            + self.task.observation_entries()
-        )
+        """The observation entries: the base table, then the task's (built once, at construction)."""
+        return self._table
 
     def info_keys(self) -> tuple[str, ...]:
         """The keys of ``info``: the base keys, then the task's."""

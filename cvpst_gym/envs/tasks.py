@@ -234,6 +234,10 @@ class FollowCycle:
             raise ValueError(f"max_brake_decel must be in [0, 2 g], got {self.max_brake_decel} m/s2")
         # Row k holds cycle k re-timed to start at 0, padded by holding its last sample; row k's
         # times are shifted by k·shift so that one searchsorted over the flat array serves all rows.
+        # The pad's times rise by less than 0.5 s in all, so the flat array stays sorted (a pad of
+        # 1e-3 s steps ran past the next row's start when a cycle was 1,000 samples shorter than
+        # the longest: HWFET's row overlapped US06's first 35 ms). A lookup never interpolates
+        # into a pad (its time is clamped to the cycle's length), so their values are immaterial.
         n = max(c.time.size for c in self.cycles) + 1
         horizon = max(c.duration for c in self.cycles) + max(self.preview, default=0.0) + 10.0
         shift = horizon + 1.0
@@ -243,7 +247,7 @@ class FollowCycle:
             m = c.time.size
             t[k, :m] = c.time - c.time[0]
             v[k, :m] = c.speed
-            t[k, m:] = horizon + np.arange(1, n - m + 1) * 1e-3
+            t[k, m:] = horizon + np.arange(1, n - m + 1) * (0.5 / n)
             v[k, m:] = c.speed[-1]
             t[k] += k * shift
         object.__setattr__(self, "_time", t.reshape(-1))

@@ -510,13 +510,16 @@ def max_power(params: EngineParams = EngineParams(), n: int = 501) -> tuple[floa
     return float(p[k]), float(w[k])
 
 
+@lru_cache(maxsize=32)
 def best_efficiency_line(
     params: EngineParams = EngineParams(), n_power: int = 200, n_speed: int = 400
 ) -> OperatingLine:
     """Compute the least-fuel operating line between idle and redline (the CVT "E-line").
 
     For each power on a grid, every engine speed at which the WOT curve can deliver it is tried and
-    the one with the smallest fuel rate kept. Vectorised over a (power × speed) grid.
+    the one with the smallest fuel rate kept. Vectorised over a (power × speed) grid. Computed once
+    per engine and grid (a few ms; every cycle baseline builds one): the line's arrays are
+    read-only, shared by its callers.
     """
     p_max, _ = max_power(params)
     powers = np.linspace(0.0, p_max, n_power)
@@ -530,4 +533,7 @@ def best_efficiency_line(
     # A monotone line is what a controller can track: where the optimum dips (only below ~1 kW,
     # where the idle floor fades out) take the lowest optimum at any higher power.
     best_speed = np.minimum.accumulate(best_speed[::-1])[::-1]
-    return OperatingLine(powers, best_speed, powers / best_speed)
+    line = OperatingLine(powers, best_speed, powers / best_speed)
+    for a in (line.power, line.speed, line.torque):
+        a.flags.writeable = False
+    return line
