@@ -38,11 +38,27 @@ import numpy as np
 
 from agents import evaluate as ev
 from agents import runner
+from agents.cycle_baselines import CycleTracker
 from agents.load import make_agent
 
 ENV_ID = "cvpst_gym/Cycle-v0"
 TARGET = 2.0
 """Largest ratio ours / FASTSim that meets issue 9's target."""
+
+
+LOOP_S: list[float] = []
+"""Seconds of each compiled closed loop (:meth:`CycleTracker.closed_loop`) inside :func:`ours_once`."""
+_closed_loop = CycleTracker.closed_loop
+
+
+def _timed_closed_loop(self: CycleTracker, *args: Any) -> np.ndarray:
+    t0 = time.perf_counter()
+    out = _closed_loop(self, *args)
+    LOOP_S.append(time.perf_counter() - t0)
+    return out
+
+
+CycleTracker.closed_loop = _timed_closed_loop  # type: ignore[method-assign]
 
 
 def ours_once() -> tuple[float, dict[str, float]]:
@@ -104,6 +120,7 @@ def main() -> int:
         veh = fastsim_vehicle(fsim, args.fastsim_vehicle)
         cyc = fsim.Cycle.from_resource("udds.csv")
         fastsim_once(fsim, veh, cyc)
+    LOOP_S.clear()
     ours, theirs, slow, sd = [], [], [], None
     metrics: dict[str, float] = {}
     slow_fuel = float("nan")
@@ -125,6 +142,11 @@ def main() -> int:
         f"(min {min(ours) * 1e3:.1f}, max {max(ours) * 1e3:.1f}), {t_ours / 13_690 * 1e6:.1f} µs/step; "
         f"{metrics['fuel_l_per_100km']:.2f} L/100 km, tracking RMS {metrics['tracking_rms_kmh']:.3f} km/h, "
         f"{metrics['shift_count']:.0f} shifts"
+    )
+    loop = LOOP_S  # one per run of ours (predict_once does not call closed_loop)
+    print(
+        f"  of which the compiled closed loop: median {statistics.median(loop) * 1e3:9.1f} ms "
+        f"(min {min(loop) * 1e3:.1f}), the rest building the env and the tracker and the summary"
     )
     t_slow = statistics.median(slow)
     same = "the same fuel" if slow_fuel == metrics["fuel_g"] else f"NOT the same fuel ({slow_fuel!r} g)"

@@ -19,7 +19,7 @@ policy_kwargs:
   - 64
   log_std_init: -0.5
 callback: agents.callbacks.PhysicsMetricsCallback
-n_timesteps: 2500000
+n_timesteps: 5000000
 env_kwargs:
   randomize:
     grade_percent:
@@ -44,6 +44,6 @@ residual_scale:
 - 0.5
 - 0.5
 eval_env_kwargs: {}
-config_file: ppo_scratch.yml  # the shipped config; the sweep ran it unchanged (runs/sweep-ppo-accel-sharp/runs/00000, seed 1, final model at 2.5 M steps)
-wall_time_s: 3768.0
-timesteps_done: 2502656
+config_file: ppo_scratch.yml  # the shipped config, run to 5 M steps: runs/sweep-ppo-accel-sharp/runs/00000 (seed 1, 2.5 M steps), resumed with --timesteps 5000000 (runs/ppo-accel-5m); final model
+wall_time_s: 4312.4  # 3,768 s for the first 2.5 M steps beside another training run, 544 s for the rest alone
+timesteps_done: 5002656

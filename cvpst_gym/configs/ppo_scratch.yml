@@ -31,6 +31,8 @@ agents:
 cvpst_gym/Accel-v0:
   <<: *default
   n_timesteps: !!float 2.5e6  # 13 min alone on 2 cores (docs/results.md: 8.990-9.120 s over 3 seeds)
+  # The shipped ppo_accel.zip is seed 1 run on to 5 M steps (--timesteps 5000000: 8.859 s); at 5 M
+  # seed 3 reached 8.891 s but seed 2 fell back to 10.19 s after 3.1 M, so 2.5 M stays the default.
   # Training starts drawn from agents.evaluate's RANDOMIZE ranges: trained on the nominal start only
   # (seeds 0 and 1), PPO reached 100 km/h in 0/10 and 1/10 randomised episodes at the same nominal
   # time. Time is paid at 1.0/s (as sac.yml) and overspeed sharply: weight 10, and the overspeed
