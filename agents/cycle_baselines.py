@@ -41,6 +41,7 @@ import numpy as np
 
 from cvpst_gym.envs import kernel as kn
 from cvpst_gym.envs import state as state_mod
+from cvpst_gym.envs.observation import BOOL_KEYS, INT_KEYS
 from cvpst_gym.envs.params import EnvParams
 from cvpst_gym.envs.policy import ObservationPolicy
 from cvpst_gym.envs.tasks import FollowCycle
@@ -482,8 +483,9 @@ def run_cycles(
 ) -> dict[str, dict[str, float]]:
     """Drive each cycle once with :class:`CycleTracker` and return each cycle's episode metrics.
 
-    All cycles run in one native vector env (one car per cycle); the metrics are ``info`` at each
-    car's last step.
+    All cycles run in one native vector env (one car per cycle), driven by the tracker's compiled
+    closed loop (:meth:`CycleTracker.closed_loop`, the same episodes as through ``predict``); the
+    metrics are ``info`` at each car's last step.
     """
     import gymnasium as gym
 
@@ -505,16 +507,14 @@ def run_cycles(
         obs, _ = venv.reset(options={"reset_mask": mask, "cycle": name})
     keys = ("fuel_l_per_100km", "fuel_mpg", "tracking_rms_kmh", "outside_band_frac", "engine_efficiency",
             "shift_count", "time_s", "distance_m", "fuel_g")  # fmt: skip
-    results: dict[str, dict[str, float]] = {}
-    state, start = None, np.ones(n, dtype=bool)
-    while len(results) < n:
-        action, state = policy.predict(obs, state, start)
-        start[:] = False
-        obs, _, terminated, truncated, info = venv.step(action)
-        for i in np.flatnonzero(terminated | truncated):
-            results.setdefault(names[i], {k: float(info[k][i]) for k in keys})
+    env = venv.unwrapped
+    rows = np.array([env.params.kernel.info_keys.index(k) for k in keys], dtype=np.int64)
+    kinds = np.array([2 if k in INT_KEYS else 1 if k in BOOL_KEYS else 0 for k in keys], dtype=np.int64)
+    trace = np.zeros((n, len(keys), env.params.max_episode_steps + 2))
+    length = policy.closed_loop(env, obs, rows, kinds, trace)
     venv.close()
-    return {name: results[name] for name in names}
+    last = [trace[i, :, length[i] - 1] for i in range(n)]  # each car's last step
+    return {name: dict(zip(keys, map(float, last[i]), strict=True)) for i, name in enumerate(names)}
 
 
 def markdown_table(results: dict[str, dict[str, float]]) -> str:
