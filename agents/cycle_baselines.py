@@ -41,7 +41,7 @@ import numpy as np
 
 from cvpst_gym.envs import kernel as kn
 from cvpst_gym.envs import state as state_mod
-from cvpst_gym.envs.observation import BOOL_KEYS, INT_KEYS
+from cvpst_gym.envs.observation import KIND_COUNT, KIND_FLAG, info_kinds
 from cvpst_gym.envs.params import EnvParams
 from cvpst_gym.envs.policy import ObservationPolicy
 from cvpst_gym.envs.tasks import FollowCycle
@@ -181,7 +181,8 @@ class CycleTracker(ObservationPolicy):
         Python per step (:func:`closed_loop_k`): the same control law and the same env step, so the
         same episodes to the last bit (``tests/test_cycle_tracker.py``). ``obs`` are the cars'
         observations after ``reset``; ``trace[i, j, t]`` receives info row ``rows[j]`` of car ``i``
-        after step ``t`` (``kinds``: 0 a number, 1 a flag, 2 a count, converted as ``info`` does).
+        after step ``t``, converted as ``info`` does
+        (``kinds``: :func:`~cvpst_gym.envs.observation.info_kinds`).
         Returns the number of rows of each car's episode, its reset's included. ``env`` has to be
         reset before it is stepped again.
         """
@@ -465,9 +466,9 @@ def closed_loop_k(
                 return LOOP_BAD_STATE
             for j in range(rows.size):
                 v = info[rows[j], i]
-                if kinds[j] == 1:
+                if kinds[j] == KIND_FLAG:
                     v = 1.0 if v != 0.0 else 0.0
-                elif kinds[j] == 2:
+                elif kinds[j] == KIND_COUNT:
                     v = float(int(v))
                 trace[i, j, t] = v
             length[i] += 1
@@ -509,9 +510,8 @@ def run_cycles(
             "shift_count", "time_s", "distance_m", "fuel_g")  # fmt: skip
     env = venv.unwrapped
     rows = np.array([env.params.kernel.info_keys.index(k) for k in keys], dtype=np.int64)
-    kinds = np.array([2 if k in INT_KEYS else 1 if k in BOOL_KEYS else 0 for k in keys], dtype=np.int64)
     trace = np.zeros((n, len(keys), env.params.max_episode_steps + 2))
-    length = policy.closed_loop(env, obs, rows, kinds, trace)
+    length = policy.closed_loop(env, obs, rows, info_kinds(keys), trace)
     venv.close()
     last = [trace[i, :, length[i] - 1] for i in range(n)]  # each car's last step
     return {name: dict(zip(keys, map(float, last[i]), strict=True)) for i, name in enumerate(names)}

@@ -40,6 +40,7 @@ carries the full value), and the last brake pedal (rows 12–17). Row 7 is then 
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from functools import lru_cache
 from typing import NamedTuple
 
@@ -246,6 +247,21 @@ BOOL_KEYS = ("clutch_slipping", "belt_slip", "target_reached")
 """Info keys that are flags."""
 INT_KEYS = ("step_up_gear", "cycle_index", "step_up_shifts")
 """Info keys that are counts or indices."""
+
+
+KIND_NUMBER, KIND_FLAG, KIND_COUNT = 0, 1, 2
+
+
+def info_kinds(keys: Sequence[str]) -> np.ndarray:
+    """How :func:`info_views` converts each of ``keys`` (``KIND_*``), for loops that record info rows.
+
+    A compiled loop that copies info rows (:meth:`agents.cycle_baselines.CycleTracker.closed_loop`)
+    converts them the same way: a flag to 1.0 or 0.0, a count to its integer value.
+    """
+    return np.array(
+        [KIND_FLAG if k in BOOL_KEYS else KIND_COUNT if k in INT_KEYS else KIND_NUMBER for k in keys],
+        dtype=np.int64,
+    )
 
 
 def info_views(keys: tuple[str, ...], rows: np.ndarray) -> dict[str, np.ndarray]:
