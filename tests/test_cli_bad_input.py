@@ -15,16 +15,11 @@ from pathlib import Path
 import pytest
 
 from cvpst_gym import cli
+from tests.child import default_sigint
 
 MODELS = Path(__file__).resolve().parent.parent / "agents" / "models"
 RESIDUAL = MODELS / "residual_ppo_accel.zip"
 CVPST = [sys.executable, "-c", "import sys; from cvpst_gym.cli import main; sys.exit(main())"]
-
-
-def _default_sigint() -> None:
-    """In the child: SIGINT back to Python's default (a suite started in the background, as
-    ``nohup … &`` does, hands its children SIGINT ignored, and Python keeps an ignored SIGINT)."""
-    signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
 ACCEL = ["--env", "cvpst_gym/Accel-v0"]
@@ -137,7 +132,7 @@ def test_bad_input_exits_2_one_line_nothing_written(argv, option, rule, tmp_path
 @pytest.mark.skipif(sys.platform == "win32", reason="POSIX signals")
 def test_sigint_exits_130_with_one_line(tmp_path):
     proc = subprocess.Popen([*CVPST, "reproduce", "--out", str(tmp_path / "rep")], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, preexec_fn=_default_sigint)  # fmt: skip
+                            stderr=subprocess.PIPE, preexec_fn=default_sigint)  # fmt: skip
     time.sleep(2.5)  # imports done, rows running
     proc.send_signal(signal.SIGINT)
     out, err = proc.communicate(timeout=30)

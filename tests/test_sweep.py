@@ -17,16 +17,11 @@ from agents.sweep.config import design_trials, load_sweep
 from agents.sweep.design_trial import design_powertrain, run_design_trial
 from agents.sweep.report import pareto_front, thesis_on_front
 from cvpst_gym import cli
+from tests.child import default_sigint
 
 pytestmark = pytest.mark.xdist_group("ray")  # one worker runs the Ray sweeps: one local cluster at a time
 
 CVPST = [sys.executable, "-c", "import sys; from cvpst_gym.cli import main; sys.exit(main())"]
-
-
-def _default_sigint() -> None:
-    """In the child: SIGINT back to Python's default (a suite started in the background, as
-    ``nohup … &`` does, hands its children SIGINT ignored, and Python keeps an ignored SIGINT)."""
-    signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
 TINY = """\
@@ -254,7 +249,7 @@ def test_interrupted_sweep_resumes_without_rerunning_finished_trials(tmp_path):
     out = tmp_path / "out"
     argv = [*CVPST, "sweep", "--config", str(cfg), "--out", str(out), "--no-progress"]
     proc = subprocess.Popen(
-        argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=_default_sigint
+        argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=default_sigint
     )
     deadline = time.time() + 240
     while time.time() < deadline and len(list((out / "trials").glob("*.json"))) < 2:

@@ -12,15 +12,10 @@ import pytest
 import yaml
 
 from agents.train import train
+from tests.child import default_sigint
 
 ID = "cvpst_gym/Accel-v0"
 CVPST = [sys.executable, "-c", "import sys; from cvpst_gym.cli import main; sys.exit(main())"]
-
-
-def _default_sigint() -> None:
-    """In the child: SIGINT back to Python's default (a suite started in the background, as
-    ``nohup … &`` does, hands its children SIGINT ignored, and Python keeps an ignored SIGINT)."""
-    signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
 SMALL = ["--no-progress", "--n-envs", "8", "--eval-freq", "1024", "--eval-episodes", "2",
@@ -42,7 +37,7 @@ def _tb_steps(run):
 def test_sigint_saves_the_model_and_resume_appends_keeps_the_best_and_continues_tensorboard(tmp_path):
     run = tmp_path / "run"
     argv = [*CVPST, "train", "--env", ID, "--timesteps", "1000000", "--out", str(run), *SMALL]
-    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, preexec_fn=_default_sigint)
+    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, preexec_fn=default_sigint)
     # A wait, not a timing: on a cold Numba cache the child compiles first (~1 min on 2 busy cores).
     deadline = time.monotonic() + 600
     while not (run / "eval" / "evaluations.npz").exists() and proc.poll() is None:
