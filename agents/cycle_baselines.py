@@ -35,6 +35,7 @@ frozen while the pedal saturates or the car stands, and clamped to ±``integral_
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -172,22 +173,20 @@ class CycleTracker(ObservationPolicy):
         self._integral = integral
         return a, (integral,)
 
-    def closed_loop(
-        self, env: Any, obs: np.ndarray, rows: np.ndarray, kinds: np.ndarray, trace: np.ndarray
-    ) -> np.ndarray:
+    def closed_loop(self, env: Any, obs: np.ndarray, keys: Sequence[str], trace: np.ndarray) -> np.ndarray:
         """Drive every car of the native vector env ``env`` to the end of its episode in one compiled loop.
 
         What :func:`agents.runner.run_episodes` does with :meth:`predict` and ``env.step``, with no
         Python per step (:func:`closed_loop_k`): the same control law and the same env step, so the
         same episodes to the last bit (``tests/test_cycle_tracker.py``). ``obs`` are the cars'
-        observations after ``reset``; ``trace[i, j, t]`` receives info row ``rows[j]`` of car ``i``
-        after step ``t``, converted as ``info`` does
-        (``kinds``: :func:`~cvpst_gym.envs.observation.info_kinds`).
+        observations after ``reset``; ``trace[i, j, t]`` receives ``info[keys[j]]`` of car ``i``
+        after step ``t``, converted as ``info`` does (:func:`~cvpst_gym.envs.observation.info_kinds`).
         Returns the number of rows of each car's episode, its reset's included. ``env`` has to be
         reset before it is stepped again.
         """
         n = obs.shape[0]
         k, state = env.params.kernel, env.kernel_state()
+        rows = np.array([k.info_keys.index(key) for key in keys], dtype=np.int64)
         buf = state_mod.step_buffers(env.params, n)
         buf.bad[:] = -1  # cars that are not stepped keep it
         length = np.ones(n, dtype=np.int64)
@@ -196,7 +195,7 @@ class CycleTracker(ObservationPolicy):
         code = closed_loop_k(
             self._P, self._T, line.power, line.speed, self._cols, sc.half, sc.centre, k.env, state.S,
             state.G, k.times, k.speeds, k.lengths, o, buf.reward, buf.ends, buf.info, buf.bad, np.zeros(n),
-            rows, kinds, trace, length, env.max_episode_steps or 0,
+            rows, info_kinds(keys), trace, length, env.max_episode_steps or 0,
         )  # fmt: skip
         if code == LOOP_BAD_ACTION:
             raise ValueError("the tracker's actions must be finite (a non-finite observation reached it)")
@@ -407,20 +406,30 @@ def tracker_car_k(
     return a0, pedal, _clip_k(integral, -T[T_LIMIT], T[T_LIMIT])
 
 
-@njit
-def tracker_k(P, T, line_power, line_speed, cols, half, centre, obs, integral, actions, x) -> None:
-    """Every car of ``obs`` ``(n, n_obs)``: actions into ``actions`` ``(n, 2)``, integrals in place.
+@njit_inline
+def tracker_row_k(
+    P, T, line_power: np.ndarray, line_speed: np.ndarray, cols: np.ndarray, half: np.ndarray,
+    centre: np.ndarray, obs: np.ndarray, i: int, integral: np.ndarray, x: np.ndarray,
+) -> tuple[float, float]:  # fmt: skip
+    """Car ``i``: ``(a₀, pedal)`` from observation row ``obs[i]``; its integral updated in place.
 
     ``cols`` are the observation columns of the ``X_*`` entries; ``half`` and ``centre`` unscale
     the observation (``x = o · half + centre``, into the scratch ``x`` of ``cols.size`` entries).
     """
+    for k in range(cols.size):
+        c = cols[k]
+        x[k] = obs[i, c] * half[c] + centre[c]
+    a0, pedal, integral[i] = tracker_car_k(P, T, line_power, line_speed, x, integral[i])
+    return a0, pedal
+
+
+@njit
+def tracker_k(P, T, line_power, line_speed, cols, half, centre, obs, integral, actions, x) -> None:
+    """Every car of ``obs`` ``(n, n_obs)`` (:func:`tracker_row_k`): actions into ``actions``, in place."""
     for i in range(obs.shape[0]):
-        for k in range(cols.size):
-            c = cols[k]
-            x[k] = obs[i, c] * half[c] + centre[c]
-        a0, pedal, integral[i] = tracker_car_k(P, T, line_power, line_speed, x, integral[i])
-        actions[i, 0] = a0
-        actions[i, 1] = pedal
+        actions[i, 0], actions[i, 1] = tracker_row_k(
+            P, T, line_power, line_speed, cols, half, centre, obs, i, integral, x
+        )  # fmt: skip
 
 
 LOOP_DONE, LOOP_BAD_ACTION, LOOP_BAD_STATE = 0, 1, 2
@@ -435,7 +444,7 @@ def closed_loop_k(
 ) -> int:  # fmt: skip
     """The tracker and the env step, car by car, until every car's episode ends (``LOOP_*``).
 
-    Per step and car still running: the tracker's law (:func:`tracker_car_k`, as :func:`tracker_k`
+    Per step and car still running: the tracker's law (:func:`tracker_row_k`, as :func:`tracker_k`
     runs it) on its observation row, its action rounded to float32 as ``predict`` returns it; one
     env step (:func:`cvpst_gym.envs.kernel.step_car_k`, inlined as in ``step_range_k``: a call per
     car and step cost 6 % of the loop; one work buffer for the whole loop); the
@@ -451,10 +460,7 @@ def closed_loop_k(
         for i in range(n):
             if done[i]:
                 continue
-            for k in range(cols.size):
-                c = cols[k]
-                x[k] = obs[i, c] * half[c] + centre[c]
-            a0, pedal, integral[i] = tracker_car_k(P, T, line_power, line_speed, x, integral[i])
+            a0, pedal = tracker_row_k(P, T, line_power, line_speed, cols, half, centre, obs, i, integral, x)
             actions[i, 0] = np.float32(a0)  # as predict returns it
             actions[i, 1] = np.float32(pedal)
             if not (math.isfinite(actions[i, 0]) and math.isfinite(actions[i, 1])):
@@ -509,9 +515,8 @@ def run_cycles(
     keys = ("fuel_l_per_100km", "fuel_mpg", "tracking_rms_kmh", "outside_band_frac", "engine_efficiency",
             "shift_count", "time_s", "distance_m", "fuel_g")  # fmt: skip
     env = venv.unwrapped
-    rows = np.array([env.params.kernel.info_keys.index(k) for k in keys], dtype=np.int64)
     trace = np.zeros((n, len(keys), env.params.max_episode_steps + 2))
-    length = policy.closed_loop(env, obs, rows, info_kinds(keys), trace)
+    length = policy.closed_loop(env, obs, keys, trace)
     venv.close()
     last = [trace[i, :, length[i] - 1] for i in range(n)]  # each car's last step
     return {name: dict(zip(keys, map(float, last[i]), strict=True)) for i, name in enumerate(names)}

@@ -17,7 +17,6 @@ import numpy as np
 
 from agents.load import make_agent
 from agents.metrics import SUMMARY_KEYS, TRACE_KEYS, EpisodeRecorder
-from cvpst_gym.envs.observation import info_kinds
 
 __all__ = ["aggregate", "run_agent", "run_episodes"]
 
@@ -56,8 +55,7 @@ def run_episodes(
     trace[:, :, 0].T[:] = values(info)
     closed_loop = getattr(agent, "closed_loop", None)
     if closed_loop is not None and compiled:
-        rows = np.array([params.kernel.info_keys.index(k) for k in keys], dtype=np.int64)
-        length = closed_loop(venv.unwrapped, obs, rows, info_kinds(keys), trace)
+        length = closed_loop(venv.unwrapped, obs, keys, trace)
     else:
         length = np.ones(episodes, dtype=np.int64)  # rows of each episode: up to and with its last step
         done = np.zeros(episodes, dtype=bool)

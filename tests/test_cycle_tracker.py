@@ -225,6 +225,5 @@ def test_closed_loop_names_a_non_finite_state():
     env.kernel_state().S[0, 1] = np.nan  # car 1's speed
     tracker = CycleTracker(env.params)
     trace = np.zeros((2, 1, 20))  # car, quantity, step
-    rows = np.array([env.params.kernel.info_keys.index("speed_kmh")])
     with pytest.raises(ValueError, match="non-finite speed for car 1"):
-        tracker.closed_loop(env, obs, rows, np.zeros(1, dtype=np.int64), trace)
+        tracker.closed_loop(env, obs, ["speed_kmh"], trace)
