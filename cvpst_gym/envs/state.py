@@ -29,11 +29,12 @@ from cvpst_gym.envs.params import EnvParams
 from cvpst_gym.powertrain import Powertrain
 from cvpst_gym.units import KMH_PER_MS
 
-PARALLEL_MIN_CARS = 16
+PARALLEL_MIN_CARS = 64
 """Batches at least this large are stepped on Numba's thread pool (``NUMBA_NUM_THREADS`` or
-``numba.set_num_threads`` set its size; results do not depend on it). Measured here: the threaded
-kernel also runs faster per thread (1.2 against 1.8 µs per car-step), so it pays from 16 cars on;
-below that the thread pool's start-up costs more than it saves."""
+``numba.set_num_threads`` set its size; results do not depend on it). Measured on 2 cores
+(``docs/benchmarks.md``, "Threads"): at 64 cars the pool's two threads take 1.9–2.2 µs per car-step
+against 2.5 in one loop; at 16 and 32 cars (one or two chunks of :data:`~cvpst_gym.envs.kernel.CHUNK`)
+one loop is as fast or faster, and it does not depend on the other core being free."""
 
 
 @dataclass(slots=True)

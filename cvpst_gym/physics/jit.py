@@ -79,8 +79,30 @@ def _configure_cache() -> None:
     numba.config.CACHE_DIR = str(choose_cache_dir(candidates, source_tag()))  # type: ignore[attr-defined]
 
 
+def start_thread_pool() -> None:
+    """Start Numba's thread pool now, with OpenMP's threads sleeping when idle (``PASSIVE``).
+
+    Numba's default OpenMP layer makes its idle threads spin, and a parallel step waits for all of
+    them: beside another busy process (a second training run, a pytest-xdist worker, a Ray trial)
+    the thread that must finish a share of the cars is not running, and a 64-car step measured
+    116 µs per car instead of 3 (``docs/benchmarks.md``, "Threads"). Passive threads cost nothing
+    measurable on an idle machine at 4096 cars. libgomp reads ``OMP_WAIT_POLICY`` once, when it
+    is loaded, so the variable is set only while the pool starts and then restored: PyTorch's
+    own OpenMP keeps the process's setting. Nothing is changed when ``OMP_WAIT_POLICY`` is already
+    set, or when Numba's pool was started before this module was imported.
+    """
+    if "OMP_WAIT_POLICY" in os.environ:
+        return
+    os.environ["OMP_WAIT_POLICY"] = "PASSIVE"
+    try:
+        numba.get_num_threads()  # launches the threading layer (loads libgomp) if not yet done
+    finally:
+        del os.environ["OMP_WAIT_POLICY"]
+
+
 if not DISABLED:
     _configure_cache()
+    start_thread_pool()
 
 
 def njit(fn: F) -> F:
