@@ -133,7 +133,12 @@ def test_bad_input_exits_2_one_line_nothing_written(argv, option, rule, tmp_path
 def test_sigint_exits_130_with_one_line(tmp_path):
     proc = subprocess.Popen([*CVPST, "reproduce", "--out", str(tmp_path / "rep")], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, preexec_fn=default_sigint)  # fmt: skip
-    time.sleep(2.5)  # imports done, rows running
+    # Interrupt once the command is at work (its staging folder exists), not after a fixed sleep:
+    # on a loaded machine a signal during the imports arrives before the command has a name.
+    deadline = time.monotonic() + 120.0
+    while not any(tmp_path.glob(".rep.staging-*")):
+        assert proc.poll() is None and time.monotonic() < deadline, "reproduce never started its work"
+        time.sleep(0.05)
     proc.send_signal(signal.SIGINT)
     out, err = proc.communicate(timeout=30)
     assert proc.returncode == 130
