@@ -222,3 +222,42 @@ def test_trace_index_is_searchsorted_for_any_hint():
         hints = (0, want, want - 1, want - 5, want - 40, want + 1, want + 50, times.size, -3, times.size + 9)
         for hint in hints:
             assert kn.trace_index_k(times, float(tt), int(hint)) == want, (tt, hint)
+
+
+_POOL = r"""
+import ctypes, json, os
+import numba
+from cvpst_gym.physics import jit  # noqa: F401  (starts Numba's pool)
+numba.get_num_threads()  # starts it if the import did not (a policy of the user's own)
+layer = numba.threading_layer()
+spin = None
+if layer == "omp":
+    r, w = os.pipe()
+    saved = os.dup(2)
+    os.dup2(w, 2)
+    ctypes.CDLL("libgomp.so.1").omp_display_env(1)  # the ICVs of the libgomp Numba loaded, to stderr
+    os.dup2(saved, 2)
+    os.close(w)
+    text = os.read(r, 1 << 16).decode()
+    spin = [line.split("'")[1] for line in text.splitlines() if "GOMP_SPINCOUNT" in line][0]
+print(json.dumps({"layer": layer, "spin": spin, "env": os.environ.get("OMP_WAIT_POLICY")}))
+"""
+
+
+def _pool(**env: str) -> dict:
+    clean = {k: v for k, v in os.environ.items() if k != "OMP_WAIT_POLICY"} | env
+    res = subprocess.run([sys.executable, "-c", _POOL], capture_output=True, text=True, env=clean, cwd=ROOT,
+                         timeout=120)  # fmt: skip
+    assert res.returncode == 0, res.stderr
+    return json.loads(res.stdout.strip().splitlines()[-1])
+
+
+def test_thread_pool_threads_sleep_when_idle_unless_the_user_says_otherwise():
+    """Numba's OpenMP pool starts PASSIVE (no spinning: GOMP_SPINCOUNT 0), the variable is not left
+    set for the rest of the process, and a user's own OMP_WAIT_POLICY wins."""
+    default = _pool()
+    if default["layer"] != "omp":
+        pytest.skip(f"Numba's threading layer is {default['layer']}, not OpenMP")
+    assert default == {"layer": "omp", "spin": "0", "env": None}
+    active = _pool(OMP_WAIT_POLICY="ACTIVE")
+    assert active["env"] == "ACTIVE" and int(active["spin"]) > 1_000_000
