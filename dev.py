@@ -64,9 +64,12 @@ def demo() -> None:
             "--episodes", "10", "--out", "out/evaluate-accel",
         )  # fmt: skip
     if (models / "residual_ppo_ecoaccel.zip").exists():
+        learnt = f"ppo:{models / 'residual_ppo_ecoaccel.zip'}"
+        if (models / "ppo_ecoaccel.zip").exists():  # from scratch, beside the residual
+            learnt += f",ppo:{models / 'ppo_ecoaccel.zip'}"
         run(
             cvpst, "evaluate", "--env", "cvpst_gym/EcoAccel-v0",
-            "--agents", f"redline,thesis-bfe,ool,optimal,ppo:{models / 'residual_ppo_ecoaccel.zip'}",
+            "--agents", f"redline,thesis-bfe,ool,optimal,{learnt}",
             "--episodes", "10", "--out", "out/evaluate-ecoaccel",
         )  # fmt: skip
     if (models / "residual_ppo_cycle.zip").exists():  # one held-out cycle, ~25 s; all four: ~3 min

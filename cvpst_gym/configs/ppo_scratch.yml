@@ -43,6 +43,16 @@ cvpst_gym/Accel-v0:
     reward: {time: 1.0, overspeed: 10.0}
     constraints: {overspeed_margin: 0.01}
 
+cvpst_gym/EcoAccel-v0:
+  <<: *default
+  n_timesteps: !!float 2e6  # ~5 min per seed, two seeds side by side on 2 cores
+  # The registered reward (fuel 0.02/g, miss 1) and randomised training starts, as Accel's. PPO
+  # reaches 100 km/h from scratch here, where SAC and TD3 did not (docs/results.md): at ~9.3 s
+  # with ~36 g, 0.98 of the front; it does not find the slower, leaner runs of the front's flat
+  # end (fuel 0.05/g or gamma 0.999 went the same way in single-seed pilots).
+  env_kwargs:
+    randomize: {grade_percent: [-3, 5], payload_kg: [0, 300], wind_kmh: [-20, 30], initial_speed_kmh: [0, 30]}
+
 cvpst_gym/Cycle-v0:
   <<: *default
   n_timesteps: !!float 1e6    # ~14 min on one core shared with another training run
