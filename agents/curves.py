@@ -134,11 +134,12 @@ def plot_curves(curves: list[dict[str, Any]], env_id: str, metric: str, optimum:
     fig = Figure(figsize=(11.0, 4.5), layout="constrained")
     ax_s, ax_w = fig.subplots(1, 2, sharey=True)
     for c in curves:
+        # EcoAccel's fuel of an episode that stopped short of the target is not a point on its curve.
         rows = [
             r
             for r in c["checkpoints"]
             if r[metric] is not None and np.isfinite(r[metric]) and r.get("success") != 0.0
-        ]  # fmt: skip  (EcoAccel's fuel of an episode that stopped short is not a point on its curve)
+        ]
         name = Path(c["run"]).name
         seed = _seed(Path(c["run"]))
         if seed is not None and f"s{seed}" not in name and f"seed{seed}" not in name:

@@ -230,26 +230,22 @@ import numba
 from cvpst_gym.physics import jit  # noqa: F401  (starts Numba's pool)
 numba.get_num_threads()  # starts it if the import did not (a policy of the user's own)
 layer = numba.threading_layer()
-spin = None
 if layer == "omp":
-    r, w = os.pipe()
-    saved = os.dup(2)
-    os.dup2(w, 2)
     ctypes.CDLL("libgomp.so.1").omp_display_env(1)  # the ICVs of the libgomp Numba loaded, to stderr
-    os.dup2(saved, 2)
-    os.close(w)
-    text = os.read(r, 1 << 16).decode()
-    spin = [line.split("'")[1] for line in text.splitlines() if "GOMP_SPINCOUNT" in line][0]
-print(json.dumps({"layer": layer, "spin": spin, "env": os.environ.get("OMP_WAIT_POLICY")}))
+print(json.dumps({"layer": layer, "env": os.environ.get("OMP_WAIT_POLICY")}))
 """
 
 
 def _pool(**env: str) -> dict:
+    """The child's threading layer, its OMP_WAIT_POLICY after the import, and libgomp's spin count."""
     clean = {k: v for k, v in os.environ.items() if k != "OMP_WAIT_POLICY"} | env
     res = subprocess.run([sys.executable, "-c", _POOL], capture_output=True, text=True, env=clean, cwd=ROOT,
                          timeout=120)  # fmt: skip
     assert res.returncode == 0, res.stderr
-    return json.loads(res.stdout.strip().splitlines()[-1])
+    out = json.loads(res.stdout.strip().splitlines()[-1])
+    spins = [line.split("'")[1] for line in res.stderr.splitlines() if "GOMP_SPINCOUNT" in line]
+    out["spin"] = spins[0] if spins else None
+    return out
 
 
 def test_thread_pool_threads_sleep_when_idle_unless_the_user_says_otherwise():
