@@ -66,10 +66,44 @@ DEFAULT_CONFIG = algos.default_config("ppo")
 """PPO's shipped configuration (package data): ``--config ppo.yml`` from any working directory."""
 
 
-def load_config(path: str | Path, env_id: str, algo: str = "ppo") -> dict[str, Any]:
+def parse_hyperparams(items: list[str] | None, algo: str = "ppo") -> dict[str, Any]:
+    """``--hyperparams KEY:VALUE ...`` (rl-zoo3's option) as a mapping, each value read as YAML.
+
+    ``learning_rate:lin_1e-4 n_timesteps:5e6 policy_kwargs:"{net_arch: [128, 128]}"``: numbers in
+    exponent form without a dot (``5e6``, which YAML 1.1 reads as text) are numbers here. Refused
+    (``ValueError``): an item without ``:``, a key that is neither a run key nor ``algo``'s, a value
+    outside its rule (:mod:`agents.hyperparams`).
+    """
+    out: dict[str, Any] = {}
+    for item in items or []:
+        key, sep, text = item.partition(":")
+        key = key.strip()
+        if not sep or not key:
+            raise ValueError(f"--hyperparams items must be KEY:VALUE, got {item!r}")
+        if key not in set(algos.allowed_keys(algo)) | set(RUN_KEYS):
+            raise ValueError(f"--hyperparams: {key!r} is not a key of a {algo} config section, got {item!r}")
+        try:
+            value = yaml.safe_load(text)
+        except yaml.YAMLError:
+            raise ValueError(f"--hyperparams: the value of {key} must be YAML, got {item!r}") from None
+        if isinstance(value, str):
+            try:
+                value = float(value) if re.fullmatch(r"[+-]?\d+(\.\d*)?[eE][+-]?\d+", value) else value
+            except ValueError:
+                pass
+        out[key] = value
+    check_section(out, "--hyperparams", algo)
+    return out
+
+
+def load_config(
+    path: str | Path, env_id: str, algo: str = "ppo", overrides: dict[str, Any] | None = None
+) -> dict[str, Any]:
     """The resolved section for ``env_id``: ``default:`` updated by the env's own section.
 
     The section may set the run keys and ``algo``'s keys (:func:`agents.algos.allowed_keys`).
+    ``overrides`` (checked by :func:`parse_hyperparams`) replace the section's values last; a
+    ``policy_kwargs`` or ``env_kwargs`` override replaces the whole mapping, as in rl-zoo3.
     """
     path = Path(path)
     with path.open(encoding="utf-8") as fh:
@@ -79,6 +113,7 @@ def load_config(path: str | Path, env_id: str, algo: str = "ppo") -> dict[str, A
         raise ValueError(f"{path}: no section for env {env_id!r} (sections: {keys})")
     cfg = dict(raw.get("default") or {})
     cfg.update(raw[env_id] or {})
+    cfg.update(overrides or {})
     agent = (raw.get("agents") or {}).get(env_id) or {}
     if agent and not (isinstance(agent, dict) and set(agent) <= set(AGENT_KEYS)):
         raise ValueError(f"{path}: agents[{env_id!r}] may only set {', '.join(AGENT_KEYS)}, got {agent!r}")
@@ -247,6 +282,7 @@ def check_inputs(
     threads: int,
     export: str | Path | None,
     algo: str = "ppo",
+    hyperparams: list[str] | None = None,
 ) -> dict[str, Any]:
     """Check every input before anything is created; return the resolved config section.
 
@@ -269,8 +305,11 @@ def check_inputs(
     for option, value in (("--eval-freq", eval_freq), ("--eval-episodes", eval_episodes),
                           ("--checkpoint-freq", checkpoint_freq), ("--threads", threads)):  # fmt: skip
         checks.int_at_least(option, value, 1)
-    cfg = load_config(config, env_id, algo)
+    overrides = parse_hyperparams(hyperparams, algo)
+    cfg = load_config(config, env_id, algo, overrides)
     cfg["config_file"] = str(config)  # recorded in the run's config.yml
+    if overrides:
+        cfg["hyperparams"] = list(hyperparams or [])  # recorded too: the file alone no longer says it
     if n_envs is not None:
         cfg["n_envs"] = checks.int_at_least("--n-envs", n_envs, 1)
     if timesteps is not None:
@@ -350,10 +389,12 @@ def train(
     export: str | Path | None = None,
     verbose: int = 0,
     algo: str = "ppo",
+    hyperparams: list[str] | None = None,
 ) -> Path:
     """Train ``algo`` (ppo, sac, td3) on ``env_id`` as configured; return the run directory (module doc).
 
-    ``config`` None is ``algo``'s shipped config (:func:`agents.algos.default_config`).
+    ``config`` None is ``algo``'s shipped config (:func:`agents.algos.default_config`);
+    ``hyperparams`` (``KEY:VALUE`` strings, :func:`parse_hyperparams`) override its section.
 
     Every input is checked first (:func:`check_inputs`). Ctrl-C saves ``interrupted_model.zip``,
     ``interrupted_vecnormalize.pkl`` and ``timesteps_done`` in ``config.yml``, then re-raises
@@ -363,7 +404,7 @@ def train(
     """
     cfg = check_inputs(
         env_id, config, out, seed, timesteps, n_envs, resume, eval_freq, eval_episodes, checkpoint_freq,
-        threads, export, algo,
+        threads, export, algo, hyperparams,
     )  # fmt: skip
     import torch
     from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
@@ -528,6 +569,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--out", default=None, help="run directory (default runs/<env>-seed<seed>)")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument(
+        "--hyperparams",
+        nargs="+",
+        default=None,
+        metavar="KEY:VALUE",
+        help="override the config section's keys, as rl-zoo3's: learning_rate:lin_3e-4 n_timesteps:5e6",
+    )
     p.add_argument("--timesteps", type=int, default=None, help="override n_timesteps")
     p.add_argument("--n-envs", type=int, default=None, help="override n_envs")
     p.add_argument("--resume", default=None, help="checkpoint .zip to continue from")
@@ -560,6 +608,7 @@ def run_from_args(args: argparse.Namespace) -> int:
         export=args.export,
         verbose=args.verbose,
         algo=args.algo,
+        hyperparams=args.hyperparams,
     )
     print(f"run directory: {run}")
     return 0

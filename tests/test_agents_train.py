@@ -84,6 +84,35 @@ def test_config_file_in_the_cwd_wins_over_the_shipped_name(tmp_path, monkeypatch
     assert cfg["config_file"] == "ppo.yml" and cfg["n_steps"] == 64
 
 
+def test_hyperparams_override_the_section_as_rl_zoo3s_option(tmp_path, monkeypatch):
+    """``--hyperparams KEY:VALUE``: the values replace the section's, and the run records them."""
+    monkeypatch.chdir(tmp_path)
+    items = ["learning_rate:lin_1e-4", "n_timesteps:5e6", "policy_kwargs:{net_arch: [32, 32]}", "gamma:0.999"]
+    cfg = check_inputs("cvpst_gym/Accel-v0", "ppo_scratch.yml", *ARGS, "ppo", items)
+    plain = check_inputs("cvpst_gym/Accel-v0", "ppo_scratch.yml", *ARGS)
+    assert plain["learning_rate"] != "lin_1e-4" and plain["gamma"] == 0.99
+    assert cfg["learning_rate"] == "lin_1e-4" and cfg["gamma"] == 0.999
+    assert cfg["n_timesteps"] == 5_000_000 and cfg["policy_kwargs"] == {"net_arch": [32, 32]}
+    assert cfg["env_kwargs"] == plain["env_kwargs"]  # keys not given keep the section's values
+    assert cfg["hyperparams"] == items and "hyperparams" not in plain
+
+
+@pytest.mark.parametrize(
+    ("items", "match"),
+    [
+        (["gamma"], "KEY:VALUE"),
+        (["gama:0.9"], "'gama' is not a key of a ppo config section"),
+        (["buffer_size:1000"], "'buffer_size' is not a key of a ppo config section"),
+        (["gamma:1.5"], r"--hyperparams: gamma must be a finite number in \(0, 1\], got gamma=1.5"),
+        (["learning_rate:fast"], "--hyperparams: learning_rate must be a number or 'lin_<number>'"),
+    ],
+)
+def test_bad_hyperparams_are_one_error_naming_the_item(items, match, tmp_path):
+    with pytest.raises(ValueError, match=match):
+        check_inputs("cvpst_gym/Accel-v0", "ppo_scratch.yml", *ARGS, "ppo", items)
+    assert not any(tmp_path.iterdir())
+
+
 def test_shipped_model_records_name_a_config_that_still_resolves(tmp_path, monkeypatch):
     """``config_file: configs/ppo.yml`` (the folder's former place) in agents/models/*.yml."""
     import yaml

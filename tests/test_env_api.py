@@ -240,7 +240,9 @@ def test_accel_policy_reaches_target_and_terminates():
     assert info["speed_kmh"] >= 100.0
     assert 7.0 < info["time_s"] < 10.5  # thesis table 6-4: 7.9 s (optimistic), five-speed 9.7 s
     assert total["reward_progress"] == pytest.approx(1.0)
-    assert total["reward_time"] == pytest.approx(-0.1 * info["time_s"])
+    # The last step charges time only up to the located crossing: the time terms price the metric.
+    assert info["target_time_s"] < info["time_s"] - 1e-3
+    assert total["reward_time"] == pytest.approx(-0.1 * info["target_time_s"], rel=1e-12)
     assert total["reward_stop"] == 0.0  # the tracker never pushes into a stop
     assert total["reward_belt"] < 0.0  # full throttle at low rc loads the belt past 90 % of capacity
 

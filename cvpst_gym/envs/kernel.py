@@ -433,6 +433,7 @@ def step_car_k(
         throttle = 0.5 * (a1 + 1.0)
         brake = 0.0
     speed0 = S[itg.SPEED, i]
+    time0 = S[S_TIME, i]
     fuel0 = S[itg.FUEL, i]
     work0 = S[itg.ENGINE_WORK, i]
     gear0 = G[G_GEAR, i]
@@ -492,9 +493,10 @@ def step_car_k(
     S[S_SHIFTS, i] = S[S_SHIFTS, i] + shifts
     S[S_ENGINE_WORK_POS, i] = S[S_ENGINE_WORK_POS, i] + max(S[itg.ENGINE_WORK, i] - work0, 0.0)
     terms = work[W_TERMS, :N_TERMS]
+    time_dt = min(max(crossing - time0, 0.0), dt) if crossing < math.inf else dt
     r = reward_terms_k(
-        E[E_W : E_W + N_TERMS], dt, speed0, speed1, target, S[S_START, i], fuel_g, deg[0], deg[1], deg[2],
-        slip_end, missed, cycle, error / band, shifts, terms,
+        E[E_W : E_W + N_TERMS], dt, time_dt, speed0, speed1, target, S[S_START, i], fuel_g, deg[0], deg[1],
+        deg[2], slip_end, missed, cycle, error / band, shifts, terms,
     )  # fmt: skip
     reward[i] = r
     ends[0, i] = terminated

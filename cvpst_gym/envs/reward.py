@@ -9,7 +9,8 @@ Per step of length Δt, for a car at speed V (before V₀, after V₁), target V
 term           formula                                                      unit of the weight
 =============  ===========================================================  ==================
 r_progress     ``w_progress · (min(V₁, Vt) − min(V₀, Vt)) / (Vt − Vs)``     — (sums to 1)
-r_time         ``−w_time · Δt``                                             1/s
+r_time         ``−w_time · Δt_T``  (Δt_T: Δt, or on the step that reaches   1/s
+               the target the time up to the located crossing)
 r_fuel         ``−w_fuel · Δm_fuel``  (fuel burnt in the step, g)           1/g
 r_overspeed    ``−w_overspeed · d_overspeed · Δt``                          1/s
 r_belt         ``−w_belt · d_belt · Δt``                                    1/s
@@ -21,6 +22,13 @@ r_tracking     ``−w_tracking · min((V₁ − Vt)² / b², 25) · Δt`` (drive
                b = the ±2 km/h band; capped at 5 bands = 10 km/h)
 r_shift        ``−w_shift · n_shifts`` (step-up shifts in the step)            per shift
 =============  ===========================================================  ==================
+
+The time term of the step that reaches the target charges only the time up to the located crossing
+(``info["target_time_s"]``), so the time terms of an episode sum to exactly ``−w_time ·
+time_to_target``: the reward prices the metric the results report, not the number of 0.1 s steps.
+With whole steps charged, reaching the target earlier inside the last step earned nothing, and the
+end-of-run kinetic-energy dump of the Accel optimum (0.1 s) was visible to an agent only when it
+moved the crossing across a step boundary.
 
 The d's are the constraint degrees of :mod:`cvpst_gym.envs.constraints`. :data:`PRESETS` holds the
 weights of each task: Accel pays for time (0.1 per second against a total progress of 1), EcoAccel
@@ -108,6 +116,7 @@ def weights_vector(w: RewardWeights) -> np.ndarray:
 def reward_terms_k(
     w: np.ndarray,
     dt: float,
+    time_dt: float,
     speed_before: float,
     speed_after: float,
     target: float,
@@ -125,13 +134,14 @@ def reward_terms_k(
 ) -> float:
     """Each weighted term of one car (module docstring) into ``out`` (order :data:`TERMS`); returns the sum.
 
-    ``tracking_error`` is ``(V₁ − Vt) / b``, used where ``tracking`` (drive cycles); ``shifts`` the
-    step-up shifts in the step.
+    ``time_dt`` is the time the time term charges (``dt``, or the time to the crossing on the step
+    that reaches the target); ``tracking_error`` is ``(V₁ − Vt) / b``, used where ``tracking``
+    (drive cycles); ``shifts`` the step-up shifts in the step.
     """
     span = max(target - start_speed, 1e-6)
     gap = max(target - speed_after, 0.0)
     out[0] = w[0] * ((min(speed_after, target) - min(speed_before, target)) / span)
-    out[1] = 0.0 - w[1] * dt
+    out[1] = 0.0 - w[1] * time_dt
     out[2] = -w[2] * fuel_g
     out[3] = -w[3] * dt * overspeed
     out[4] = -w[4] * dt * belt
