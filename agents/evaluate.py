@@ -45,7 +45,7 @@ from typing import Any
 
 import numpy as np
 
-from agents.load import ModelAgent, load_models, make_agent, parse_agents
+from agents.load import ModelAgent, agent_labels, load_models, make_agent, parse_agents
 from agents.optimize.reference import fraction_of_optimum
 from agents.optimize.reference import load as load_optimum
 from agents.report import (
@@ -178,6 +178,7 @@ def evaluate(
             return True
         return optimised(set_name) and load_optimum(task, set_name if cycle_env else None) is not None
 
+    labels = dict(zip(parsed, agent_labels(parsed), strict=True))
     jobs = [(s, name, arg) for s in sets for name, arg in parsed if defined(s, name)]
     bar = None
     if progress:
@@ -195,7 +196,7 @@ def evaluate(
     traces: dict[str, dict[str, dict[str, np.ndarray]]] = {}
     for set_name, name, arg in jobs:
         kwargs, n = sets[set_name]
-        label = name if arg is None else f"{name} ({Path(arg).name})"
+        label = labels[(name, arg)]
         recs, summaries = run_agent(env_id, name, arg, n, seed, {**(env_kwargs or {}), **kwargs}, loaded)
         for s in summaries:  # of the optimum: nominal episodes and whole cycles as registered only
             f = fraction_of_optimum(task, s, set_name if cycle_env else None) if optimised(set_name) else None

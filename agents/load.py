@@ -122,7 +122,37 @@ def parse_agents(spec: str) -> list[tuple[str, str | None]]:
             )
     if not out:
         raise ValueError("--agents must name at least one agent")
+    out = list(dict.fromkeys(out))  # the same agent twice is one row
     return out
+
+
+def agent_labels(parsed: list[tuple[str, str | None]]) -> list[str]:
+    """The row label of each parsed agent: ``redline``, ``ppo (model.zip)``, unique among them.
+
+    A model is labelled by its file name; where two models share one (``runs/a/final_model.zip``
+    and ``runs/b/final_model.zip``) as many parent folders are added as tell them apart, so no row
+    of a table or a ``results.json`` overwrites another.
+    """
+    paths = [None if arg is None else Path(arg) for _, arg in parsed]
+    depth = [1] * len(parsed)
+
+    def label(i: int) -> str:
+        name, path = parsed[i][0], paths[i]
+        if path is None:
+            return name
+        parts = path.parts[-depth[i] :] if depth[i] <= len(path.parts) else path.parts
+        return f"{name} ({'/'.join(parts)})"
+
+    labels = [label(i) for i in range(len(parsed))]
+    while True:
+        clash = [i for i, lab in enumerate(labels) if labels.count(lab) > 1 and paths[i] is not None]
+        grow = [i for i in clash if depth[i] < len(paths[i].parts)]  # type: ignore[union-attr]
+        if not grow:
+            break
+        for i in grow:
+            depth[i] += 1
+        labels = [label(i) for i in range(len(parsed))]
+    return labels
 
 
 def make_agent(

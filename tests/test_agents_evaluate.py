@@ -32,6 +32,31 @@ def test_evaluate_cli_tiny(tmp_path, capsys):
     assert "| redline |" in capsys.readouterr().out
 
 
+def test_two_models_of_one_file_name_are_two_rows(tmp_path):
+    """``runs/a/final_model.zip`` and ``runs/b/final_model.zip`` used to share one label, one row."""
+    import shutil
+    from pathlib import Path
+
+    from agents.load import agent_labels, parse_agents
+
+    model = Path(__file__).resolve().parent.parent / "agents" / "models" / "ppo_accel.zip"
+    for run in ("a", "b"):
+        (tmp_path / run).mkdir()
+        shutil.copy(model, tmp_path / run / "final_model.zip")
+        shutil.copy(model.with_suffix(".json"), tmp_path / run / "final_model.json")
+    a, b = (str(tmp_path / run / "final_model.zip") for run in ("a", "b"))
+    parsed = parse_agents(f"redline,ppo:{a},ppo:{b},ppo:{a}")
+    assert parsed == [("redline", None), ("ppo", a), ("ppo", b)]  # the same agent twice is one row
+    assert agent_labels(parsed) == ["redline", "ppo (a/final_model.zip)", "ppo (b/final_model.zip)"]
+    assert agent_labels([("ppo", a), ("sac", b)]) == ["ppo (final_model.zip)", "sac (final_model.zip)"]
+    out = str(tmp_path / "ev")
+    rc = main(["evaluate", "--env", "cvpst_gym/Accel-v0", "--agents", f"ppo:{a},ppo:{b}", "--episodes", "1",
+               "--random-episodes", "0", "--out", out, "--no-progress", "--no-plots"])  # fmt: skip
+    assert rc == 0
+    rows = json.loads((tmp_path / "ev" / "results.json").read_text())["sets"]["nominal"]["agents"]
+    assert set(rows) == {"ppo (a/final_model.zip)", "ppo (b/final_model.zip)"}
+
+
 def test_evaluate_rejects_unknown_agent(capsys):
     assert main(["evaluate", "--env", "cvpst_gym/Accel-v0", "--agents", "bogus", "--no-progress"]) == 2
     assert "agent must be one of" in capsys.readouterr().err
