@@ -268,6 +268,25 @@ def _vecnormalize_for(checkpoint: Path) -> Path | None:
     return next((c for c in candidates if c.exists()), None)
 
 
+EVAL_FREQ = 10_000
+"""The least ``--eval-freq`` by default, env steps (:func:`default_eval_freq`)."""
+EVAL_SHARE_STEPS = 10
+"""By default the evaluation runs every this many eval episodes' worth of steps, at least."""
+
+
+def default_eval_freq(env_id: str, eval_env_kwargs: dict[str, Any] | None) -> int:
+    """``--eval-freq``'s default: every :data:`EVAL_FREQ` steps, or ten eval episodes' length if longer.
+
+    An eval episode of Accel/EcoAccel is at most 300/150 steps (10,000 then). Cycle-v0 evaluates on
+    the whole UDDS, 13,690 steps: evaluated every 10,000 steps, a run spent most of its time
+    evaluating; every 136,900 steps the evaluation is about a tenth of it.
+    """
+    from agents.obs_map import training_params
+
+    steps = training_params(env_id, eval_env_kwargs).max_episode_steps
+    return max(EVAL_FREQ, EVAL_SHARE_STEPS * steps)
+
+
 def check_inputs(
     env_id: str,
     config: str | Path | None,
@@ -276,7 +295,7 @@ def check_inputs(
     timesteps: int | None,
     n_envs: int | None,
     resume: str | Path | None,
-    eval_freq: int,
+    eval_freq: int | None,
     eval_episodes: int,
     checkpoint_freq: int,
     threads: int,
@@ -304,7 +323,8 @@ def check_inputs(
     checks.int_in_range("--seed", seed, 0, 2**31 - 1 - 10_000)  # the eval env uses seed + 10000
     for option, value in (("--eval-freq", eval_freq), ("--eval-episodes", eval_episodes),
                           ("--checkpoint-freq", checkpoint_freq), ("--threads", threads)):  # fmt: skip
-        checks.int_at_least(option, value, 1)
+        if value is not None:
+            checks.int_at_least(option, value, 1)
     overrides = parse_hyperparams(hyperparams, algo)
     cfg = load_config(config, env_id, algo, overrides)
     cfg["config_file"] = str(config)  # recorded in the run's config.yml
@@ -314,6 +334,7 @@ def check_inputs(
         cfg["n_envs"] = checks.int_at_least("--n-envs", n_envs, 1)
     if timesteps is not None:
         cfg["n_timesteps"] = checks.int_at_least("--timesteps", timesteps, 1)
+    cfg["eval_freq"] = default_eval_freq(env_id, cfg["eval_env_kwargs"]) if eval_freq is None else eval_freq
     _check_updates(cfg, algo)
     if resume is not None:
         _check_resume(Path(resume), cfg, algo)
@@ -380,7 +401,7 @@ def train(
     timesteps: int | None = None,
     n_envs: int | None = None,
     resume: str | Path | None = None,
-    eval_freq: int = 10_000,
+    eval_freq: int | None = None,
     eval_episodes: int = 4,
     checkpoint_freq: int = 50_000,
     threads: int = 1,
@@ -458,7 +479,7 @@ def train(
                 vn.save(str(run / "best_vecnormalize.pkl"))
             return True
 
-    per_env = max(eval_freq // cfg["n_envs"], 1)
+    per_env = max(cfg["eval_freq"] // cfg["n_envs"], 1)
     callbacks = [
         PhysicsMetricsCallback(),
         ResumableEvalCallback(
@@ -579,7 +600,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--timesteps", type=int, default=None, help="override n_timesteps")
     p.add_argument("--n-envs", type=int, default=None, help="override n_envs")
     p.add_argument("--resume", default=None, help="checkpoint .zip to continue from")
-    p.add_argument("--eval-freq", type=int, default=10_000, help="evaluate every N steps")
+    p.add_argument(
+        "--eval-freq",
+        type=int,
+        default=None,
+        help="evaluate every N steps (default 10000, or ten eval episodes' steps if more: Cycle-v0 136900)",
+    )
     p.add_argument("--eval-episodes", type=int, default=4)
     p.add_argument("--checkpoint-freq", type=int, default=50_000)
     p.add_argument("--threads", type=int, default=1, help="torch threads (default 1)")

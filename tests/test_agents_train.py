@@ -113,6 +113,16 @@ def test_bad_hyperparams_are_one_error_naming_the_item(items, match, tmp_path):
     assert not any(tmp_path.iterdir())
 
 
+def test_default_eval_freq_keeps_a_whole_cycle_evaluation_to_a_tenth_of_the_run():
+    """Cycle-v0 evaluates on the whole UDDS (13,690 steps): every 10,000 steps it mostly evaluated."""
+    no_freq = (None, 0, None, None, None, None, 4, 50_000, 1, None)
+    accel = check_inputs("cvpst_gym/Accel-v0", "ppo_scratch.yml", *no_freq)
+    cycle = check_inputs("cvpst_gym/Cycle-v0", "ppo_scratch.yml", *no_freq)
+    assert accel["eval_freq"] == 10_000  # 30 s episodes: the floor
+    assert cycle["eval_env_kwargs"] == {"cycle": "udds"} and cycle["eval_freq"] == 10 * 13_690
+    assert check_inputs("cvpst_gym/Cycle-v0", "ppo_scratch.yml", *ARGS)["eval_freq"] == 10_000  # given
+
+
 def test_shipped_model_records_name_a_config_that_still_resolves(tmp_path, monkeypatch):
     """``config_file: configs/ppo.yml`` (the folder's former place) in agents/models/*.yml."""
     import yaml
