@@ -500,6 +500,13 @@ def train(
             save_replay_buffer=False,  # module docstring: a resumed SAC/TD3 run refills its buffer
         ),
     ]
+    if not tensorboard:
+        # SB3 would configure its logger with no folder, making an empty SB3-<time> folder in the
+        # temporary directory for every run (the test suite's training runs left dozens).
+        from stable_baselines3.common.logger import HumanOutputFormat, Logger
+
+        outputs = [HumanOutputFormat(sys.stdout)] if verbose else []
+        model.set_logger(Logger(folder=None, output_formats=outputs))
     t0 = time.time()
     remaining = cfg["n_timesteps"] - (0 if reset else model.num_timesteps)
     try:

@@ -19,9 +19,19 @@ ID = "cvpst_gym/Accel-v0"
 
 @pytest.fixture(scope="module")
 def run_dir(tmp_path_factory):
+    import tempfile
+
     out = tmp_path_factory.mktemp("meta") / "run"
-    return train(ID, out=out, timesteps=1024, n_envs=8, eval_freq=1024, eval_episodes=2, checkpoint_freq=1024,
-                 progress_bar=False, tensorboard=False)  # fmt: skip
+    scratch = tmp_path_factory.mktemp("tmpdir")
+    before, tempfile.tempdir = tempfile.tempdir, str(scratch)
+    try:
+        run = train(ID, out=out, timesteps=1024, n_envs=8, eval_freq=1024, eval_episodes=2,
+                    checkpoint_freq=1024, progress_bar=False, tensorboard=False)  # fmt: skip
+    finally:
+        tempfile.tempdir = before
+    # Without tensorboard SB3's own logger set-up made an empty SB3-<time> folder per run.
+    assert not list(scratch.glob("SB3-*"))
+    return run
 
 
 def test_the_shipped_sidecar_gives_env_id_residual_and_normaliser():
