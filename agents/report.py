@@ -116,6 +116,14 @@ def _table(entry: dict[str, Any], keys: tuple[str, ...], decimals: dict[str, int
     return lines
 
 
+def _has_optimum(entry: dict[str, Any]) -> bool:
+    """True if the set's fractions of the optimum are defined (the optimal agent need not be a row)."""
+    if "optimal" in entry["agents"]:
+        return True
+    means = [res["summary"].get(FRACTION, {}).get("mean") for res in entry["agents"].values()]
+    return any(m is not None and np.isfinite(m) for m in means)
+
+
 def format_cycle_markdown(results: dict[str, Any]) -> str:
     """The drive-cycle tables of ``results`` (one per cycle)."""
     band = results["cycle_band_kmh"]
@@ -128,7 +136,7 @@ def format_cycle_markdown(results: dict[str, Any]) -> str:
             f"Band ±{band:g} km/h at every 0.1 s step end; violations are steps over a hard limit."
             + (
                 ""
-                if "optimal" in entry["agents"]
+                if _has_optimum(entry)
                 else " No optimum is shipped for this cycle "
                 "(`cvpst optimize --cycle`): the optimal agent and the fractions are undefined (—)."
             ),

@@ -117,3 +117,18 @@ def test_agents_of_one_figure_are_drawn_distinctly():
     assert len({(s["color"], s["ls"]) for s in styles}) == 12
     assert len({(s["color"], s["marker"]) for s in styles}) == 12
     assert [s["ls"] for s in styles[:6]] == ["-", "--"] * 3  # the first six as before
+
+
+def test_cycle_table_says_the_optimum_is_missing_only_when_it_is():
+    """Without an ``optimal`` row the fractions may still be defined (an optimum is shipped)."""
+    from agents.report import CYCLE_TABLE_KEYS, format_cycle_markdown
+
+    def results(fraction: float) -> dict:
+        summary = {k: {"mean": 1.0, "std": 0.0, "n": 1} for k in CYCLE_TABLE_KEYS}
+        summary["fraction_of_optimum"] = {"mean": fraction, "std": 0.0, "n": 1}
+        agents = {"ppo (m.zip)": {"summary": summary, "episodes": []}}
+        return {"env_id": "cvpst_gym/Cycle-v0", "seed": 0, "cycle_band_kmh": 2.0,
+                "sets": {"udds": {"episodes": 1, "agents": agents}}}  # fmt: skip
+
+    assert "No optimum is shipped" not in format_cycle_markdown(results(0.806))
+    assert "No optimum is shipped" in format_cycle_markdown(results(float("nan")))
