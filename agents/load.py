@@ -11,6 +11,7 @@ one entry for an env's parameters. A loaded model acts as :class:`ModelAgent`, t
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 from typing import Any
 
@@ -112,7 +113,7 @@ def parse_agents(spec: str) -> list[tuple[str, str | None]]:
             continue
         algo, sep, path = item.partition(":")
         if sep and algo in ALGOS:
-            out.append((algo, path))
+            out.append((algo, os.path.normpath(path) if path else path))  # ./a.zip and a.zip: one agent
         elif item in BASELINES or item == "optimal":
             out.append((item, None))
         else:

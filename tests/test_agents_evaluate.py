@@ -49,6 +49,7 @@ def test_two_models_of_one_file_name_are_two_rows(tmp_path):
     assert parsed == [("redline", None), ("ppo", a), ("ppo", b)]  # the same agent twice is one row
     assert agent_labels(parsed) == ["redline", "ppo (a/final_model.zip)", "ppo (b/final_model.zip)"]
     assert agent_labels([("ppo", a), ("sac", b)]) == ["ppo (final_model.zip)", "sac (final_model.zip)"]
+    assert parse_agents("ppo:./m.zip,ppo:m.zip,ppo:x/../m.zip") == [("ppo", "m.zip")]  # one file, one row
     out = str(tmp_path / "ev")
     rc = main(["evaluate", "--env", "cvpst_gym/Accel-v0", "--agents", f"ppo:{a},ppo:{b}", "--episodes", "1",
                "--random-episodes", "0", "--out", out, "--no-progress", "--no-plots"])  # fmt: skip
