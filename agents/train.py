@@ -86,11 +86,8 @@ def parse_hyperparams(items: list[str] | None, algo: str = "ppo") -> dict[str, A
             value = yaml.safe_load(text)
         except yaml.YAMLError:
             raise ValueError(f"--hyperparams: the value of {key} must be YAML, got {item!r}") from None
-        if isinstance(value, str):
-            try:
-                value = float(value) if re.fullmatch(r"[+-]?\d+(\.\d*)?[eE][+-]?\d+", value) else value
-            except ValueError:
-                pass
+        if isinstance(value, str) and re.fullmatch(r"[+-]?\d+(\.\d*)?[eE][+-]?\d+", value):
+            value = float(value)  # 5e6: a number, as in rl-zoo3 (YAML 1.1 reads it as text)
         out[key] = value
     check_section(out, "--hyperparams", algo)
     return out

@@ -23,12 +23,12 @@ def run_dir(tmp_path_factory):
 
     out = tmp_path_factory.mktemp("meta") / "run"
     scratch = tmp_path_factory.mktemp("tmpdir")
-    before, tempfile.tempdir = tempfile.tempdir, str(scratch)
-    try:
+    with pytest.MonkeyPatch.context() as mp:
+        # SB3's default log folder as outside the suite (conftest points SB3_LOGDIR elsewhere).
+        mp.delenv("SB3_LOGDIR", raising=False)
+        mp.setattr(tempfile, "tempdir", str(scratch))
         run = train(ID, out=out, timesteps=1024, n_envs=8, eval_freq=1024, eval_episodes=2,
                     checkpoint_freq=1024, progress_bar=False, tensorboard=False)  # fmt: skip
-    finally:
-        tempfile.tempdir = before
     # Without tensorboard SB3's own logger set-up made an empty SB3-<time> folder per run.
     assert not list(scratch.glob("SB3-*"))
     return run
