@@ -49,7 +49,7 @@ from cvpst_gym.envs.tasks import FollowCycle
 from cvpst_gym.physics import engine as eng
 from cvpst_gym.physics.cvpst import C_RC_MAX, C_RC_MIN, C_RCG, C_RG, cvpst_ratio_derivative_k
 from cvpst_gym.physics.engine import friction_torque_k, wot_torque_k
-from cvpst_gym.physics.jit import njit, njit_inline
+from cvpst_gym.physics.jit import njit, njit_inline, unmanaged
 from cvpst_gym.physics.vehicle import V_RADIUS, V_RF, effective_mass_k, road_load_k
 from cvpst_gym.powertrain import (
     P_CLUTCH_SPEED,
@@ -452,10 +452,32 @@ def closed_loop_k(
     termination, its truncation, or at ``max_steps`` (> 0) steps, as the vector env's are.
     """
     n = obs.shape[0]
-    actions = np.empty((n, 2))
-    done = np.zeros(n, dtype=np.bool_)
-    x = np.empty(cols.size)
-    work = kn.work_k(E)
+    return _closed_loop_k(
+        P, T, line_power, line_speed, cols, half, centre, E, S, G, times, speeds, lengths, obs, reward,
+        ends, info, bad, integral, rows, kinds, trace, length, max_steps, np.empty((n, 2)),
+        np.zeros(n, dtype=np.bool_), np.empty(cols.size), kn.work_k(E),
+    )  # fmt: skip
+
+
+@njit
+def _closed_loop_k(
+    P, T, line_power, line_speed, cols, half, centre, E, S, G, times, speeds, lengths, obs, reward, ends,
+    info, bad, integral, rows, kinds, trace, length, max_steps, actions, done, x, work,
+) -> int:  # fmt: skip
+    """:func:`closed_loop_k` with its scratch (``actions``, ``done``, ``x``, ``work``) allocated.
+
+    Every array is used through its :func:`~cvpst_gym.physics.jit.unmanaged` view (as in
+    :func:`cvpst_gym.envs.kernel.step_range_k`): the caller keeps them alive.
+    """
+    P, T, line_power, line_speed = unmanaged(P), unmanaged(T), unmanaged(line_power), unmanaged(line_speed)
+    cols, half, centre = unmanaged(cols), unmanaged(half), unmanaged(centre)
+    E, S, G = unmanaged(E), unmanaged(S), unmanaged(G)
+    times, speeds, lengths, obs = unmanaged(times), unmanaged(speeds), unmanaged(lengths), unmanaged(obs)
+    reward, ends, info = unmanaged(reward), unmanaged(ends), unmanaged(info)
+    bad, integral = unmanaged(bad), unmanaged(integral)
+    rows, kinds, trace, length = unmanaged(rows), unmanaged(kinds), unmanaged(trace), unmanaged(length)
+    actions, done, x, work = unmanaged(actions), unmanaged(done), unmanaged(x), unmanaged(work)
+    n = obs.shape[0]
     for t in range(1, trace.shape[2]):
         for i in range(n):
             if done[i]:

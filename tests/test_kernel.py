@@ -257,3 +257,37 @@ def test_thread_pool_threads_sleep_when_idle_unless_the_user_says_otherwise():
     assert default == {"layer": "omp", "spin": "0", "env": None}
     active = _pool(OMP_WAIT_POLICY="ACTIVE")
     assert active["env"] == "ACTIVE" and int(active["spin"]) > 1_000_000
+
+
+@pytest.mark.skipif(os.environ.get("NUMBA_DISABLE_JIT", "0") not in ("", "0"), reason="a compiled view")
+def test_an_unmanaged_view_is_the_array_without_its_reference_count():
+    """``jit.unmanaged``: the same data, shape and strides (a strided view too), and a null meminfo."""
+    import numba
+    from numba.core import types
+    from numba.extending import intrinsic
+
+    from cvpst_gym.physics.jit import unmanaged
+
+    @intrinsic
+    def meminfo_address(typingctx, arr):
+        def codegen(context, builder, sig, args):
+            ary = context.make_array(sig.args[0])(context, builder, value=args[0])
+            return builder.ptrtoint(ary.meminfo, context.get_value_type(types.intp))
+
+        return types.intp(arr), codegen
+
+    @numba.njit
+    def fill_through_view(a):
+        v = unmanaged(a)
+        for i in range(v.shape[0]):
+            for j in range(v.shape[1]):
+                v[i, j] = 10.0 * i + j
+        return v.shape, v.strides, meminfo_address(a), meminfo_address(v), meminfo_address(v[1:, :])
+
+    base = np.zeros((7, 5))
+    view = base[::2, 1:]  # not contiguous
+    shape, strides, managed, unmanaged_mi, sliced_mi = fill_through_view(view)
+    assert shape == view.shape and strides == view.strides
+    assert np.array_equal(view, 10.0 * np.arange(4)[:, None] + np.arange(4)[None, :])
+    assert np.all(base[1::2] == 0.0) and np.all(base[:, 0] == 0.0)  # nothing written outside the view
+    assert managed != 0 and unmanaged_mi == 0 and sliced_mi == 0

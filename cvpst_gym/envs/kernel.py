@@ -35,7 +35,7 @@ from cvpst_gym.envs.metrics import cycle_metrics_k
 from cvpst_gym.envs.reward import N_TERMS, reward_terms_k
 from cvpst_gym.physics.cvpst import C_BELT_CAPACITY, C_RC_MAX, C_RC_MIN
 from cvpst_gym.physics.engine import E_CUT, E_IDLE, E_LHV, E_MAX
-from cvpst_gym.physics.jit import njit, njit_inline, njit_parallel
+from cvpst_gym.physics.jit import njit, njit_inline, njit_parallel, unmanaged
 from cvpst_gym.physics.vehicle import V_RADIUS, V_RF
 from cvpst_gym.powertrain import (
     CLUTCH_LOCKED,
@@ -605,8 +605,14 @@ def step_range_k(
 
     :func:`step_k` runs it over chunks of cars; compiled loops that step some cars only (a
     closed-loop rollout, the drive-cycle DP) call it directly. ``work`` is scratch from
-    :func:`work_k`, reused from call to call (one per thread).
+    :func:`work_k`, reused from call to call (one per thread). Every array is used through its
+    :func:`~cvpst_gym.physics.jit.unmanaged` view: the caller keeps them alive, and the atomic
+    reference counts of the views and calls below cost a quarter of the step otherwise.
     """
+    P, E, S, G, actions = unmanaged(P), unmanaged(E), unmanaged(S), unmanaged(G), unmanaged(actions)
+    times, speeds, lengths = unmanaged(times), unmanaged(speeds), unmanaged(lengths)
+    obs, reward, ends, info = unmanaged(obs), unmanaged(reward), unmanaged(ends), unmanaged(info)
+    bad, work = unmanaged(bad), unmanaged(work)
     n_bad = 0
     for i in range(start, stop):
         bad[i] = step_car_k(P, E, S, G, i, actions, times, speeds, lengths, obs, reward, ends, info, work)

@@ -138,3 +138,46 @@ def njit_inline(fn: F) -> F:
 def njit_parallel(fn: F) -> F:
     """Compile ``fn`` with ``prange`` loops run on Numba's thread pool (``numba.set_num_threads``)."""
     return cast(F, numba.njit(cache=True, nogil=True, parallel=True, error_model="numpy")(fn))
+
+
+def _unmanaged_intrinsic() -> Callable[[Any], Any]:
+    """The compiled :func:`unmanaged`: Numba's array struct with its meminfo and parent set to null."""
+    from numba.core import cgutils, types
+    from numba.extending import intrinsic
+
+    @intrinsic
+    def unmanaged_view(typingctx: Any, arr: Any) -> Any:
+        if not isinstance(arr, types.Array):
+            return None
+
+        def codegen(context: Any, builder: Any, sig: Any, args: Any) -> Any:
+            src = context.make_array(sig.args[0])(context, builder, value=args[0])
+            dst = context.make_array(sig.return_type)(context, builder)
+            for field in ("nitems", "itemsize", "data", "shape", "strides"):
+                setattr(dst, field, getattr(src, field))
+            dst.meminfo = cgutils.get_null_value(dst.meminfo.type)
+            dst.parent = cgutils.get_null_value(dst.parent.type)
+            return dst._getvalue()
+
+        return arr(arr), codegen
+
+    return cast(Callable[[Any], Any], unmanaged_view)
+
+
+def _same_array(a: Any) -> Any:
+    return a
+
+
+unmanaged: Callable[[Any], Any] = _same_array if DISABLED else _unmanaged_intrinsic()
+"""``unmanaged(a)``, in compiled code: a view of array ``a`` that Numba does not reference-count.
+
+Numba counts references to an array's memory with atomic increments and decrements: at every
+view (``work[5, :N_OUT]``), every array variable an alias or a branch keeps, and every call that
+takes arrays. In the per-car step they were 26–28 % of a whole UDDS run's samples under ``perf``
+(``NRT_incref``/``NRT_decref``), more than any physics function; between threads that share an
+array (the parameters of a parallel step) each one also moves a cache line from core to core.
+A view with a null meminfo makes those calls return at once (Numba's ``NRT_incref`` checks for
+null first). It must not outlive ``a``: take it of an argument of the compiled function (the
+caller keeps the argument alive for the whole call), never of an array the function allocates,
+and never return it. With ``NUMBA_DISABLE_JIT=1`` it is ``a`` itself.
+"""
