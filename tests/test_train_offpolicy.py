@@ -190,26 +190,35 @@ def test_valid_off_policy_values_become_sb3_keywords():
     assert type(ou["action_noise"]).__name__ == "OrnsteinUhlenbeckActionNoise"
 
 
-def test_the_shipped_ppo_models_load_as_ppo_with_or_without_a_recorded_algo():
+def test_the_shipped_ppo_models_load_as_ppo_with_or_without_a_recorded_algo(tmp_path):
     from agents.model_meta import read_model_meta
 
     ppo = sorted([*MODELS.glob("ppo_*.zip"), *MODELS.glob("residual_ppo_*.zip")])
-    legacy = [m for m in ppo if "algo" not in json.loads(m.with_suffix(".json").read_text())]
-    # Some were exported before models recorded their algorithm (read as ppo's), some since: both kinds
-    assert 1 <= len(legacy) < len(ppo), [m.name for m in legacy]
+    assert len(ppo) >= 6, [m.name for m in ppo]
     for model in ppo:
         assert json.loads(model.with_suffix(".json").read_text()).get("algo", "ppo") == "ppo", model.name
         assert read_model_meta(model).algo == "ppo" and read_model_meta(model, "ppo").algo == "ppo"
         assert _saved_algo(model) == "ppo"
-    sac = MODELS / "sac_accel.zip"  # exported since: its algorithm is recorded, and is what SB3 saved
+    sac = MODELS / "sac_accel.zip"  # its algorithm is recorded, and is what SB3 saved
     assert json.loads(sac.with_suffix(".json").read_text())["algo"] == "sac"
     assert read_model_meta(sac, "sac").algo == "sac" and _saved_algo(sac) == "sac"
+    # A model exported before models recorded their algorithm (its sidecar has no "algo") is PPO's
+    legacy = tmp_path / "residual_ppo_accel.zip"
+    shipped = MODELS / "residual_ppo_accel.zip"
+    for suffix in (".zip", ".yml"):
+        legacy.with_suffix(suffix).write_bytes(shipped.with_suffix(suffix).read_bytes())
+    meta = json.loads(shipped.with_suffix(".json").read_text())
+    meta.pop("algo", None)
+    legacy.with_suffix(".json").write_text(json.dumps(meta))
+    assert read_model_meta(legacy).algo == "ppo" and read_model_meta(legacy, "ppo").algo == "ppo"
     wrong = (
         r"^sac:.*residual_ppo_accel\.zip must be a sac model, but it was trained with ppo "
         r"\(by .*residual_ppo_accel\.json; "
     )
     with pytest.raises(ValueError, match=wrong + r"a record without algo is ppo's\): use ppo:"):
-        read_model_meta(MODELS / "residual_ppo_accel.zip", "sac")
+        read_model_meta(legacy, "sac")
+    with pytest.raises(ValueError, match=wrong):  # the shipped one, whether it records its algo or not
+        read_model_meta(shipped, "sac")
 
 
 def test_sac_trains_as_a_residual_and_evaluates_composed_with_its_baseline(tmp_path):

@@ -17,7 +17,6 @@ import numpy as np
 from gymnasium import spaces
 from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
-from gymnasium.vector.utils import batch_space
 
 from cvpst_gym.envs import observation as obs_mod
 from cvpst_gym.envs import params as params_mod
@@ -63,8 +62,11 @@ class CVPSTVectorEnv(VectorEnv):
         lo, hi = params_mod.observation_bounds(self.params)
         self.single_observation_space = spaces.Box(lo, hi, dtype=np.float32)
         self.single_action_space = spaces.Box(-1.0, 1.0, (2,), dtype=np.float32)
-        self.observation_space = batch_space(self.single_observation_space, num_envs)
-        self.action_space = batch_space(self.single_action_space, num_envs)
+        # The batched spaces directly (what gymnasium's batch_space builds for a Box, without its
+        # deep copy of the single space's generator: 0.3 ms of a whole UDDS job's 22 ms)
+        batch = (num_envs, 1)
+        self.observation_space = spaces.Box(np.tile(lo, batch), np.tile(hi, batch), dtype=np.float32)
+        self.action_space = spaces.Box(-1.0, 1.0, (num_envs, 2), dtype=np.float32)
         self._rngs: list[np.random.Generator] | None = None
         self._state: state_mod.EnvState | None = None
         self._info: np.ndarray | None = None
