@@ -11,7 +11,7 @@ truncates resets it (its action is ignored, its reward is 0, its info is the res
 
 from __future__ import annotations
 
-from typing import Any, cast
+from typing import Any
 
 import numpy as np
 from gymnasium import spaces
@@ -74,8 +74,7 @@ class CVPSTVectorEnv(VectorEnv):
         self._autoreset = np.zeros(num_envs, dtype=bool)
         self._mask = np.ones(num_envs, dtype=bool)
         self._masks = {f"_{k}": self._mask for k in self.params.kernel.info_keys}
-        obs_shape = cast(tuple[int, ...], self.observation_space.shape)  # a Box's shape is never None
-        self._last_obs = np.zeros(obs_shape, dtype=np.float32)
+        self._last_obs = np.zeros(self.observation_space.shape, dtype=np.float32)
         self._dashboards: list[Any] = []
 
     def _seed(self, seed: int | list[int | None] | None) -> None:
