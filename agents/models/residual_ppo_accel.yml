@@ -1,5 +1,6 @@
 env_id: cvpst_gym/Accel-v0
 seed: 0
+algo: ppo
 policy: MlpPolicy
 n_envs: 16
 normalize: true
@@ -17,7 +18,14 @@ policy_kwargs:
   - 64
   - 64
   log_std_init: -3.0
+callback: agents.callbacks.PhysicsMetricsCallback
 n_timesteps: 1500000
+env_wrapper:
+- agents.residual.ResidualWrapper:
+    base: redline
+    scale:
+    - 0.5
+    - 0.5
 env_kwargs:
   reward:
     time: 1.0
@@ -25,6 +33,8 @@ residual: redline
 residual_scale:
 - 0.5
 - 0.5
-config_file: configs/ppo.yml  # trained from a temporary worktree of commit 5bb42b7
-wall_time_s: 530.4
+eval_env_kwargs: {}
+config_file: ppo.yml  # the shipped config (the run recorded its path, cvpst_gym/configs/ppo.yml); retrained 2026-12-20, seed 0, best eval
+eval_freq: 10000
+wall_time_s: 736.2
 timesteps_done: 1501184

@@ -1,5 +1,6 @@
 env_id: cvpst_gym/Cycle-v0
 seed: 0
+algo: ppo
 policy: MlpPolicy
 n_envs: 16
 normalize: true
@@ -17,7 +18,14 @@ policy_kwargs:
   - 64
   - 64
   log_std_init: -3.0
+callback: agents.callbacks.PhysicsMetricsCallback
 n_timesteps: 600000
+env_wrapper:
+- agents.residual.ResidualWrapper:
+    base: cycle-tracker
+    scale:
+    - 0.5
+    - 0.2
 env_kwargs:
   cycle:
   - udds
@@ -30,6 +38,7 @@ residual_scale:
 - 0.2
 eval_env_kwargs:
   cycle: udds
-config_file: configs/ppo.yml  # trained at commit 0653692 (CycleTracker as of 205b792), seed 0
-wall_time_s: 399.0
+config_file: ppo.yml  # the shipped config (the run recorded its path, cvpst_gym/configs/ppo.yml); retrained 2026-12-20, seed 0, best eval
+eval_freq: 50000
+wall_time_s: 476.2
 timesteps_done: 600064

@@ -1,5 +1,6 @@
 env_id: cvpst_gym/EcoAccel-v0
 seed: 0
+algo: ppo
 policy: MlpPolicy
 n_envs: 16
 normalize: true
@@ -17,7 +18,14 @@ policy_kwargs:
   - 64
   - 64
   log_std_init: -3.0
+callback: agents.callbacks.PhysicsMetricsCallback
 n_timesteps: 1000000
+env_wrapper:
+- agents.residual.ResidualWrapper:
+    base: ool
+    scale:
+    - 0.5
+    - 0.5
 env_kwargs:
   reward:
     fuel: 0.1
@@ -26,8 +34,8 @@ residual: ool
 residual_scale:
 - 0.5
 - 0.5
-config_file: configs/ppo.yml  # trained from a temporary worktree of commit 5bb42b7
-stopped_at_timesteps: 580000
-best_model_timesteps: 100000
-note: 'stopped by hand at 580000 steps: the default-task eval reward had declined
-  since its best'
+eval_env_kwargs: {}
+config_file: ppo.yml  # the shipped config (the run recorded its path, cvpst_gym/configs/ppo.yml); retrained 2026-12-20, seed 0, best eval
+eval_freq: 10000
+wall_time_s: 490.5
+timesteps_done: 1001472
