@@ -196,7 +196,7 @@ def test_the_shipped_ppo_models_load_as_ppo_with_or_without_a_recorded_algo(tmp_
     ppo = sorted([*MODELS.glob("ppo_*.zip"), *MODELS.glob("residual_ppo_*.zip")])
     assert len(ppo) >= 6, [m.name for m in ppo]
     for model in ppo:
-        assert json.loads(model.with_suffix(".json").read_text()).get("algo", "ppo") == "ppo", model.name
+        assert json.loads(model.with_suffix(".json").read_text())["algo"] == "ppo", model.name
         assert read_model_meta(model).algo == "ppo" and read_model_meta(model, "ppo").algo == "ppo"
         assert _saved_algo(model) == "ppo"
     sac = MODELS / "sac_accel.zip"  # its algorithm is recorded, and is what SB3 saved

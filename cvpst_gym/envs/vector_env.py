@@ -62,8 +62,8 @@ class CVPSTVectorEnv(VectorEnv):
         lo, hi = params_mod.observation_bounds(self.params)
         self.single_observation_space = spaces.Box(lo, hi, dtype=np.float32)
         self.single_action_space = spaces.Box(-1.0, 1.0, (2,), dtype=np.float32)
-        # The batched spaces directly (what gymnasium's batch_space builds for a Box, without its
-        # deep copy of the single space's generator: 0.3 ms of a whole UDDS job's 22 ms)
+        # The batched spaces directly: what gymnasium's batch_space builds for a Box, without its
+        # deep copy of the single space's generator (0.14 ms a space, docs/benchmarks.md)
         batch = (num_envs, 1)
         self.observation_space = spaces.Box(np.tile(lo, batch), np.tile(hi, batch), dtype=np.float32)
         self.action_space = spaces.Box(-1.0, 1.0, (num_envs, 2), dtype=np.float32)
