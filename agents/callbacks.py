@@ -1,4 +1,8 @@
-"""Training callbacks: physics metrics of finished episodes to the logger under ``cvpst/``.
+"""Training callbacks: physics metrics to the logger, SB3's evaluation and checkpoints made safe.
+
+:class:`PhysicsMetricsCallback` logs them under ``cvpst/``; :class:`ResumableEvalCallback` and
+:class:`AtomicCheckpointCallback` are SB3's evaluation and checkpoint callbacks made resumable and
+atomic (:mod:`agents.saving`).
 
 The metrics are the ones :mod:`agents.metrics` computes for evaluation, accumulated from the
 per-step ``info`` dicts the env returns (no access to the env's internals): time to target, fuel
@@ -9,13 +13,15 @@ was logged.
 
 from __future__ import annotations
 
-import os
+import zipfile
+from pathlib import Path
 from typing import Any
 
 import numpy as np
-from stable_baselines3.common.callbacks import BaseCallback, EvalCallback
+from stable_baselines3.common.callbacks import BaseCallback, CheckpointCallback, EvalCallback
 
 from agents.metrics import EpisodeRecorder
+from agents.saving import publish, save_atomically, save_vecnormalize
 
 LOGGED_KEYS = (
     "time_to_target_s", "success", "fuel_g", "violation_steps", "engine_efficiency",
@@ -60,25 +66,36 @@ class PhysicsMetricsCallback(BaseCallback):
 
 
 class ResumableEvalCallback(EvalCallback):
-    """SB3's ``EvalCallback`` that continues an earlier run's evaluations instead of restarting them.
+    """SB3's ``EvalCallback`` that continues an earlier run's evaluations and writes them atomically.
 
     If ``<log_path>/evaluations.npz`` exists (a resumed run directory), its timesteps, results and
     episode lengths are loaded and new evaluations are appended to them, and the best mean reward
     is restored from them: ``best_model.zip`` is replaced only by a model that beats every
     earlier evaluation, not by the first one after the resume (SB3 restarts from −inf).
+
+    SB3 writes the log with ``np.savez`` straight to its path; here it writes it to
+    ``.evaluations.partial.npz`` beside it, which is copied onto ``evaluations.npz`` atomically
+    once it holds every evaluation (:func:`agents.saving.publish`): a Ctrl-C or a kill during the
+    write leaves the previous log whole.
     """
+
+    _log: Path | None = None
 
     def _init_callback(self) -> None:
         super()._init_callback()
-        path = None if self.log_path is None else f"{self.log_path}.npz"  # np.savez adds .npz
-        if path is None or not os.path.exists(path):
+        if self.log_path is None:
             return
-        with np.load(path) as old:
+        if self._log is None:  # a second learn() keeps the paths of the first
+            self._log = Path(f"{self.log_path}.npz")  # np.savez adds .npz
+            self.log_path = str(self._log.with_name(f".{self._log.stem}.partial"))
+        if not self._log.exists():
+            return
+        with np.load(self._log) as old:
             results = [list(r) for r in old["results"]]
             if results and len(results[0]) != self.n_eval_episodes:
                 raise ValueError(
                     f"--eval-episodes must match the {len(results[0])} episodes of the evaluations "
-                    f"in {path} to append to them, got --eval-episodes={self.n_eval_episodes}"
+                    f"in {self._log} to append to them, got --eval-episodes={self.n_eval_episodes}"
                 )
             self.evaluations_timesteps = [int(t) for t in old["timesteps"]]
             self.evaluations_results = results
@@ -87,3 +104,39 @@ class ResumableEvalCallback(EvalCallback):
                 self.evaluations_successes = [list(x) for x in old["successes"]]
         if self.evaluations_results:
             self.best_mean_reward = float(max(np.mean(r) for r in self.evaluations_results))
+
+    def _on_step(self) -> bool:
+        if self._log is None or not (self.eval_freq > 0 and self.n_calls % self.eval_freq == 0):
+            return super()._on_step()
+        try:
+            return super()._on_step()
+        finally:
+            publish(Path(f"{self.log_path}.npz"), self._log, self._complete)
+
+    def _complete(self, partial: Path) -> bool:
+        try:
+            with np.load(partial) as log:
+                return len(log["timesteps"]) == len(self.evaluations_timesteps)
+        except (OSError, EOFError, KeyError, ValueError, zipfile.BadZipFile):
+            return False
+
+
+class AtomicCheckpointCallback(CheckpointCallback):
+    """SB3's ``CheckpointCallback``, each file written atomically and uninterruptibly.
+
+    The model's own ``save`` is atomic when its class comes from :func:`agents.saving.atomic_saving`
+    (``cvpst train``); the VecNormalize statistics and the replay buffer are saved atomically here.
+    """
+
+    def _on_step(self) -> bool:
+        if self.n_calls % self.save_freq != 0:
+            return True
+        self.model.save(self._checkpoint_path(extension="zip"))
+        buffer = getattr(self.model, "replay_buffer", None)
+        if self.save_replay_buffer and buffer is not None:
+            path = self._checkpoint_path("replay_buffer_", extension="pkl")
+            save_atomically(self.model.save_replay_buffer, path)  # type: ignore[attr-defined]
+        vn = self.model.get_vec_normalize_env()
+        if self.save_vecnormalize and vn is not None:
+            save_vecnormalize(vn, self._checkpoint_path("vecnormalize_", extension="pkl"))
+        return True

@@ -23,6 +23,10 @@ residual on a baseline (:class:`~agents.residual.ResidualVecEnv`, the vector for
 * :class:`~agents.callbacks.PhysicsMetricsCallback` logging ``cvpst/*`` physics metrics;
 * tensorboard logs under ``<out>/tb`` (run ``<algo>_1``), SB3's progress bar.
 
+Every file is saved under a temporary name and renamed onto its own (:mod:`agents.saving`), and
+a Ctrl-C waits for a save in progress to finish: a run killed at any moment leaves each model,
+statistics file and evaluation log whole, old or new.
+
 At the end the run directory holds ``final_model.zip``, ``best_model.zip``, their VecNormalize
 statistics, ``config.yml`` (the resolved configuration, with ``algo``) and ``versions.json``.
 ``--export PATH.zip`` copies the best model to ``PATH.zip`` with ``PATH.yml`` (resolved config) and
@@ -425,10 +429,11 @@ def train(
         threads, export, algo, hyperparams,
     )  # fmt: skip
     import torch
-    from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
+    from stable_baselines3.common.callbacks import BaseCallback, CallbackList
     from stable_baselines3.common.vec_env import VecNormalize
 
-    from agents.callbacks import PhysicsMetricsCallback, ResumableEvalCallback
+    from agents.callbacks import AtomicCheckpointCallback, PhysicsMetricsCallback, ResumableEvalCallback
+    from agents.saving import atomic_saving, save_vecnormalize
 
     torch.set_num_threads(threads)
     run = Path(out) if out else Path("runs") / f"{env_id.split('/')[-1]}-seed{seed}"
@@ -456,7 +461,7 @@ def train(
     atomic.write_text(run / "versions.json", json.dumps(versions(), indent=2) + "\n")
 
     tb = str(run / "tb") if tensorboard else None
-    cls = algos.algo_class(algo)
+    cls = atomic_saving(algos.algo_class(algo))
     if resume is not None:
         model = cls.load(str(resume), env=env, device="cpu", tensorboard_log=tb)
         reset = False
@@ -467,13 +472,13 @@ def train(
         )
         reset = True
 
-    class _SaveBestStats(CheckpointCallback):
+    class _SaveBestStats(BaseCallback):
         """Save the VecNormalize statistics next to the new best model (called by EvalCallback)."""
 
         def _on_step(self) -> bool:
             vn = self.model.get_vec_normalize_env()
             if vn is not None:
-                vn.save(str(run / "best_vecnormalize.pkl"))
+                save_vecnormalize(vn, run / "best_vecnormalize.pkl")
             return True
 
     per_env = max(cfg["eval_freq"] // cfg["n_envs"], 1)
@@ -486,10 +491,10 @@ def train(
             best_model_save_path=str(run),
             log_path=str(run / "eval"),
             deterministic=True,
-            callback_on_new_best=_SaveBestStats(save_freq=1, save_path=str(run)),
+            callback_on_new_best=_SaveBestStats(),
             verbose=verbose,
         ),
-        CheckpointCallback(
+        AtomicCheckpointCallback(
             save_freq=max(checkpoint_freq // cfg["n_envs"], 1),
             save_path=str(run / "checkpoints"),
             name_prefix=algo,
@@ -541,14 +546,14 @@ def _write_config(run: Path, resolved: dict[str, Any]) -> None:
 
 
 def _save_model(model: Any, run: Path, which: str) -> Path:
-    """Save ``<which>_model.zip`` and ``<which>_vecnormalize.pkl`` atomically; return the zip's path."""
+    """Save ``<which>_model.zip`` and ``<which>_vecnormalize.pkl`` atomically (module doc); return the zip."""
+    from agents.saving import save_vecnormalize
+
     path = run / f"{which}_model.zip"
-    with atomic.replace_path(path) as tmp:
-        model.save(str(tmp))
+    model.save(path)  # atomic: the class comes from agents.saving.atomic_saving
     vn = model.get_vec_normalize_env()
     if vn is not None:
-        with atomic.replace_path(run / f"{which}_vecnormalize.pkl") as tmp:
-            vn.save(str(tmp))
+        save_vecnormalize(vn, run / f"{which}_vecnormalize.pkl")
     return path
 
 

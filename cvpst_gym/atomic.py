@@ -15,6 +15,10 @@ replace ``--out ~`` or a folder of someone else's files.
 
 Staging and old folders left by killed runs are removed by the next run into the same folder
 once the process that made them is gone.
+
+A Ctrl-C is a signal, not a kill: :func:`uninterrupted` holds it back until a write has finished
+(a ``KeyboardInterrupt`` raised inside a C writer such as torch's zip writer would surface as
+an unrelated error, and the program could not save on the way out).
 """
 
 from __future__ import annotations
@@ -25,7 +29,9 @@ import ctypes.util
 import json
 import os
 import shutil
+import signal
 import tempfile
+import threading
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -36,6 +42,7 @@ __all__ = [
     "output_dir",
     "replace_path",
     "save_figure",
+    "uninterrupted",
     "write_bytes",
     "write_text",
 ]
@@ -65,6 +72,30 @@ def replace_path(path: str | Path) -> Iterator[Path]:
     finally:
         with contextlib.suppress(FileNotFoundError):
             tmp_path.unlink()
+
+
+@contextlib.contextmanager
+def uninterrupted() -> Iterator[None]:
+    """Hold back SIGINT (Ctrl-C) inside the block and deliver it when the block has finished.
+
+    A SIGINT received inside the block is passed to the handler that was installed before it
+    (Python's default raises ``KeyboardInterrupt``) once the block ends, normally or not; a second
+    one adds nothing. Outside the main thread, where Python cannot install handlers, the block
+    runs as it is.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    received: list[int] = []
+    previous = signal.signal(signal.SIGINT, lambda signum, frame: received.append(signum))
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+        if received and callable(previous):
+            previous(signal.SIGINT, None)
+        elif received and previous == signal.SIG_DFL:
+            signal.raise_signal(signal.SIGINT)
 
 
 def write_bytes(path: str | Path, data: bytes) -> Path:

@@ -31,6 +31,11 @@ def test_smoke_train_save_reload_predict(tmp_path):
     for f in ("final_model.zip", "best_model.zip", "config.yml", "versions.json"):
         assert (run / f).exists(), f
     assert list((run / "checkpoints").glob("ppo_*_steps.zip"))
+    assert list((run / "checkpoints").glob("ppo_vecnormalize_*_steps.pkl"))
+    # every save went through a temporary name and was renamed: none is left behind
+    assert not [p for p in run.rglob(".*") if p.is_file()], list(run.rglob(".*"))
+    with np.load(run / "eval" / "evaluations.npz") as log:
+        assert list(log["timesteps"]) == [1024, 2048]
     assert list((run / "tb").rglob("events.out.tfevents.*"))
     meta = json.loads((tmp_path / "m.json").read_text())
     assert meta["residual"] == "redline" and len(meta["obs_normalization"]["obs_mean"]) == 12

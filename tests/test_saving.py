@@ -1,0 +1,122 @@
+"""Training's saves: a Ctrl-C waits for a save to finish, and a failed save keeps the old file."""
+
+from __future__ import annotations
+
+import signal
+import sys
+
+import numpy as np
+import pytest
+
+from agents.saving import atomic_saving, model_path, publish, save_atomically
+from cvpst_gym import atomic
+
+pytestmark = pytest.mark.skipif(sys.platform == "win32", reason="signal.raise_signal(SIGINT) is POSIX")
+
+
+@pytest.fixture(autouse=True)
+def _python_sigint():
+    """Python's own SIGINT handler (a suite started with SIGINT ignored would not raise)."""
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, previous)
+
+
+def test_uninterrupted_delivers_a_ctrl_c_after_the_block_and_restores_the_handler():
+    steps = []
+    with pytest.raises(KeyboardInterrupt):
+        with atomic.uninterrupted():
+            signal.raise_signal(signal.SIGINT)
+            steps.append("after the signal")  # the block goes on
+    assert steps == ["after the signal"]
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    with atomic.uninterrupted():  # no signal, nothing raised
+        steps.append("quiet")
+    with pytest.raises(KeyboardInterrupt):  # the handler is Python's again
+        signal.raise_signal(signal.SIGINT)
+
+
+def test_a_ctrl_c_inside_a_save_finishes_the_file_then_interrupts(tmp_path):
+    path = tmp_path / "model.bin"
+
+    def save(tmp):
+        with open(tmp, "wb") as fh:
+            fh.write(b"first half,")
+            signal.raise_signal(signal.SIGINT)
+            fh.write(b"second half")
+
+    with pytest.raises(KeyboardInterrupt):
+        save_atomically(save, path)
+    assert path.read_bytes() == b"first half,second half"
+    assert [p.name for p in tmp_path.iterdir()] == ["model.bin"]
+
+
+def test_a_failing_save_keeps_the_old_file_and_no_temporary(tmp_path):
+    path = tmp_path / "model.bin"
+    path.write_bytes(b"old")
+
+    def save(tmp):
+        with open(tmp, "wb") as fh:
+            fh.write(b"half")
+        raise OSError("disk full")
+
+    with pytest.raises(OSError, match="disk full"):
+        save_atomically(save, path)
+    assert path.read_bytes() == b"old"
+    assert [p.name for p in tmp_path.iterdir()] == ["model.bin"]
+
+
+def test_an_atomic_sb3_model_saves_where_sb3_would_and_a_ctrl_c_in_torchs_writer_waits(tmp_path, monkeypatch):
+    import stable_baselines3
+    from stable_baselines3.common import save_util
+
+    cls = atomic_saving(stable_baselines3.PPO)
+    model = cls("MlpPolicy", "Pendulum-v1", n_steps=64, batch_size=64, device="cpu", seed=0)
+    assert isinstance(model, stable_baselines3.PPO) and model_path(tmp_path / "best") == tmp_path / "best.zip"
+    model.save(tmp_path / "best")  # SB3 appends .zip to a path without a suffix
+    before = (tmp_path / "best.zip").read_bytes()
+
+    torch_save = save_util.th.save
+    calls = []
+
+    def interrupted_save(obj, f, *args, **kwargs):
+        calls.append(1)
+        if len(calls) == 1:  # the signal arrives while the zip writer has a member open
+            signal.raise_signal(signal.SIGINT)
+        return torch_save(obj, f, *args, **kwargs)
+
+    monkeypatch.setattr(save_util.th, "save", interrupted_save)
+    with pytest.raises(KeyboardInterrupt):
+        model.save(str(tmp_path / "best"))
+    monkeypatch.setattr(save_util.th, "save", torch_save)
+    assert len(calls) > 1  # the save went on after the signal
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["best.zip"]
+    loaded = stable_baselines3.PPO.load(tmp_path / "best.zip", device="cpu")
+    for a, b in zip(loaded.policy.parameters(), model.policy.parameters(), strict=True):
+        np.testing.assert_array_equal(a.detach().numpy(), b.detach().numpy())
+    assert len((tmp_path / "best.zip").read_bytes()) == len(before)
+
+
+def test_the_evaluation_log_is_published_only_when_it_holds_every_evaluation(tmp_path):
+    import gymnasium as gym
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from agents.callbacks import ResumableEvalCallback
+
+    callback = ResumableEvalCallback(DummyVecEnv([lambda: gym.make("Pendulum-v1")]), log_path=str(tmp_path))
+    callback.evaluations_timesteps = [1024, 2048]
+    path, partial = tmp_path / "evaluations.npz", tmp_path / ".evaluations.partial.npz"
+    np.savez(path, timesteps=[1024])
+    np.savez(partial, timesteps=[1024, 2048])
+    whole = partial.read_bytes()
+    for stale in (whole[: len(whole) // 2], b""):  # a write stopped half-way, or before it began
+        partial.write_bytes(stale)
+        assert not publish(partial, path, callback._complete)
+        assert not partial.exists()
+        with np.load(path) as log:
+            assert list(log["timesteps"]) == [1024]
+    np.savez(partial, timesteps=[1024])  # an earlier log, short of the latest evaluation
+    assert not publish(partial, path, callback._complete)
+    partial.write_bytes(whole)
+    assert publish(partial, path, callback._complete)
+    assert path.read_bytes() == whole and not partial.exists()
