@@ -39,7 +39,7 @@ import numpy.typing as npt
 
 from cvpst_gym.physics.cvpst import C_RC_MAX, C_RC_MIN, C_RCG, C_RG, cvpst_ratio_derivative_k
 from cvpst_gym.physics.engine import E_CUT, E_INERTIA, E_MAX, friction_torque_k, wot_torque_k
-from cvpst_gym.physics.jit import njit, njit_inline
+from cvpst_gym.physics.jit import copy_into, njit, njit_inline
 from cvpst_gym.physics.vehicle import V_IT, V_IW, V_RADIUS, total_mass_k
 from cvpst_gym.powertrain import (
     CLUTCH_LOCKED,
@@ -334,7 +334,7 @@ def locate_k(
             if side == 1:
                 ga = 0.5 * ga
             b, gb = c, gc
-            y_new[:] = y_try
+            copy_into(y_new, y_try)
             side = 1
             kept_last = True
         else:
@@ -873,7 +873,7 @@ def advance_car_k(
                     clock[K_REV_CUT] = 0.0
                 elif event == EV_OPEN:
                     clock[K_LOCKED] = 0.0
-                y[:] = y_new
+                copy_into(y, y_new)
                 if holding:  # the held ratio is algebraic: put it exactly where the engine is at the limit
                     rc_hold = held_ratio_k(P, y[SPEED], gear, speed_limit)
                     y[VARIATOR_RATIO] = min(max(rc_hold, rc_min), rc_max)
@@ -895,7 +895,7 @@ def advance_car_k(
             u[U_HOLD] = np.nan
             rk4_k(P, y, gear, remaining, u, grade, wind, mass, CLUTCH_LOCKED if locked else CLUTCH_SLIPPING,
                   y_new, work)  # fmt: skip
-            y[:] = y_new
+            copy_into(y, y_new)
             if cvpst:
                 y[VARIATOR_RATIO] = min(max(y[VARIATOR_RATIO], rc_min), rc_max)
             clock[K_TIME] += remaining

@@ -26,7 +26,7 @@ import numpy as np
 from cvpst_gym import integrate as itg
 from cvpst_gym import schedules as sch
 from cvpst_gym.ledger import energy_balance
-from cvpst_gym.physics.jit import njit
+from cvpst_gym.physics.jit import copy_into, njit
 from cvpst_gym.powertrain import (
     N_OUT,
     O_BELT_POWER_SHARE,
@@ -276,7 +276,7 @@ def locate_event_k(
     y_c = np.empty(itg.N_STATE)
     a, b = 0.0, h
     ga, gb = g_a, g_b
-    y_out[:] = y1
+    copy_into(y_out, y1)
     side = 0
     for _ in range(60):
         c = b - gb * (b - a) / (gb - ga) if gb != ga else 0.5 * (a + b)
@@ -287,7 +287,7 @@ def locate_event_k(
         gc = g[k]
         if gc >= 0:
             b, gb = c, gc
-            y_out[:] = y_c
+            copy_into(y_out, y_c)
             if side == 1:
                 ga *= 0.5
             side = 1
@@ -350,15 +350,15 @@ def simulate_k(
                 )  # fmt: skip
                 if best_k < 0 or tk < best_t:
                     best_k, best_t = k, tk
-                    y_best[:] = y_k
+                    copy_into(y_best, y_k)
         if best_k < 0:
-            y[:] = y1
+            copy_into(y, y1)
             t = t + h
             record_k(P, u, t, y, gear, grade, wind, mass, clutch_mode, rows[n_rows], work)
             n_rows += 1
             continue
         t = t + best_t
-        y[:] = y_best
+        copy_into(y, y_best)
         record_k(P, u, t, y, gear, grade, wind, mass, clutch_mode, rows[n_rows], work)
         n_rows += 1
         ev = events[n_events]

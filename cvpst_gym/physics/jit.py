@@ -140,6 +140,19 @@ def njit_parallel(fn: F) -> F:
     return cast(F, numba.njit(cache=True, nogil=True, parallel=True, error_model="numpy")(fn))
 
 
+@njit_inline
+def copy_into(dst: Any, src: Any) -> None:
+    """``dst[:] = src`` for two 1-D arrays of ``src``'s length, written as a loop.
+
+    Numba compiles an array-to-array slice assignment with a shape check whose error message
+    (``raise_with_shape_context``, with the string formatting it needs) took ~3.9 s of a cold
+    compile of the scalar env's first step (``numba:compile`` events); the loop copies the same
+    values.
+    """
+    for i in range(src.shape[0]):
+        dst[i] = src[i]
+
+
 def _unmanaged_intrinsic() -> Callable[[Any], Any]:
     """The compiled :func:`unmanaged`: Numba's array struct with its meminfo and parent set to null."""
     from numba.core import cgutils, types
