@@ -21,7 +21,8 @@ import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback, CheckpointCallback, EvalCallback
 
 from agents.metrics import EpisodeRecorder
-from agents.saving import publish, save_atomically, save_vecnormalize
+from agents.saving import publish, save_atomically, save_with_statistics
+from cvpst_gym import atomic
 
 LOGGED_KEYS = (
     "time_to_target_s", "success", "fuel_g", "violation_steps", "engine_efficiency",
@@ -88,6 +89,7 @@ class ResumableEvalCallback(EvalCallback):
         if self._log is None:  # a second learn() keeps the paths of the first
             self._log = Path(f"{self.log_path}.npz")  # np.savez adds .npz
             self.log_path = str(self._log.with_name(f".{self._log.stem}.partial"))
+        Path(f"{self.log_path}.npz").unlink(missing_ok=True)  # left by a killed run
         if not self._log.exists():
             return
         with np.load(self._log) as old:
@@ -114,29 +116,65 @@ class ResumableEvalCallback(EvalCallback):
             publish(Path(f"{self.log_path}.npz"), self._log, self._complete)
 
     def _complete(self, partial: Path) -> bool:
+        """True if ``partial`` holds every evaluation made so far, each array whole.
+
+        A Ctrl-C inside ``np.savez`` still leaves a readable zip (numpy closes it on the way
+        out), with the later arrays missing or cut short: every array is read in full and
+        compared with the evaluations held in memory.
+        """
+        expected = {
+            "timesteps": self.evaluations_timesteps,
+            "results": self.evaluations_results,
+            "ep_lengths": self.evaluations_length,
+        }
+        if self.evaluations_successes:
+            expected["successes"] = self.evaluations_successes
         try:
             with np.load(partial) as log:
-                return len(log["timesteps"]) == len(self.evaluations_timesteps)
+                return set(log.files) == set(expected) and all(
+                    np.array_equal(log[k], np.asarray(v)) for k, v in expected.items()
+                )
         except (OSError, EOFError, KeyError, ValueError, zipfile.BadZipFile):
             return False
 
 
 class AtomicCheckpointCallback(CheckpointCallback):
-    """SB3's ``CheckpointCallback``, each file written atomically and uninterruptibly.
+    """SB3's ``CheckpointCallback``, each file written atomically and a checkpoint saved whole.
 
-    The model's own ``save`` is atomic when its class comes from :func:`agents.saving.atomic_saving`
-    (``cvpst train``); the VecNormalize statistics and the replay buffer are saved atomically here.
+    The model and its VecNormalize statistics are saved in one uninterruptible block
+    (:func:`agents.saving.save_with_statistics`): a Ctrl-C waits for both, so a checkpoint is never
+    a model without the statistics ``--resume`` would load with it. The replay buffer, if asked
+    for, is saved atomically too.
     """
 
     def _on_step(self) -> bool:
         if self.n_calls % self.save_freq != 0:
             return True
-        self.model.save(self._checkpoint_path(extension="zip"))
-        buffer = getattr(self.model, "replay_buffer", None)
-        if self.save_replay_buffer and buffer is not None:
-            path = self._checkpoint_path("replay_buffer_", extension="pkl")
-            save_atomically(self.model.save_replay_buffer, path)  # type: ignore[attr-defined]
-        vn = self.model.get_vec_normalize_env()
-        if self.save_vecnormalize and vn is not None:
-            save_vecnormalize(vn, self._checkpoint_path("vecnormalize_", extension="pkl"))
+        stats = self._checkpoint_path("vecnormalize_", extension="pkl") if self.save_vecnormalize else None
+        with atomic.uninterrupted():
+            save_with_statistics(self.model, self._checkpoint_path(extension="zip"), stats)
+            buffer = getattr(self.model, "replay_buffer", None)
+            if self.save_replay_buffer and buffer is not None:
+                path = self._checkpoint_path("replay_buffer_", extension="pkl")
+                save_atomically(self.model.save_replay_buffer, path)  # type: ignore[attr-defined]
+        return True
+
+
+class SaveBestCallback(BaseCallback):
+    """Save ``best_model.zip`` and ``best_vecnormalize.pkl`` in ``folder``, together.
+
+    It is EvalCallback's ``callback_on_new_best``, with EvalCallback's ``best_model_save_path``
+    None: SB3's EvalCallback saves the best model itself and then calls this callback for anything
+    else; a Ctrl-C between the two would leave a new best model beside older statistics. Here
+    both are saved in one uninterruptible block (:func:`agents.saving.save_with_statistics`).
+    """
+
+    def __init__(self, folder: str | Path, verbose: int = 0) -> None:
+        """Save into ``folder``."""
+        super().__init__(verbose)
+        self.folder = Path(folder)
+
+    def _on_step(self) -> bool:
+        folder = self.folder
+        save_with_statistics(self.model, folder / "best_model.zip", folder / "best_vecnormalize.pkl")
         return True

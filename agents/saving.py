@@ -11,8 +11,11 @@ out. Here each save goes to a temporary name, is renamed onto its final name
 * :func:`atomic_saving` gives an SB3 algorithm class whose ``save`` does so (the saves by
   ``EvalCallback``, ``CheckpointCallback`` and ``cvpst train`` itself all go through it);
 * :func:`save_vecnormalize` saves VecNormalize statistics so (its instances are pickled whole, so
-  they cannot carry their own saving method); :class:`~agents.callbacks.AtomicCheckpointCallback`
-  saves the checkpoints' statistics with it;
+  they cannot carry their own saving method);
+* :func:`save_with_statistics` saves a model and its statistics in one uninterruptible block, so
+  that a Ctrl-C never separates them (the checkpoints, :class:`~agents.callbacks.AtomicCheckpointCallback`;
+  the best model, :class:`~agents.callbacks.SaveBestCallback`; ``cvpst train``'s final and
+  interrupted models);
 * :class:`~agents.callbacks.ResumableEvalCallback` lets SB3 write the evaluation log to a
   temporary name and copies it onto ``evaluations.npz`` (:func:`publish`) once it is complete.
 """
@@ -26,7 +29,14 @@ from typing import Any
 
 from cvpst_gym import atomic
 
-__all__ = ["atomic_saving", "model_path", "publish", "save_atomically", "save_vecnormalize"]
+__all__ = [
+    "atomic_saving",
+    "model_path",
+    "publish",
+    "save_atomically",
+    "save_vecnormalize",
+    "save_with_statistics",
+]
 
 
 def save_atomically(save: Callable[[str], Any], path: str | Path) -> Path:
@@ -56,12 +66,32 @@ def atomic_saving(cls: type) -> type:
             return
         save_atomically(lambda tmp: cls.save(self, tmp, exclude, include), model_path(path))
 
+    save.atomic = True  # type: ignore[attr-defined]
     return type(cls.__name__, (cls,), {"save": save, "__module__": __name__, "__doc__": cls.__doc__})
 
 
 def save_vecnormalize(vec_normalize: Any, path: str | Path) -> Path:
     """``vec_normalize.save`` to ``path``, atomically and uninterruptibly."""
     return save_atomically(vec_normalize.save, path)
+
+
+def save_with_statistics(model: Any, path: str | Path, statistics: str | Path | None) -> Path:
+    """Save ``model`` to ``path`` and its VecNormalize statistics, if any, to ``statistics``.
+
+    One uninterruptible block: a Ctrl-C waits for both files, so they always belong together.
+    Each is written atomically (``model``'s class from :func:`atomic_saving`; else its ``save``
+    is wrapped here). Returns the model's path.
+    """
+    path = model_path(path)
+    with atomic.uninterrupted():
+        if getattr(type(model).save, "atomic", False):
+            model.save(path)
+        else:
+            save_atomically(model.save, path)
+        vn = model.get_vec_normalize_env()
+        if statistics is not None and vn is not None:
+            save_vecnormalize(vn, statistics)
+    return path
 
 
 def publish(partial: Path, path: Path, complete: Callable[[Path], bool]) -> bool:

@@ -429,11 +429,16 @@ def train(
         threads, export, algo, hyperparams,
     )  # fmt: skip
     import torch
-    from stable_baselines3.common.callbacks import BaseCallback, CallbackList
+    from stable_baselines3.common.callbacks import CallbackList
     from stable_baselines3.common.vec_env import VecNormalize
 
-    from agents.callbacks import AtomicCheckpointCallback, PhysicsMetricsCallback, ResumableEvalCallback
-    from agents.saving import atomic_saving, save_vecnormalize
+    from agents.callbacks import (
+        AtomicCheckpointCallback,
+        PhysicsMetricsCallback,
+        ResumableEvalCallback,
+        SaveBestCallback,
+    )
+    from agents.saving import atomic_saving
 
     torch.set_num_threads(threads)
     run = Path(out) if out else Path("runs") / f"{env_id.split('/')[-1]}-seed{seed}"
@@ -472,15 +477,6 @@ def train(
         )
         reset = True
 
-    class _SaveBestStats(BaseCallback):
-        """Save the VecNormalize statistics next to the new best model (called by EvalCallback)."""
-
-        def _on_step(self) -> bool:
-            vn = self.model.get_vec_normalize_env()
-            if vn is not None:
-                save_vecnormalize(vn, run / "best_vecnormalize.pkl")
-            return True
-
     per_env = max(cfg["eval_freq"] // cfg["n_envs"], 1)
     callbacks = [
         PhysicsMetricsCallback(),
@@ -488,10 +484,10 @@ def train(
             eval_env,
             n_eval_episodes=eval_episodes,
             eval_freq=per_env,
-            best_model_save_path=str(run),
+            best_model_save_path=None,  # SaveBestCallback saves the model with its statistics
             log_path=str(run / "eval"),
             deterministic=True,
-            callback_on_new_best=_SaveBestStats(),
+            callback_on_new_best=SaveBestCallback(run),
             verbose=verbose,
         ),
         AtomicCheckpointCallback(
@@ -546,15 +542,10 @@ def _write_config(run: Path, resolved: dict[str, Any]) -> None:
 
 
 def _save_model(model: Any, run: Path, which: str) -> Path:
-    """Save ``<which>_model.zip`` and ``<which>_vecnormalize.pkl`` atomically (module doc); return the zip."""
-    from agents.saving import save_vecnormalize
+    """Save ``<which>_model.zip`` with ``<which>_vecnormalize.pkl``, atomically and together (module doc)."""
+    from agents.saving import save_with_statistics
 
-    path = run / f"{which}_model.zip"
-    model.save(path)  # atomic: the class comes from agents.saving.atomic_saving
-    vn = model.get_vec_normalize_env()
-    if vn is not None:
-        save_vecnormalize(vn, run / f"{which}_vecnormalize.pkl")
-    return path
+    return save_with_statistics(model, run / f"{which}_model.zip", run / f"{which}_vecnormalize.pkl")
 
 
 def export_model(run: str | Path, dest: str | Path, which: str = "best") -> Path:

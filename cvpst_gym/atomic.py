@@ -79,22 +79,32 @@ def uninterrupted() -> Iterator[None]:
     """Hold back SIGINT (Ctrl-C) inside the block and deliver it when the block has finished.
 
     A SIGINT received inside the block is passed to the handler that was installed before it
-    (Python's default raises ``KeyboardInterrupt``) once the block ends, normally or not; a second
-    one adds nothing. Outside the main thread, where Python cannot install handlers, the block
-    runs as it is.
+    (Python's default raises ``KeyboardInterrupt``) once the block ends, normally or not. A
+    second SIGINT inside the block raises ``KeyboardInterrupt`` at once: the way out of a write
+    that hangs (an atomic write abandoned so leaves the previous file). Blocks nest: an inner
+    block delivers to the outer one. Outside the main thread, where Python cannot install
+    handlers, or when the current handler was not installed from Python (it could not be put
+    back), the block runs as it is.
     """
-    if threading.current_thread() is not threading.main_thread():
+    previous = signal.getsignal(signal.SIGINT)
+    if threading.current_thread() is not threading.main_thread() or previous is None:
         yield
         return
     received: list[int] = []
-    previous = signal.signal(signal.SIGINT, lambda signum, frame: received.append(signum))
+
+    def hold(signum: int, frame: Any) -> None:
+        received.append(signum)
+        if len(received) > 1:
+            raise KeyboardInterrupt
+
+    signal.signal(signal.SIGINT, hold)
     try:
         yield
     finally:
         signal.signal(signal.SIGINT, previous)
-        if received and callable(previous):
+        if len(received) == 1 and callable(previous):
             previous(signal.SIGINT, None)
-        elif received and previous == signal.SIG_DFL:
+        elif len(received) == 1 and previous == signal.SIG_DFL:
             signal.raise_signal(signal.SIGINT)
 
 

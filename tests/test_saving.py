@@ -36,6 +36,36 @@ def test_uninterrupted_delivers_a_ctrl_c_after_the_block_and_restores_the_handle
         signal.raise_signal(signal.SIGINT)
 
 
+def test_a_second_ctrl_c_inside_the_block_interrupts_at_once():
+    steps = []
+    with pytest.raises(KeyboardInterrupt):
+        with atomic.uninterrupted():
+            signal.raise_signal(signal.SIGINT)
+            steps.append("after the first")
+            signal.raise_signal(signal.SIGINT)
+            steps.append("after the second")
+    assert steps == ["after the first"]
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+
+
+def test_nested_blocks_deliver_once_at_the_outer_end():
+    steps = []
+    with pytest.raises(KeyboardInterrupt):
+        with atomic.uninterrupted():
+            with atomic.uninterrupted():
+                signal.raise_signal(signal.SIGINT)
+            steps.append("between")  # the inner block handed it to the outer one
+    assert steps == ["between"]
+
+
+def test_a_handler_not_installed_from_python_is_left_alone(monkeypatch):
+    monkeypatch.setattr(signal, "getsignal", lambda signum: None)  # as for a handler set in C
+    with pytest.raises(KeyboardInterrupt):  # the block runs as it is: Python's handler raises inside
+        with atomic.uninterrupted():
+            signal.raise_signal(signal.SIGINT)
+            pytest.fail("the signal should have interrupted the block")
+
+
 def test_a_ctrl_c_inside_a_save_finishes_the_file_then_interrupts(tmp_path):
     path = tmp_path / "model.bin"
 
@@ -105,18 +135,84 @@ def test_the_evaluation_log_is_published_only_when_it_holds_every_evaluation(tmp
 
     callback = ResumableEvalCallback(DummyVecEnv([lambda: gym.make("Pendulum-v1")]), log_path=str(tmp_path))
     callback.evaluations_timesteps = [1024, 2048]
+    callback.evaluations_results = [[-5.0, -6.0], [-4.0, -3.0]]
+    callback.evaluations_length = [[150, 150], [150, 149]]
+    logs = {
+        "timesteps": [1024, 2048],
+        "results": [[-5.0, -6.0], [-4.0, -3.0]],
+        "ep_lengths": [[150, 150], [150, 149]],
+    }
     path, partial = tmp_path / "evaluations.npz", tmp_path / ".evaluations.partial.npz"
-    np.savez(path, timesteps=[1024])
-    np.savez(partial, timesteps=[1024, 2048])
+    np.savez(path, timesteps=[1024], results=[[-5.0, -6.0]], ep_lengths=[[150, 150]])
+    old = path.read_bytes()
+    np.savez(partial, **logs)
     whole = partial.read_bytes()
+
+    def rejected(**arrays):
+        np.savez(partial, **arrays)
+        assert not publish(partial, path, callback._complete)
+        assert not partial.exists() and path.read_bytes() == old
+
     for stale in (whole[: len(whole) // 2], b""):  # a write stopped half-way, or before it began
         partial.write_bytes(stale)
         assert not publish(partial, path, callback._complete)
-        assert not partial.exists()
-        with np.load(path) as log:
-            assert list(log["timesteps"]) == [1024]
-    np.savez(partial, timesteps=[1024])  # an earlier log, short of the latest evaluation
-    assert not publish(partial, path, callback._complete)
+        assert not partial.exists() and path.read_bytes() == old
+    # a Ctrl-C inside np.savez: numpy closes the zip, so it reads, without the later arrays
+    rejected(timesteps=logs["timesteps"], results=logs["results"])
+    rejected(timesteps=[1024], results=[[-5.0, -6.0]], ep_lengths=[[150, 150]])  # short of the latest
+    rejected(**{**logs, "results": [[-5.0, -6.0], [-4.0, 0.0]]})  # not what was evaluated
     partial.write_bytes(whole)
     assert publish(partial, path, callback._complete)
     assert path.read_bytes() == whole and not partial.exists()
+
+
+def _normalized_ppo(tmp_path):
+    import gymnasium as gym
+    import stable_baselines3
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+    env = VecNormalize(DummyVecEnv([lambda: gym.make("Pendulum-v1")]))
+    return atomic_saving(stable_baselines3.PPO)(
+        "MlpPolicy", env, n_steps=64, batch_size=64, device="cpu", seed=0
+    )
+
+
+def _sigint_in_the_first_torch_save(monkeypatch):
+    from stable_baselines3.common import save_util
+
+    torch_save, calls = save_util.th.save, []
+
+    def interrupted_save(obj, f, *args, **kwargs):
+        calls.append(1)
+        if len(calls) == 1:
+            signal.raise_signal(signal.SIGINT)
+        return torch_save(obj, f, *args, **kwargs)
+
+    monkeypatch.setattr(save_util.th, "save", interrupted_save)
+
+
+def test_a_ctrl_c_in_a_checkpoints_model_save_still_saves_its_statistics(tmp_path, monkeypatch):
+    from agents.callbacks import AtomicCheckpointCallback
+    from agents.train import _vecnormalize_for
+
+    model = _normalized_ppo(tmp_path)
+    callback = AtomicCheckpointCallback(
+        save_freq=64, save_path=str(tmp_path), name_prefix="ppo", save_vecnormalize=True
+    )
+    _sigint_in_the_first_torch_save(monkeypatch)
+    with pytest.raises(KeyboardInterrupt):
+        model.learn(128, callback=callback)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["ppo_64_steps.zip", "ppo_vecnormalize_64_steps.pkl"]
+    assert _vecnormalize_for(tmp_path / "ppo_64_steps.zip") == tmp_path / "ppo_vecnormalize_64_steps.pkl"
+
+
+def test_a_ctrl_c_in_the_best_models_save_still_saves_its_statistics(tmp_path, monkeypatch):
+    from agents.callbacks import SaveBestCallback
+
+    model = _normalized_ppo(tmp_path)
+    callback = SaveBestCallback(tmp_path)
+    callback.init_callback(model)
+    _sigint_in_the_first_torch_save(monkeypatch)
+    with pytest.raises(KeyboardInterrupt):
+        callback.on_step()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["best_model.zip", "best_vecnormalize.pkl"]
