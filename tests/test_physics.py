@@ -432,12 +432,15 @@ def test_cvpst_and_gearbox_functions_batch_equals_scalar(data, n):
     for fn in (
         cv.cvpst_ratio,
         cv.cvpst_ratio_derivative,
-        cv.variator_ratio_for,
         cv.circulating_power_ratio,
         cv.belt_power_share,
         cv.gear_power_share,
     ):
         _agree(fn, rc, rg, rcg)
+    # the inverse of eq. 4-4 takes CVPST ratios, which stay below its pole rt = 1 + 1/rg: feed it
+    # the ratios the drawn variator ratios give (a variator ratio of 3 with rg = 0.5 is that pole)
+    rt = cv.cvpst_ratio(np.asarray(rc), np.asarray(rg), np.asarray(rcg))
+    _agree(cv.variator_ratio_for, rt, rg, rcg)
     _agree(cv.belt_torque, t, rc, rg, rcg)
     _agree(cv.output_torque, t, rc, rg, rcg)
     _agree(cv.cvpst_efficiency, rc)
