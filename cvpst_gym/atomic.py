@@ -1,9 +1,10 @@
 """Writers that cannot leave half a file or a half-replaced folder behind.
 
-* A **file** is written to a temporary name in its own directory (``.<name>.<random>.tmp``), flushed
-  to disk and renamed over the target with :func:`os.replace`, which is atomic on POSIX and
-  Windows: a reader, or a run killed at any moment, sees the old file or the new one, never a
-  mix (git and SQLite write their files so).
+* A **file** is written to a temporary name in its own directory (``.<name>.<pid>-<random>.tmp``),
+  flushed to disk and renamed over the target with :func:`os.replace`, which is atomic on POSIX
+  and Windows: a reader, or a run killed at any moment, sees the old file or the new one, never
+  a mix (git and SQLite write their files so). The temporaries a killed process left behind are
+  removed by :func:`remove_stale_temporaries` (``cvpst train`` calls it on its run folder).
 * An **output folder** (``cvpst reproduce --out D``, ``cvpst evaluate --out D``) is assembled in
   a sibling staging folder (``.<D>.staging-<pid>-<random>``) and swapped in whole when complete.
   On Linux the swap is one ``renameat2(RENAME_EXCHANGE)``; elsewhere two renames, so a kill between
@@ -28,6 +29,7 @@ import ctypes
 import ctypes.util
 import json
 import os
+import re
 import shutil
 import signal
 import tempfile
@@ -40,6 +42,7 @@ __all__ = [
     "MANIFEST",
     "check_replaceable",
     "output_dir",
+    "remove_stale_temporaries",
     "replace_path",
     "save_figure",
     "uninterrupted",
@@ -61,7 +64,8 @@ def replace_path(path: str | Path) -> Iterator[Path]:
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=f".tmp{path.suffix}", dir=path.parent)
+    prefix = f".{path.name}.{os.getpid()}-"
+    fd, tmp = tempfile.mkstemp(prefix=prefix, suffix=f".tmp{path.suffix}", dir=path.parent)
     os.close(fd)
     tmp_path = Path(tmp)
     os.chmod(tmp_path, _mode(path, 0o666))  # mkstemp makes 0600; keep the target's or the umask's
@@ -156,6 +160,25 @@ def _pid_alive(pid: int) -> bool:
     except PermissionError:
         return True
     return True
+
+
+_TEMPORARY = re.compile(r"\.(?P<name>.+)\.(?P<pid>\d+)-[^.]+\.tmp(\.[^.]+)?")
+
+
+def remove_stale_temporaries(folder: str | Path) -> list[Path]:
+    """Delete the temporaries of :func:`replace_path` under ``folder`` whose process has ended.
+
+    A process killed during a write leaves its temporary (``.<name>.<pid>-<random>.tmp…``) beside
+    the untouched target; those of running processes are kept. Returns the deleted paths.
+    """
+    removed = []
+    for p in Path(folder).rglob(".*.tmp*"):
+        m = _TEMPORARY.fullmatch(p.name)
+        if m and p.is_file() and int(m["pid"]) != os.getpid() and not _pid_alive(int(m["pid"])):
+            with contextlib.suppress(FileNotFoundError):
+                p.unlink()
+                removed.append(p)
+    return removed
 
 
 def _remove_leftovers(target: Path) -> None:

@@ -121,3 +121,19 @@ def test_swap_without_renameat2_uses_two_renames(tmp_path, monkeypatch):
             (staging / "one.txt").write_text(text)
     assert (out / "one.txt").read_text() == "2"
     assert _listing(tmp_path) == ["out"]
+
+
+def test_the_temporaries_of_a_killed_writer_are_removed_and_a_live_ones_kept(tmp_path):
+    child = [sys.executable, "-c", "import os; print(os.getpid())"]
+    dead = int(subprocess.run(child, capture_output=True, text=True).stdout)  # a process that has ended
+    (tmp_path / "checkpoints").mkdir()
+    stale = tmp_path / "checkpoints" / f".ppo_1024_steps.zip.{dead}-ab12cd34.tmp.zip"
+    live = tmp_path / f".best_model.zip.{os.getpid()}-ef56gh78.tmp.zip"
+    other = tmp_path / ".hidden.tmp"  # not a name replace_path makes
+    for p in (stale, live, other):
+        p.write_bytes(b"half")
+    with atomic.replace_path(tmp_path / "x.zip") as tmp:
+        assert tmp.name.startswith(f".x.zip.{os.getpid()}-") and tmp.name.endswith(".tmp.zip")
+        tmp.write_bytes(b"whole")
+    assert atomic.remove_stale_temporaries(tmp_path) == [stale]
+    assert not stale.exists() and live.exists() and other.exists()
