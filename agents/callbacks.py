@@ -113,6 +113,16 @@ class ResumableEvalCallback(EvalCallback):
         try:
             return super()._on_step()
         finally:
+            self.publish_log()
+
+    def publish_log(self) -> None:
+        """Copy the log SB3 has just written onto ``evaluations.npz`` if it is complete.
+
+        Called after each evaluation, and by :class:`SaveBestCallback` before it saves a new best
+        model, so that a kill between the two never leaves a best model whose evaluation the log
+        lacks (a resumed run would restore a lower best score and replace that model).
+        """
+        if self._log is not None and self.log_path is not None:
             publish(Path(f"{self.log_path}.npz"), self._log, self._complete)
 
     def _complete(self, partial: Path) -> bool:
@@ -132,7 +142,7 @@ class ResumableEvalCallback(EvalCallback):
         try:
             with np.load(partial) as log:
                 return set(log.files) == set(expected) and all(
-                    np.array_equal(log[k], np.asarray(v)) for k, v in expected.items()
+                    np.array_equal(log[k], np.asarray(v), equal_nan=True) for k, v in expected.items()
                 )
         except (OSError, EOFError, KeyError, ValueError, zipfile.BadZipFile):
             return False
@@ -175,6 +185,8 @@ class SaveBestCallback(BaseCallback):
         self.folder = Path(folder)
 
     def _on_step(self) -> bool:
+        if isinstance(self.parent, ResumableEvalCallback):  # the log first: its docstring
+            self.parent.publish_log()
         folder = self.folder
         save_with_statistics(self.model, folder / "best_model.zip", folder / "best_vecnormalize.pkl")
         return True

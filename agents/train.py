@@ -461,7 +461,8 @@ def train(
         eval_env = VecNormalize(eval_env, training=False, norm_obs=norm["norm_obs"], norm_reward=False)
 
     run.mkdir(parents=True, exist_ok=True)
-    atomic.remove_stale_temporaries(run)  # the half-written saves of a killed earlier run
+    # the half-written saves of a killed earlier run (the folders this function writes to)
+    atomic.remove_stale_temporaries(run, run / "checkpoints", run / "eval")
     resolved = {"env_id": env_id, "seed": seed, "algo": algo, **cfg}
     _write_config(run, resolved)
     atomic.write_text(run / "versions.json", json.dumps(versions(), indent=2) + "\n")

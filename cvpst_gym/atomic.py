@@ -85,13 +85,18 @@ def uninterrupted() -> Iterator[None]:
     A SIGINT received inside the block is passed to the handler that was installed before it
     (Python's default raises ``KeyboardInterrupt``) once the block ends, normally or not. A
     second SIGINT inside the block raises ``KeyboardInterrupt`` at once: the way out of a write
-    that hangs (an atomic write abandoned so leaves the previous file). Blocks nest: an inner
-    block delivers to the outer one. Outside the main thread, where Python cannot install
-    handlers, or when the current handler was not installed from Python (it could not be put
-    back), the block runs as it is.
+    that hangs (an atomic write abandoned so leaves the previous file); whatever a C writer
+    turns it into on the way out (torch's zip writer raises ``RuntimeError``) leaves the block as
+    ``KeyboardInterrupt``. Blocks nest: an inner block delivers to the outer one. Outside the
+    main thread (where Python cannot install handlers), with SIGINT ignored, or with a handler
+    not installed from Python (it could not be put back), the block runs as it is.
     """
     previous = signal.getsignal(signal.SIGINT)
-    if threading.current_thread() is not threading.main_thread() or previous is None:
+    if (
+        threading.current_thread() is not threading.main_thread()
+        or previous is None
+        or previous == signal.SIG_IGN
+    ):
         yield
         return
     received: list[int] = []
@@ -104,6 +109,10 @@ def uninterrupted() -> Iterator[None]:
     signal.signal(signal.SIGINT, hold)
     try:
         yield
+    except Exception as exc:
+        if len(received) > 1:  # the second Ctrl-C, as a C writer reported it
+            raise KeyboardInterrupt from exc
+        raise
     finally:
         signal.signal(signal.SIGINT, previous)
         if len(received) == 1 and callable(previous):
@@ -155,29 +164,38 @@ def _sibling(target: Path, kind: str) -> Path:
 def _pid_alive(pid: int) -> bool:
     try:
         os.kill(pid, 0)
-    except ProcessLookupError:
+    except (ProcessLookupError, OverflowError):  # OverflowError: no such pid can exist
         return False
     except PermissionError:
         return True
     return True
 
 
-_TEMPORARY = re.compile(r"\.(?P<name>.+)\.(?P<pid>\d+)-[^.]+\.tmp(\.[^.]+)?")
+_TEMPORARY = re.compile(r"\.(?P<name>.+)\.(?P<pid>[0-9]{1,10})-[a-z0-9_]{8}\.tmp(?P<suffix>\.[^.]+)?")
+"""A :func:`replace_path` temporary: ``.<name>.<pid>-<mkstemp's 8 characters>.tmp<name's suffix>``."""
 
 
-def remove_stale_temporaries(folder: str | Path) -> list[Path]:
-    """Delete the temporaries of :func:`replace_path` under ``folder`` whose process has ended.
+def remove_stale_temporaries(*folders: str | Path) -> list[Path]:
+    """Delete the temporaries of :func:`replace_path` in ``folders`` whose process has ended.
 
     A process killed during a write leaves its temporary (``.<name>.<pid>-<random>.tmp…``) beside
-    the untouched target; those of running processes are kept. Returns the deleted paths.
+    the untouched target. Only the files directly in each folder are looked at, only names of
+    that exact form whose suffix is their target's, and those of running processes (on this
+    machine) are kept. Returns the deleted paths.
     """
     removed = []
-    for p in Path(folder).rglob(".*.tmp*"):
-        m = _TEMPORARY.fullmatch(p.name)
-        if m and p.is_file() and int(m["pid"]) != os.getpid() and not _pid_alive(int(m["pid"])):
-            with contextlib.suppress(FileNotFoundError):
-                p.unlink()
-                removed.append(p)
+    for folder in map(Path, folders):
+        if not folder.is_dir():
+            continue
+        for p in sorted(folder.glob(".*.tmp*")):
+            m = _TEMPORARY.fullmatch(p.name)
+            if m is None or Path(m["name"]).suffix != (m["suffix"] or "") or not p.is_file():
+                continue
+            pid = int(m["pid"])
+            if pid != os.getpid() and not _pid_alive(pid):
+                with contextlib.suppress(FileNotFoundError):
+                    p.unlink()
+                    removed.append(p)
     return removed
 
 

@@ -127,13 +127,24 @@ def test_the_temporaries_of_a_killed_writer_are_removed_and_a_live_ones_kept(tmp
     child = [sys.executable, "-c", "import os; print(os.getpid())"]
     dead = int(subprocess.run(child, capture_output=True, text=True).stdout)  # a process that has ended
     (tmp_path / "checkpoints").mkdir()
-    stale = tmp_path / "checkpoints" / f".ppo_1024_steps.zip.{dead}-ab12cd34.tmp.zip"
-    live = tmp_path / f".best_model.zip.{os.getpid()}-ef56gh78.tmp.zip"
-    other = tmp_path / ".hidden.tmp"  # not a name replace_path makes
-    for p in (stale, live, other):
+    (tmp_path / "deeper").mkdir()
+    stale = [
+        tmp_path / "checkpoints" / f".ppo_1024_steps.zip.{dead}-ab12cd34.tmp.zip",
+        tmp_path / f".config.{dead}-ab12cd_4.tmp",  # a target without a suffix
+    ]
+    kept = [
+        tmp_path / f".best_model.zip.{os.getpid()}-ef56gh78.tmp.zip",  # a live writer's
+        tmp_path / ".hidden.tmp",  # not a name replace_path makes
+        tmp_path / f".draft.{dead}-v2.tmp.txt",  # a user's file: not mkstemp's 8 characters
+        tmp_path / f".notes.md.{dead}-ab12cd34.tmp.txt",  # suffix not the target's
+        tmp_path / ".x.99999999999999999999-ab12cd34.tmp",  # no such pid: not ours either
+        tmp_path / "deeper" / f".a.zip.{dead}-ab12cd34.tmp.zip",  # not a folder it was given
+    ]
+    for p in stale + kept:
         p.write_bytes(b"half")
     with atomic.replace_path(tmp_path / "x.zip") as tmp:
-        assert tmp.name.startswith(f".x.zip.{os.getpid()}-") and tmp.name.endswith(".tmp.zip")
+        assert atomic._TEMPORARY.fullmatch(tmp.name), tmp.name
         tmp.write_bytes(b"whole")
-    assert atomic.remove_stale_temporaries(tmp_path) == [stale]
-    assert not stale.exists() and live.exists() and other.exists()
+    removed = atomic.remove_stale_temporaries(tmp_path, tmp_path / "checkpoints", tmp_path / "nowhere")
+    assert removed == [stale[1], stale[0]]  # folder by folder, in the order given
+    assert all(p.exists() for p in kept) and not any(p.exists() for p in stale)

@@ -48,6 +48,25 @@ def test_a_second_ctrl_c_inside_the_block_interrupts_at_once():
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
 
 
+def test_a_second_ctrl_c_that_a_c_writer_turns_into_another_error_leaves_as_keyboard_interrupt():
+    with pytest.raises(KeyboardInterrupt) as caught:
+        with atomic.uninterrupted():
+            signal.raise_signal(signal.SIGINT)
+            try:
+                signal.raise_signal(signal.SIGINT)
+            except KeyboardInterrupt:
+                raise RuntimeError("[enforce fail at inline_container.cc:672] unexpected pos") from None
+    assert isinstance(caught.value.__cause__, RuntimeError)
+
+
+def test_an_ignored_sigint_stays_ignored():
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    with atomic.uninterrupted():
+        signal.raise_signal(signal.SIGINT)
+        signal.raise_signal(signal.SIGINT)
+    assert signal.getsignal(signal.SIGINT) == signal.SIG_IGN
+
+
 def test_nested_blocks_deliver_once_at_the_outer_end():
     steps = []
     with pytest.raises(KeyboardInterrupt):
@@ -216,3 +235,32 @@ def test_a_ctrl_c_in_the_best_models_save_still_saves_its_statistics(tmp_path, m
     with pytest.raises(KeyboardInterrupt):
         callback.on_step()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["best_model.zip", "best_vecnormalize.pkl"]
+
+
+def test_a_new_best_model_is_saved_only_after_its_evaluation_is_in_the_log(tmp_path, monkeypatch):
+    import gymnasium as gym
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+    import agents.callbacks as callbacks
+
+    model = _normalized_ppo(tmp_path)
+    best = callbacks.SaveBestCallback(tmp_path)
+    eval_env = VecNormalize(DummyVecEnv([lambda: gym.make("Pendulum-v1")]), training=False)
+    evaluation = callbacks.ResumableEvalCallback(
+        eval_env, log_path=str(tmp_path / "eval"), callback_on_new_best=best
+    )
+    evaluation.init_callback(model)
+    evaluation.evaluations_timesteps, evaluation.evaluations_results = [64], [[-1.0]]
+    evaluation.evaluations_length = [[200]]
+    np.savez(
+        f"{evaluation.log_path}.npz", timesteps=[64], results=[[-1.0]], ep_lengths=[[200]]
+    )  # as SB3 does
+
+    def killed(*args, **kwargs):
+        raise SystemExit("killed while saving the new best model")
+
+    monkeypatch.setattr(callbacks, "save_with_statistics", killed)
+    with pytest.raises(SystemExit):
+        best.on_step()
+    with np.load(tmp_path / "eval" / "evaluations.npz") as log:  # the log already holds that evaluation
+        assert list(log["timesteps"]) == [64]
