@@ -75,8 +75,8 @@ class ResumableEvalCallback(EvalCallback):
     earlier evaluation, not by the first one after the resume (SB3 restarts from −inf).
 
     SB3 writes the log with ``np.savez`` straight to its path; here it writes it to
-    ``.evaluations.partial.npz`` beside it, which is copied onto ``evaluations.npz`` atomically
-    once it holds every evaluation (:func:`agents.saving.publish`): a Ctrl-C or a kill during the
+    ``.evaluations.partial.npz`` beside it, which is renamed onto ``evaluations.npz`` once it
+    holds every evaluation (:func:`agents.saving.publish`): a Ctrl-C or a kill during the
     write leaves the previous log whole.
     """
 
@@ -108,15 +108,14 @@ class ResumableEvalCallback(EvalCallback):
             self.best_mean_reward = float(max(np.mean(r) for r in self.evaluations_results))
 
     def _on_step(self) -> bool:
-        if self._log is None or not (self.eval_freq > 0 and self.n_calls % self.eval_freq == 0):
-            return super()._on_step()
         try:
             return super()._on_step()
         finally:
-            self.publish_log()
+            if self.eval_freq > 0 and self.n_calls % self.eval_freq == 0:  # SB3's test: it evaluated
+                self.publish_log()
 
     def publish_log(self) -> None:
-        """Copy the log SB3 has just written onto ``evaluations.npz`` if it is complete.
+        """Rename the log SB3 has just written onto ``evaluations.npz`` if it is complete.
 
         Called after each evaluation, and by :class:`SaveBestCallback` before it saves a new best
         model, so that a kill between the two never leaves a best model whose evaluation the log

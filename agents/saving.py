@@ -8,8 +8,8 @@ out. Here each save goes to a temporary name, is renamed onto its final name
 (:func:`cvpst_gym.atomic.replace_path`), and holds a SIGINT back until it has finished
 (:func:`cvpst_gym.atomic.uninterrupted`):
 
-* :func:`atomic_saving` gives an SB3 algorithm class whose ``save`` does so (the saves by
-  ``EvalCallback``, ``CheckpointCallback`` and ``cvpst train`` itself all go through it);
+* :func:`atomic_saving` gives an SB3 algorithm class whose ``save`` does so (every model save of
+  ``cvpst train``: its checkpoints, best, final and interrupted models);
 * :func:`save_vecnormalize` saves VecNormalize statistics so (its instances are pickled whole, so
   they cannot carry their own saving method);
 * :func:`save_with_statistics` saves a model and its statistics in one uninterruptible block, so
@@ -17,7 +17,7 @@ out. Here each save goes to a temporary name, is renamed onto its final name
   the best model, :class:`~agents.callbacks.SaveBestCallback`; ``cvpst train``'s final and
   interrupted models);
 * :class:`~agents.callbacks.ResumableEvalCallback` lets SB3 write the evaluation log to a
-  temporary name and copies it onto ``evaluations.npz`` (:func:`publish`) once it is complete.
+  temporary name and renames it onto ``evaluations.npz`` (:func:`publish`) once it is complete.
 """
 
 from __future__ import annotations
@@ -95,16 +95,18 @@ def save_with_statistics(model: Any, path: str | Path, statistics: str | Path | 
 
 
 def publish(partial: Path, path: Path, complete: Callable[[Path], bool]) -> bool:
-    """Copy ``partial`` onto ``path`` atomically if ``complete(partial)``; delete ``partial``; True if copied.
+    """Rename ``partial`` onto ``path`` (same folder) if ``complete(partial)``, else delete it.
 
-    ``complete`` says whether a writer that another library controls finished ``partial`` (a
-    Ctrl-C or a kill can stop it half-way); an incomplete ``partial`` leaves ``path`` as it was.
+    Returns True if it was renamed. ``complete`` says whether a writer that another library
+    controls finished ``partial`` (a Ctrl-C or a kill can stop it half-way); an incomplete
+    ``partial`` leaves ``path`` as it was.
     """
     if not partial.exists():
         return False
     with atomic.uninterrupted():
         done = complete(partial)
         if done:
-            atomic.write_bytes(path, partial.read_bytes())
-        partial.unlink()
+            atomic.rename_onto(partial, path)
+        else:
+            partial.unlink()
     return done

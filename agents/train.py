@@ -23,9 +23,10 @@ residual on a baseline (:class:`~agents.residual.ResidualVecEnv`, the vector for
 * :class:`~agents.callbacks.PhysicsMetricsCallback` logging ``cvpst/*`` physics metrics;
 * tensorboard logs under ``<out>/tb`` (run ``<algo>_1``), SB3's progress bar.
 
-Every file is saved under a temporary name and renamed onto its own (:mod:`agents.saving`), and
-a Ctrl-C waits for a save in progress to finish: a run killed at any moment leaves each model,
-statistics file and evaluation log whole, old or new.
+Every model, statistics file, config and evaluation log is saved under a temporary name and
+renamed onto its own (:mod:`agents.saving`; tensorboard's event files are appended in place), and
+a Ctrl-C waits until a model and its statistics are both saved: a run killed at any moment leaves
+each of those files whole, old or new.
 
 At the end the run directory holds ``final_model.zip``, ``best_model.zip``, their VecNormalize
 statistics, ``config.yml`` (the resolved configuration, with ``algo``) and ``versions.json``.

@@ -43,6 +43,7 @@ __all__ = [
     "check_replaceable",
     "output_dir",
     "remove_stale_temporaries",
+    "rename_onto",
     "replace_path",
     "save_figure",
     "uninterrupted",
@@ -71,11 +72,23 @@ def replace_path(path: str | Path) -> Iterator[Path]:
     os.chmod(tmp_path, _mode(path, 0o666))  # mkstemp makes 0600; keep the target's or the umask's
     try:
         yield tmp_path
-        _fsync(tmp_path)
-        os.replace(tmp_path, path)
+        rename_onto(tmp_path, path)
     finally:
         with contextlib.suppress(FileNotFoundError):
             tmp_path.unlink()
+
+
+def rename_onto(src: str | Path, path: str | Path) -> Path:
+    """Flush the finished file ``src`` to disk and rename it onto ``path`` (same folder), atomically.
+
+    An existing ``path`` keeps its permission bits.
+    """
+    src, path = Path(src), Path(path)
+    with contextlib.suppress(FileNotFoundError):
+        os.chmod(src, path.stat().st_mode & 0o7777)
+    _fsync(src)
+    os.replace(src, path)
+    return path
 
 
 @contextlib.contextmanager
