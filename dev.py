@@ -55,7 +55,7 @@ def demo() -> None:
     models = ROOT / "agents" / "models"
     if (models / "residual_ppo_accel.zip").exists():
         learnt = f"ppo:{models / 'residual_ppo_accel.zip'}"
-        for algo in ("ppo", "sac"):  # the agents from scratch beside the residual one
+        for algo in ("ppo", "sac", "es"):  # the agents from scratch beside the residual one
             if (models / f"{algo}_accel.zip").exists():
                 learnt += f",{algo}:{models / f'{algo}_accel.zip'}"
         run(
@@ -65,8 +65,9 @@ def demo() -> None:
         )  # fmt: skip
     if (models / "residual_ppo_ecoaccel.zip").exists():
         learnt = f"ppo:{models / 'residual_ppo_ecoaccel.zip'}"
-        if (models / "ppo_ecoaccel.zip").exists():  # from scratch, beside the residual
-            learnt += f",ppo:{models / 'ppo_ecoaccel.zip'}"
+        for algo in ("ppo", "es"):  # the agents from scratch beside the residual one
+            if (models / f"{algo}_ecoaccel.zip").exists():
+                learnt += f",{algo}:{models / f'{algo}_ecoaccel.zip'}"
         run(
             cvpst, "evaluate", "--env", "cvpst_gym/EcoAccel-v0",
             "--agents", f"redline,thesis-bfe,ool,optimal,{learnt}",
@@ -75,8 +76,9 @@ def demo() -> None:
     if (models / "residual_ppo_cycle.zip").exists():  # one held-out cycle, ~25 s; all four: ~3 min
         optimal = "optimal," if (ROOT / "agents" / "optima" / "cycle_us06").exists() else ""
         learnt = f"ppo:{models / 'residual_ppo_cycle.zip'}"
-        if (models / "ppo_cycle.zip").exists():  # from scratch, beside the residual
-            learnt += f",ppo:{models / 'ppo_cycle.zip'}"
+        for algo in ("ppo", "es"):  # from scratch, beside the residual
+            if (models / f"{algo}_cycle.zip").exists():
+                learnt += f",{algo}:{models / f'{algo}_cycle.zip'}"
         run(
             cvpst, "evaluate", "--env", "cvpst_gym/Cycle-v0",
             "--agents", f"cycle-tracker,{optimal}{learnt}",

@@ -41,10 +41,17 @@ SAC_KEYS = (
 is left out: SB3 refuses it with the replay buffer's handling of time-limit truncations)."""
 TD3_KEYS = (*_OFF_POLICY_KEYS, "policy_delay", "target_policy_noise", "target_noise_clip")
 """TD3 keyword arguments a config section may set."""
-KEYS: dict[str, tuple[str, ...]] = {"ppo": PPO_KEYS, "sac": SAC_KEYS, "td3": TD3_KEYS}
+ES_KEYS = (
+    "pairs", "sigma", "sigma_final", "learning_rate", "weight_decay", "episodes", "nominal_episode",
+    "policy_kwargs",
+)  # fmt: skip
+"""Evolution strategies' keys (:mod:`agents.es`, not SB3: a section of ``es.yml``)."""
+KEYS: dict[str, tuple[str, ...]] = {"ppo": PPO_KEYS, "sac": SAC_KEYS, "td3": TD3_KEYS, "es": ES_KEYS}
 """The keyword arguments of each algorithm, by name."""
 ALGOS = tuple(KEYS)
-"""The algorithm names: ``--algo`` and the ``ppo:``/``sac:``/``td3:`` agents of ``cvpst evaluate``."""
+"""The algorithm names: ``--algo`` and the ``ppo:``/``sac:``/``td3:``/``es:`` agents of ``cvpst evaluate``."""
+SB3_ALGOS = ("ppo", "sac", "td3")
+"""The algorithms stable-baselines3 trains (``es`` is :mod:`agents.es`'s; its models are SB3 policies)."""
 OFF_POLICY = ("sac", "td3")
 """Algorithms with a replay buffer (and rl-zoo3's action noise keys)."""
 NOISE_KEYS = ("noise_type", "noise_std")
@@ -62,12 +69,16 @@ def check_algo(option: str, name: str) -> str:
 
 
 def default_config(algo: str) -> Path:
-    """The shipped config of ``algo``: ``ppo.yml``, ``sac.yml`` or ``td3.yml`` (package data)."""
+    """The shipped config of ``algo``: ``ppo.yml``, ``sac.yml``, ``td3.yml`` or ``es.yml`` (package data)."""
     return configs_dir() / f"{check_algo('algo', algo)}.yml"
 
 
 def algo_class(algo: str) -> Any:
-    """The SB3 class of ``algo`` (torch is imported here, not before)."""
+    """The SB3 class of ``algo``, or for ``es`` its policies' loader (torch is imported here, not before)."""
+    if check_algo("algo", algo) == "es":
+        from agents.es import ES
+
+        return ES
     import stable_baselines3
 
     return getattr(stable_baselines3, check_algo("algo", algo).upper())

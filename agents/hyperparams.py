@@ -1,6 +1,6 @@
 """Rules for the values of a training config section, checked before a run directory exists.
 
-One rule per key of :data:`agents.algos.KEYS` (PPO's, SAC's, TD3's) and the run keys: its type and
+One rule per key of :data:`agents.algos.KEYS` (PPO's, SAC's, TD3's, ES's) and the run keys: its type and
 its range; SAC's ``ent_coef`` and ``target_entropy`` may also be ``auto`` (``ent_coef: auto_<x>``:
 learnt from x), ``train_freq`` is ``n`` or ``[n, step|episode]``.
 ``gamma: .nan`` trained on NaN and ended in a torch error, leaving a run directory behind; here
@@ -82,10 +82,15 @@ RULES: dict[str, Rule] = {
     "target_noise_clip": Rule(lo=0),
     "noise_std": Rule(lo=0),
     "target_entropy": Rule(),
+    "pairs": Rule(lo=1, integer=True),
+    "sigma": Rule(lo=0, lo_open=True),
+    "sigma_final": Rule(lo=0, lo_open=True, optional=True),
+    "weight_decay": Rule(lo=0),
+    "episodes": Rule(lo=0, integer=True),
 }
 """Numeric keys and their rules (SB3's PPO, SAC and TD3 document the same ranges; ``gradient_steps:
 -1``: as many as env steps)."""
-_BOOLS = ("normalize_advantage", "use_sde", "use_sde_at_warmup")
+_BOOLS = ("normalize_advantage", "use_sde", "use_sde_at_warmup", "nominal_episode")
 _AUTO = ("ent_coef", "target_entropy")
 """SAC's keys that may be ``auto`` instead of a number (``ent_coef`` also ``auto_<x>``)."""
 

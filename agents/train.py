@@ -1,6 +1,8 @@
-"""Train PPO, SAC or TD3 on the native vector env: ``python -m agents.train`` or ``cvpst train``.
+"""Train PPO, SAC, TD3 or ES on the native vector env: ``python -m agents.train`` or ``cvpst train``.
 
-``--algo`` (:data:`agents.algos.ALGOS`, default ``ppo``) picks SB3's algorithm. The configuration
+``--algo`` (:data:`agents.algos.ALGOS`, default ``ppo``) picks SB3's algorithm, or ``es``, the
+evolution strategy of :mod:`agents.es` (its own run loop, the same run directory and export; the
+rest of this docstring is about the SB3 algorithms). The configuration
 is rl-zoo3's YAML (default: the algorithm's shipped ``ppo.yml``, ``sac.yml`` or ``td3.yml``,
 :func:`agents.algos.default_config`): one section per env id, a ``default:`` section merged under
 it, ``n_timesteps``, ``n_envs``, ``policy``, ``normalize``, ``env_kwargs``, ``env_wrapper`` (the
@@ -135,7 +137,7 @@ def load_config(
     cfg.setdefault("n_timesteps", 1e5)
     cfg.setdefault("n_envs", 16)
     cfg.setdefault("policy", "MlpPolicy")
-    cfg.setdefault("normalize", True)
+    cfg.setdefault("normalize", algo != "es")  # es ranks returns of observations already in [-1, 1]
     cfg.setdefault("env_kwargs", {})
     cfg["residual"] = agent.get("residual")
     cfg["residual_scale"] = list(agent.get("residual_scale", [0.5, 0.5]))
@@ -332,14 +334,29 @@ def check_inputs(
     cfg["config_file"] = str(config)  # recorded in the run's config.yml
     if overrides:
         cfg["hyperparams"] = list(hyperparams or [])  # recorded too: the file alone no longer says it
+    if algo == "es":
+        from agents.es import check_settings
+
+        check_settings(cfg, f"{config}: section {env_id!r}")
+        if n_envs is not None:
+            raise ValueError(
+                f"--n-envs does not apply to --algo es (its cars are 2 x pairs + 1 policies times the "
+                f"episodes of a generation), got --n-envs={n_envs}"
+            )
     if n_envs is not None:
         cfg["n_envs"] = checks.int_at_least("--n-envs", n_envs, 1)
     if timesteps is not None:
         cfg["n_timesteps"] = checks.int_at_least("--timesteps", timesteps, 1)
     cfg["eval_freq"] = default_eval_freq(env_id, cfg["eval_env_kwargs"]) if eval_freq is None else eval_freq
-    _check_updates(cfg, algo)
-    if resume is not None:
-        _check_resume(Path(resume), cfg, algo)
+    if algo == "es":
+        if resume is not None:
+            from agents.es import check_resume
+
+            check_resume(Path(resume), cfg)
+    else:
+        _check_updates(cfg, algo)
+        if resume is not None:
+            _check_resume(Path(resume), cfg, algo)
     checks.writable_folder("--out", Path(out) if out is not None else Path("runs"))
     if export is not None:
         checks.output_file("--export", export, suffix=".zip")
@@ -429,6 +446,8 @@ def train(
         env_id, config, out, seed, timesteps, n_envs, resume, eval_freq, eval_episodes, checkpoint_freq,
         threads, export, algo, hyperparams,
     )  # fmt: skip
+    if algo == "es":
+        return _train_es(env_id, cfg, out, seed, resume, eval_episodes, checkpoint_freq, progress_bar, export)
     import torch
     from stable_baselines3.common.callbacks import CallbackList
     from stable_baselines3.common.vec_env import VecNormalize
@@ -540,6 +559,35 @@ def train(
     return run
 
 
+def _train_es(
+    env_id: str,
+    cfg: dict[str, Any],
+    out: str | Path | None,
+    seed: int,
+    resume: str | Path | None,
+    eval_episodes: int,
+    checkpoint_freq: int,
+    progress_bar: bool,
+    export: str | Path | None,
+) -> Path:
+    """:func:`train` for ``--algo es`` (:mod:`agents.es`): the same run directory, config and export."""
+    from agents.es import train_es
+
+    run = Path(out) if out else Path("runs") / f"{env_id.split('/')[-1]}-seed{seed}"
+    run.mkdir(parents=True, exist_ok=True)
+    atomic.remove_stale_temporaries(run, run / "checkpoints")
+    resolved = {"env_id": env_id, "seed": seed, "algo": "es", **cfg}
+    _write_config(run, resolved)
+    atomic.write_text(run / "versions.json", json.dumps(versions(), indent=2) + "\n")
+    train_es(
+        env_id, cfg, run, seed, None if resume is None else Path(resume), cfg["eval_freq"], eval_episodes,
+        checkpoint_freq, progress_bar, resolved,
+    )  # fmt: skip
+    if export is not None:
+        export_model(run, export)
+    return run
+
+
 def _write_config(run: Path, resolved: dict[str, Any]) -> None:
     atomic.write_text(run / "config.yml", yaml.safe_dump(resolved, sort_keys=False))
 
@@ -585,7 +633,8 @@ def export_model(run: str | Path, dest: str | Path, which: str = "best") -> Path
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """The training command's arguments (shared by ``cvpst train`` and ``python -m agents.train``)."""
     p.add_argument("--env", required=True, help="env id, e.g. cvpst_gym/Accel-v0")
-    p.add_argument("--algo", choices=algos.ALGOS, default="ppo", help="SB3 algorithm (default ppo)")
+    algo_help = "SB3's ppo, sac, td3, or es (agents/es.py); default ppo"
+    p.add_argument("--algo", choices=algos.ALGOS, default="ppo", help=algo_help)
     p.add_argument(
         "--config",
         default=None,

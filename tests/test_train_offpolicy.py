@@ -121,7 +121,7 @@ def test_each_algorithm_defaults_to_its_shipped_config(algo, tmp_path, monkeypat
     monkeypatch.chdir(tmp_path)
     cfg = check_inputs(ID, None, *ARGS, algo=algo)
     assert cfg["config_file"] == str(configs_dir() / f"{algo}.yml")
-    own = {"ppo": "n_epochs", "sac": "ent_coef", "td3": "policy_delay"}[algo]
+    own = {"ppo": "n_epochs", "sac": "ent_coef", "td3": "policy_delay", "es": "sigma"}[algo]
     assert own in cfg and cfg["residual"] == ("redline" if algo == "ppo" else None)
 
 

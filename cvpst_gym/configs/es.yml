@@ -1,0 +1,49 @@
+# Evolution strategies from scratch (agents/es.py: OpenAI-ES, a deterministic tanh MLP policy), in the
+# layout of rl-zoo3's files (rl-zoo3 has no ES: cvpst train only).
+#   cvpst train --algo es --env cvpst_gym/EcoAccel-v0 --seed 1 --out runs/es-eco-seed1
+# Steps are env steps of the population's cars: a generation is (2 x pairs + 1) policies times the
+# nominal episode and `episodes` drawn ones. Results: docs/results.md, "Evolution strategies".
+default: &default
+  policy: MlpPolicy
+  normalize: false          # the env scales its observation to [-1, 1]; ES ranks returns
+  pairs: 64                 # antithetic directions per generation: 129 policies
+  sigma: 0.02               # perturbation of the parameters
+  learning_rate: lin_0.01   # Adam's step, decaying to 0 at n_timesteps (the last generations settle)
+  weight_decay: 0.005
+  episodes: 1               # drawn from env_kwargs per generation (the same for every policy)
+  nominal_episode: true     # and the registered start, with the training reward
+  policy_kwargs:
+    net_arch: [32, 32]
+
+cvpst_gym/EcoAccel-v0:
+  <<: *default
+  n_timesteps: !!float 2e7
+  # The registered reward (progress 1, fuel 0.02/g, miss 1), undiscounted, and randomised draws as
+  # ppo_scratch.yml's.
+  env_kwargs:
+    randomize: {grade_percent: [-3, 5], payload_kg: [0, 300], wind_kmh: [-20, 30], initial_speed_kmh: [0, 30]}
+
+cvpst_gym/Accel-v0:
+  <<: *default
+  n_timesteps: !!float 2e7
+  # Time paid at 1.0/s, overspeed sharply (as ppo_scratch.yml), and the belt's warning zone free:
+  # the target prices time and violations, not the zone (docs/results.md).
+  env_kwargs:
+    randomize: {grade_percent: [-3, 5], payload_kg: [0, 300], wind_kmh: [-20, 30], initial_speed_kmh: [0, 30]}
+    reward: {time: 1.0, overspeed: 10.0, belt: 0.0}
+    constraints: {overspeed_margin: 0.002}
+
+# Not an rl-zoo3 key: the evaluation env of the best model's choice, as ppo.yml's.
+agents:
+  cvpst_gym/Cycle-v0:
+    eval_env_kwargs: {cycle: udds}
+
+cvpst_gym/Cycle-v0:
+  <<: *default
+  n_timesteps: !!float 5e7
+  nominal_episode: false    # no nominal start: 150 s windows from random offsets, as ppo_scratch.yml's
+  episodes: 2
+  env_kwargs:
+    cycle: [udds, hwfet]
+    window_s: 150.0
+    random_offset: true

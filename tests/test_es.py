@@ -1,0 +1,171 @@
+"""Evolution strategies (``cvpst train --algo es``, :mod:`agents.es`): the policy, the update, a run.
+
+The NumPy forward pass of the population must be the saved SB3 policy's deterministic action; the
+update must climb (a sign or scale error would not); a run must write the SB3 run layout, evaluate
+through ``cvpst evaluate`` and the curves, resume to the very numbers of an uninterrupted run, and
+refuse what it cannot run with one error naming the option.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import yaml
+
+from agents import algos, es
+from agents.load import ModelAgent
+from agents.train import check_inputs, train
+from cvpst_gym import cli
+
+ECO = "cvpst_gym/EcoAccel-v0"
+TINY = ["pairs:3", "policy_kwargs:{net_arch: [8]}", "learning_rate:0.02"]
+"""A generation of 7 policies, one hidden layer: a run of a few generations takes seconds."""
+
+
+def _spaces():
+    import gymnasium as gym
+
+    import cvpst_gym  # noqa: F401
+
+    env = gym.make_vec(ECO, num_envs=1, vectorization_mode="vector_entry_point").unwrapped
+    return env.single_observation_space, env.single_action_space
+
+
+def test_the_defaults_cover_every_es_key():
+    assert set(es.DEFAULTS) == set(algos.ES_KEYS)
+    assert algos.algo_class("es") is es.ES
+    assert "es" in algos.ALGOS and algos.default_config("es").is_file()
+
+
+def test_the_numpy_forward_pass_is_the_saved_policys_deterministic_action(tmp_path):
+    obs_space, act_space = _spaces()
+    mlp = es.MLP((obs_space.shape[0], 16, 8, 2))
+    rng = np.random.default_rng(3)
+    theta = rng.normal(size=mlp.size) * 1.5  # large weights: the clip at the box's ends is exercised
+    policy = mlp.to_policy(theta, es.make_policy(obs_space, act_space, [16, 8]))
+    policy.save(str(tmp_path / "p.zip"))
+    loaded = es.ES.load(tmp_path / "p.zip")
+    obs = rng.uniform(-1, 1, size=(50, obs_space.shape[0])).astype(np.float32)
+    ours = mlp.act(np.repeat(theta[None], 50, axis=0), obs)
+    theirs, _ = loaded.predict(obs, deterministic=True)
+    assert np.abs(ours).max() == 1.0  # some actions sit on the box's end
+    # torch computes in float32, NumPy in float64: a few float32 ulps of sums of up to ~30 (a wrong
+    # layer, transpose or activation is off by O(0.1-1))
+    np.testing.assert_allclose(ours, theirs, atol=1e-5)
+    np.testing.assert_allclose(mlp.from_policy(loaded), theta, rtol=1e-6, atol=1e-7)  # float32 round trip
+
+
+def test_centred_ranks_span_minus_half_to_half_in_order():
+    r = es.centred_ranks(np.array([3.0, -1.0, 10.0, 0.5]))
+    np.testing.assert_array_equal(r, np.array([2, 0, 3, 1]) / 3 - 0.5)
+
+
+def test_the_noise_scale_is_constant_or_shrinks_geometrically_to_its_final_value():
+    assert es.noise_scale(0.02, None, 0.7) == 0.02
+    assert es.noise_scale(0.02, 0.002, 0.0) == 0.02
+    assert es.noise_scale(0.02, 0.002, 1.0) == pytest.approx(0.002)
+    assert es.noise_scale(0.02, 0.002, 0.5) == pytest.approx(np.sqrt(0.02 * 0.002))
+    assert es.noise_scale(0.02, 0.002, 1.5) == pytest.approx(0.002)  # a resumed run past its end
+
+
+def test_the_update_climbs_a_concave_function():
+    """The estimator and Adam of :func:`agents.es.train_es` on f(θ) = −|θ − c|²: θ must reach c."""
+    rng = np.random.default_rng(0)
+    c = rng.normal(size=20)
+    opt = es.Optimizer.start(np.zeros(20), rng)
+    pairs, sigma = 16, 0.05
+    for _ in range(400):
+        eps = opt.rng.standard_normal((pairs, 20))
+        thetas = np.concatenate([opt.theta + sigma * eps, opt.theta - sigma * eps])
+        fitness = -((thetas - c) ** 2).sum(axis=1)
+        ranks = es.centred_ranks(fitness)
+        opt.step((ranks[:pairs] - ranks[pairs:]) @ eps / (2 * pairs * sigma), 0.02)
+    assert np.abs(opt.theta - c).max() < 0.1  # from |c| ~ 1: a wrong sign would run away
+
+
+def _train(out, timesteps, *extra, resume=None):
+    return train(
+        ECO, algo="es", out=out, seed=2, timesteps=timesteps, hyperparams=[*TINY, *extra], resume=resume,
+        checkpoint_freq=3_000, eval_freq=3_000, eval_episodes=1, progress_bar=False,
+    )  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def run(tmp_path_factory):
+    return _train(tmp_path_factory.mktemp("es") / "run", 8_000)
+
+
+def test_a_run_writes_the_sb3_layout_and_its_models_evaluate(run, capsys):
+    cfg = yaml.safe_load((run / "config.yml").read_text())
+    assert cfg["algo"] == "es" and cfg["pairs"] == 3 and cfg["normalize"] is False
+    assert cfg["timesteps_done"] >= 8_000
+    checkpoints = sorted((run / "checkpoints").glob("es_*_steps.zip"))
+    assert len(checkpoints) >= 2 and all(es.es_state_path(c).is_file() for c in checkpoints)
+    assert not [p for p in run.rglob(".*") if p.is_file()]  # no temporaries left
+    rows = (run / "progress.csv").read_text().splitlines()
+    assert rows[0].split(",") == list(es.PROGRESS_COLUMNS) and len(rows) > 3
+    assert all(np.isfinite(float(x)) for row in rows[1:] for x in row.split(",")[:6])
+    agent = ModelAgent(run / "final_model.zip", _params(), algo="es")
+    assert agent.meta.algo == "es" and agent.meta.obs_normalization is None
+    assert cli.main(["evaluate", "--env", ECO, "--agents", f"es:{run}", "--episodes", "1",
+                     "--random-episodes", "0", "--out", str(run.parent / "ev")]) == 0  # fmt: skip
+    assert "es (" in capsys.readouterr().out
+
+
+def _params():
+    from cvpst_gym.envs.params import make_params
+
+    return make_params(task="eco_accel")
+
+
+def test_curves_read_the_es_checkpoints(run):
+    from agents.curves import checkpoints, run_curve
+
+    assert [p.name.split("_")[0] for _, p in checkpoints(run)] == ["es"] * len(checkpoints(run))
+    curve = run_curve(run, ECO)
+    assert len(curve["checkpoints"]) == len(checkpoints(run))
+    assert all(np.isfinite(c["fuel_g"]) for c in curve["checkpoints"])
+
+
+def test_a_resumed_run_ends_where_an_uninterrupted_one_does(tmp_path):
+    whole = _train(tmp_path / "whole", 9_000)
+    part = _train(tmp_path / "part", 4_000)
+    resumed = _train(tmp_path / "part", 9_000, resume=part / "final_model.zip")
+    a = es.Optimizer.load(whole / "final_state.npz")
+    b = es.Optimizer.load(resumed / "final_state.npz")
+    assert a.generation == b.generation and a.timesteps == b.timesteps
+    np.testing.assert_array_equal(a.theta, b.theta)
+    np.testing.assert_array_equal(a.v, b.v)
+
+
+@pytest.mark.parametrize(
+    ("extra", "kwargs", "match"),
+    [
+        (["pairs:0"], {}, "pairs must be an integer >= 1"),
+        (["sigma:-1"], {}, "sigma must be"),
+        (["sigma_final:0"], {}, "sigma_final must be"),
+        (["normalize:true"], {}, "normalize must be false for es"),
+        (["policy_kwargs:{net_arch: [0]}"], {}, "net_arch must be a list of integers >= 1"),
+        (["policy_kwargs:{net_arch: [8], log_std_init: 0}"], {}, "may only set net_arch"),
+        (["episodes:0", "nominal_episode:false"], {}, "needs an episode per generation"),
+        (["nominal_episode:2"], {}, "nominal_episode must be true or false"),
+        ([], {"n_envs": 4}, "--n-envs does not apply to --algo es"),
+        (["n_steps:64"], {}, "'n_steps' is not a key of a es config section"),
+    ],
+)
+def test_bad_es_input_is_one_error_naming_it(extra, kwargs, match, tmp_path):
+    args = {"n_envs": None, **kwargs}
+    with pytest.raises(ValueError, match=match):
+        check_inputs(ECO, None, tmp_path, 0, 1000, args["n_envs"], None, None, 1, 1000, 1, None, "es",
+                     [*TINY, *extra])  # fmt: skip
+    assert not list(tmp_path.iterdir())  # nothing written
+
+
+def test_resume_needs_the_state_beside_the_model(run, tmp_path):
+    model = tmp_path / "m.zip"
+    model.write_bytes((run / "final_model.zip").read_bytes())
+    with pytest.raises(ValueError, match="es_state|m_state.npz is missing"):
+        check_inputs(ECO, None, tmp_path / "o", 0, 10**6, None, model, None, 1, 1000, 1, None, "es", TINY)
+    with pytest.raises(ValueError, match="must exceed the"):
+        check_inputs(ECO, None, tmp_path / "o", 0, 10, None, run / "final_model.zip", None, 1, 1000, 1, None,
+                     "es", TINY)  # fmt: skip
