@@ -18,8 +18,8 @@ from agents.train import check_inputs, train
 from cvpst_gym import cli
 
 ECO = "cvpst_gym/EcoAccel-v0"
-TINY = ["pairs:3", "policy_kwargs:{net_arch: [8]}", "learning_rate:0.02"]
-"""A generation of 7 policies, one hidden layer: a run of a few generations takes seconds."""
+TINY = ["pairs:3", "episodes:1", "policy_kwargs:{net_arch: [8]}", "learning_rate:0.02"]
+"""A generation of 7 policies on two episodes, one hidden layer: a run of a few generations takes seconds."""
 
 
 def _spaces():

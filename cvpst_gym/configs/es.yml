@@ -17,7 +17,8 @@ default: &default
 
 cvpst_gym/EcoAccel-v0:
   <<: *default
-  n_timesteps: !!float 2e7
+  n_timesteps: !!float 4e7  # ~6.5 min a seed beside other runs (docs/results.md: 1.011 +- 0.002 of the front)
+  episodes: 4               # with one drawn start a generation, 3 in 10 randomised starts missed the budget
   # The registered reward (progress 1, fuel 0.02/g, miss 1), undiscounted, and randomised draws as
   # ppo_scratch.yml's.
   env_kwargs:
@@ -25,7 +26,8 @@ cvpst_gym/EcoAccel-v0:
 
 cvpst_gym/Accel-v0:
   <<: *default
-  n_timesteps: !!float 2e7
+  n_timesteps: !!float 4e7
+  sigma_final: 0.002        # the overspeed penalty is a cliff: a shrinking sigma lets the hold near it
   # Time paid at 1.0/s, overspeed sharply (as ppo_scratch.yml), and the belt's warning zone free:
   # the target prices time and violations, not the zone (docs/results.md).
   env_kwargs:
