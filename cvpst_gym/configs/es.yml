@@ -42,7 +42,7 @@ agents:
 
 cvpst_gym/Cycle-v0:
   <<: *default
-  # Not learnt yet: 25 M steps left the car far off the trace (docs/results.md); a starting point.
+  # Not learnt yet (docs/results.md: with 50 s windows it tracks, on twice the fuel); a starting point.
   n_timesteps: !!float 5e7
   nominal_episode: false    # no nominal start: 150 s windows from random offsets, as ppo_scratch.yml's
   episodes: 2
