@@ -39,15 +39,20 @@ beside each (θ, Adam's moments, the generator, the counters: ``--resume`` conti
 to the same numbers as an uninterrupted run), ``best_model.zip`` (the best evaluation of the
 registered default task, deterministic, every ``--eval-freq`` steps, as SB3's ``EvalCallback``),
 ``final_model.zip`` and ``progress.csv`` (one row per generation). Every file is written
-atomically, a model and its state in one uninterruptible block (:mod:`cvpst_gym.atomic`); a Ctrl-C
-saves ``interrupted_model.zip`` with its state. Steps are env steps of the population's cars.
+atomically, a model and its state in one uninterruptible block (:mod:`cvpst_gym.atomic`). A
+generation's update, evaluation, progress row and saves are one uninterruptible block too: a Ctrl-C
+during its rollouts drops the generation, and ``interrupted_model.zip`` holds the state it started
+from, so ``--resume`` from it, as from a checkpoint, ends with the numbers of an uninterrupted run
+(tested). Steps are env steps of the population's cars.
 """
 
 from __future__ import annotations
 
+import copy
 import json
 import sys
 import time
+import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -222,6 +227,13 @@ def check_settings(cfg: dict[str, Any], where: str) -> None:
     extra = sorted(set(s["policy_kwargs"]) - {"net_arch"})
     if extra:
         raise ValueError(f"{where}: es's policy_kwargs may only set net_arch, got {extra}")
+    if cfg.get("policy", "MlpPolicy") != "MlpPolicy":
+        raise ValueError(f"{where}: es trains an MlpPolicy, got policy={cfg['policy']!r}")
+    if s["sigma_final"] is not None and s["sigma_final"] > s["sigma"]:
+        raise ValueError(
+            f"{where}: sigma_final must be <= sigma (the noise shrinks over a run), got "
+            f"sigma_final={s['sigma_final']!r} with sigma={s['sigma']!r}"
+        )
     if not isinstance(s["nominal_episode"], bool):
         raise ValueError(f"{where}: nominal_episode must be true or false, got {s['nominal_episode']!r}")
     if s["episodes"] == 0 and not s["nominal_episode"]:
@@ -319,10 +331,32 @@ def _rollout(env: Any, mlp: MLP, thetas: np.ndarray, seeds: list[int]) -> tuple[
 
 
 def centred_ranks(x: np.ndarray) -> np.ndarray:
-    """The ranks of ``x`` scaled to [-0.5, 0.5] (ties broken by position), the fitness shaping of ES."""
-    ranks = np.empty(x.size)
-    ranks[np.argsort(x, kind="stable")] = np.arange(x.size)
-    return ranks / max(x.size - 1, 1) - 0.5
+    """The ranks of ``x`` scaled to [-0.5, 0.5], ties given their mean rank: the fitness shaping of ES.
+
+    Equal returns (actions saturated at the box's ends) get equal ranks, so an antithetic pair that
+    ties contributes nothing to the step.
+    """
+    n = x.size
+    order = np.argsort(x, kind="stable")
+    ranks = np.empty(n)
+    ranks[order] = np.arange(n, dtype=float)
+    xs = x[order]
+    first = 0
+    for i in range(1, n + 1):
+        if i == n or xs[i] != xs[first]:
+            ranks[order[first:i]] = 0.5 * (first + i - 1)
+            first = i
+    return ranks / max(n - 1, 1) - 0.5
+
+
+def es_gradient(fitness: np.ndarray, eps: np.ndarray, sigma: float) -> np.ndarray:
+    """The ascent direction of the population's returns: Σ (rank(θ + σεᵢ) − rank(θ − σεᵢ)) εᵢ / (2 n σ).
+
+    ``fitness`` holds the returns of θ + σεᵢ for the ``n`` rows of ``eps``, then those of θ − σεᵢ.
+    """
+    pairs = eps.shape[0]
+    ranks = centred_ranks(fitness)
+    return (ranks[:pairs] - ranks[pairs:]) @ eps / (2 * pairs * sigma)
 
 
 @dataclass
@@ -379,8 +413,34 @@ class Optimizer:
             )  # fmt: skip
 
 
-def check_resume(path: Path, cfg: dict[str, Any]) -> None:
-    """A ``--resume`` of ``es`` must be one of its models with the optimiser state beside it, steps left."""
+def policy_sizes(env_id: str, cfg: dict[str, Any]) -> tuple[int, ...]:
+    """The MLP's layer sizes for ``env_id`` built with the section's ``env_kwargs``, which are checked here.
+
+    The training and the evaluation envs are built once (one car each), so that keywords they
+    refuse are one ``ValueError`` before the run directory is written.
+    """
+    import gymnasium as gym
+
+    import cvpst_gym  # noqa: F401
+
+    sizes: tuple[int, ...] = ()
+    for key in ("env_kwargs", "eval_env_kwargs"):
+        try:
+            env = gym.make_vec(env_id, num_envs=1, vectorization_mode="vector_entry_point", **cfg[key])
+        except TypeError as exc:  # an unknown keyword
+            raise ValueError(f"{key} must be keywords of {env_id}'s env, got {cfg[key]!r} ({exc})") from None
+        if not sizes:
+            n_obs, n_act = env.single_observation_space.shape[0], env.single_action_space.shape[0]
+            sizes = (int(n_obs), *settings(cfg)["policy_kwargs"]["net_arch"], int(n_act))
+        env.close()
+    return sizes
+
+
+def check_resume(path: Path, cfg: dict[str, Any], env_id: str) -> None:
+    """A ``--resume`` of ``es`` must be one of its models with the optimiser state beside it, steps left.
+
+    Its parameters must fit the section's ``net_arch`` on ``env_id``.
+    """
     from cvpst_gym.cli import checks
 
     checks.input_file("--resume", path)
@@ -392,8 +452,15 @@ def check_resume(path: Path, cfg: dict[str, Any]) -> None:
         )
     try:
         opt = Optimizer.load(state)
-    except (OSError, KeyError, ValueError) as exc:
+    except (OSError, KeyError, ValueError, EOFError, zipfile.BadZipFile) as exc:
         raise ValueError(f"--resume {path}: its state {state.name} cannot be read ({exc})") from None
+    size = MLP(policy_sizes(env_id, cfg)).size
+    if opt.theta.size != size:
+        arch = settings(cfg)["policy_kwargs"]["net_arch"]
+        raise ValueError(
+            f"--resume {path} has {opt.theta.size} parameters; policy_kwargs.net_arch must give as many, "
+            f"got net_arch={arch} ({size} parameters)"
+        )
     if cfg["n_timesteps"] <= opt.timesteps:
         raise ValueError(
             f"--timesteps must exceed the {opt.timesteps} steps --resume {path} has done, "
@@ -447,39 +514,44 @@ def train_es(
     total = cfg["n_timesteps"]
     bar = _bar(progress_bar, total, opt.timesteps)
     t0 = time.time() - (float(rows[-1][2]) if rows else 0.0)
+    start, committed = opt, True
     try:
         while opt.timesteps < total:
+            # A Ctrl-C before this generation is committed saves the state it started from (a
+            # resumed run then draws the same noise and goes on to the same numbers).
+            start, committed = copy.deepcopy(opt), False
             sigma = noise_scale(s["sigma"], s["sigma_final"], opt.timesteps / total)
             eps = opt.rng.standard_normal((pairs, mlp.size))
             seeds = [int(x) for x in opt.rng.integers(0, 2**31 - 1, size=max(int(s["episodes"]), 1))]
             thetas = np.concatenate([opt.theta + sigma * eps, opt.theta - sigma * eps, opt.theta[None]])
             fitness, steps = pop.returns(mlp, thetas, seeds)
-            ranks = centred_ranks(fitness[:-1])
-            grad = (ranks[:pairs] - ranks[pairs:]) @ eps / (2 * pairs * sigma) - float(
-                s["weight_decay"]
-            ) * opt.theta
-            opt.timesteps += steps
-            opt.step(grad, _rate(s["learning_rate"], max(1.0 - opt.timesteps / total, 0.0)))
-            eval_return = np.nan
-            if opt.timesteps - opt.last_eval >= eval_freq or opt.timesteps >= total:
-                opt.last_eval = opt.timesteps
-                mlp.to_policy(opt.theta, policy)
-                eval_return = _evaluate(policy, eval_env, env_id, cfg["env_kwargs"], seed + 10_000)
-                if eval_return > opt.best:
-                    opt.best = eval_return
-                    _save(policy, opt, run / "best_model.zip")
-            rows.append(
-                (opt.generation, opt.timesteps, round(time.time() - t0, 2), float(fitness[:-1].mean()),
-                 float(fitness[:-1].max()), float(fitness[-1]), float(eval_return))
-            )  # fmt: skip
-            if opt.timesteps - opt.last_checkpoint >= checkpoint_freq:
-                opt.last_checkpoint = opt.timesteps
-                mlp.to_policy(opt.theta, policy)
-                _save(policy, opt, run / "checkpoints" / f"es_{opt.timesteps}_steps.zip")
-                _write_progress(progress, rows)
+            grad = es_gradient(fitness[:-1], eps, sigma) - float(s["weight_decay"]) * opt.theta
+            with atomic.uninterrupted():  # the generation's update, evaluation, row and saves, whole
+                opt.timesteps += steps
+                opt.step(grad, _rate(s["learning_rate"], max(1.0 - opt.timesteps / total, 0.0)))
+                eval_return = np.nan
+                if opt.timesteps - opt.last_eval >= eval_freq or opt.timesteps >= total:
+                    opt.last_eval = opt.timesteps
+                    mlp.to_policy(opt.theta, policy)
+                    eval_return = _evaluate(policy, eval_env, env_id, cfg["env_kwargs"], seed + 10_000)
+                    if eval_return > opt.best:
+                        opt.best = eval_return
+                        _save(policy, opt, run / "best_model.zip")
+                rows.append(
+                    (opt.generation, opt.timesteps, round(time.time() - t0, 2), float(fitness[:-1].mean()),
+                     float(fitness[:-1].max()), float(fitness[-1]), float(eval_return))
+                )  # fmt: skip
+                if opt.timesteps - opt.last_checkpoint >= checkpoint_freq:
+                    opt.last_checkpoint = opt.timesteps
+                    mlp.to_policy(opt.theta, policy)
+                    _save(policy, opt, run / "checkpoints" / f"es_{opt.timesteps}_steps.zip")
+                    _write_progress(progress, rows)
+                committed = True
             if bar is not None:
                 bar.update(steps)
     except KeyboardInterrupt:
+        if not committed:
+            opt = start
         mlp.to_policy(opt.theta, policy)
         saved = _save(policy, opt, run / "interrupted_model.zip")
         _write_progress(progress, rows)

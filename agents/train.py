@@ -349,10 +349,11 @@ def check_inputs(
         cfg["n_timesteps"] = checks.int_at_least("--timesteps", timesteps, 1)
     cfg["eval_freq"] = default_eval_freq(env_id, cfg["eval_env_kwargs"]) if eval_freq is None else eval_freq
     if algo == "es":
-        if resume is not None:
-            from agents.es import check_resume
+        from agents.es import check_resume, policy_sizes
 
-            check_resume(Path(resume), cfg)
+        policy_sizes(env_id, cfg)  # the env keywords, before anything is written
+        if resume is not None:
+            check_resume(Path(resume), cfg, env_id)
     else:
         _check_updates(cfg, algo)
         if resume is not None:

@@ -8,16 +8,19 @@ refuse what it cannot run with one error naming the option.
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 import yaml
 
 from agents import algos, es
 from agents.load import ModelAgent
-from agents.train import check_inputs, train
+from agents.train import train
 from cvpst_gym import cli
 
 ECO = "cvpst_gym/EcoAccel-v0"
+MODELS = Path(__file__).resolve().parent.parent / "agents" / "models"
 TINY = ["pairs:3", "episodes:1", "policy_kwargs:{net_arch: [8]}", "learning_rate:0.02"]
 """A generation of 7 policies on two episodes, one hidden layer: a run of a few generations takes seconds."""
 
@@ -69,7 +72,7 @@ def test_the_noise_scale_is_constant_or_shrinks_geometrically_to_its_final_value
 
 
 def test_the_update_climbs_a_concave_function():
-    """The estimator and Adam of :func:`agents.es.train_es` on f(θ) = −|θ − c|²: θ must reach c."""
+    """:func:`agents.es.es_gradient` and Adam, as `train_es` runs them, on f(θ) = −|θ − c|²."""
     rng = np.random.default_rng(0)
     c = rng.normal(size=20)
     opt = es.Optimizer.start(np.zeros(20), rng)
@@ -77,10 +80,49 @@ def test_the_update_climbs_a_concave_function():
     for _ in range(400):
         eps = opt.rng.standard_normal((pairs, 20))
         thetas = np.concatenate([opt.theta + sigma * eps, opt.theta - sigma * eps])
-        fitness = -((thetas - c) ** 2).sum(axis=1)
-        ranks = es.centred_ranks(fitness)
-        opt.step((ranks[:pairs] - ranks[pairs:]) @ eps / (2 * pairs * sigma), 0.02)
+        opt.step(es.es_gradient(-((thetas - c) ** 2).sum(axis=1), eps, sigma), 0.02)
     assert np.abs(opt.theta - c).max() < 0.1  # from |c| ~ 1: a wrong sign would run away
+
+
+def test_ties_get_their_mean_rank_and_a_tied_population_does_not_move():
+    np.testing.assert_array_equal(
+        es.centred_ranks(np.array([1.0, 5.0, 1.0, 0.0])), np.array([1.5, 3, 1.5, 0]) / 3 - 0.5
+    )
+    eps = np.random.default_rng(1).standard_normal((4, 6))
+    np.testing.assert_array_equal(es.es_gradient(np.full(8, -2.5), eps, 0.1), np.zeros(6))
+
+
+def test_a_rollout_returns_each_cars_episode_return_as_a_scalar_env_gives_it():
+    """Car i of :func:`agents.es._rollout` against ``gym.make`` stepped by hand with policy i, seed i."""
+    import gymnasium as gym
+
+    import cvpst_gym  # noqa: F401
+
+    kw = {"randomize": {"payload_kg": [0, 100], "initial_speed_kmh": [0, 30]}}
+    venv = gym.make_vec(ECO, num_envs=3, vectorization_mode="vector_entry_point", **kw).unwrapped
+    mlp = es.MLP((venv.single_observation_space.shape[0], 32, 32, 2))
+    rng = np.random.default_rng(4)
+    shipped = mlp.from_policy(es.ES.load(MODELS / "es_ecoaccel.zip"))
+    # the shipped policy reaches 100 km/h (cars 0 and 1, at different steps); a fresh one does not
+    # in the 15 s budget (car 2): the steps after an episode's end must not count
+    thetas = np.stack([shipped, shipped, mlp.init(rng)])
+    seeds = [3, 11, 12]
+    returns, steps = es._rollout(venv, mlp, thetas, seeds)
+    total, lengths = 0, []
+    for i in range(3):
+        env = gym.make(ECO, **kw)
+        obs, _ = env.reset(seed=seeds[i])
+        ret, done, length = 0.0, False, 0
+        while not done:
+            obs, r, term, trunc, _ = env.step(mlp.act(thetas[i : i + 1], obs[None])[0])
+            ret += r
+            length += 1
+            done = term or trunc
+        total += length
+        assert returns[i] == pytest.approx(ret, rel=1e-12, abs=1e-12)
+        lengths.append(length)
+    assert lengths[0] != lengths[1] and lengths[2] == 150 and max(lengths[:2]) < 150
+    assert steps == total  # the steps after a car's episode ended are not counted
 
 
 def _train(out, timesteps, *extra, resume=None):
@@ -138,34 +180,88 @@ def test_a_resumed_run_ends_where_an_uninterrupted_one_does(tmp_path):
     np.testing.assert_array_equal(a.v, b.v)
 
 
+def test_a_run_interrupted_inside_a_generation_resumes_to_the_uninterrupted_numbers(tmp_path, monkeypatch):
+    whole = _train(tmp_path / "whole", 9_000)
+    returns, calls = es.Population.returns, []
+
+    def interrupted(self, *args):
+        calls.append(1)
+        if len(calls) == 3:  # inside the third generation's rollout
+            raise KeyboardInterrupt
+        return returns(self, *args)
+
+    monkeypatch.setattr(es.Population, "returns", interrupted)
+    with pytest.raises(KeyboardInterrupt, match="interrupted_model.zip"):
+        _train(tmp_path / "part", 9_000)
+    monkeypatch.setattr(es.Population, "returns", returns)
+    part = tmp_path / "part"
+    assert es.Optimizer.load(part / "interrupted_state.npz").generation == 2
+    resumed = _train(part, 9_000, resume=part / "interrupted_model.zip")
+    a, b = es.Optimizer.load(whole / "final_state.npz"), es.Optimizer.load(resumed / "final_state.npz")
+    assert a.generation == b.generation and a.timesteps == b.timesteps and a.best == b.best
+    np.testing.assert_array_equal(a.theta, b.theta)
+    rows = (part / "progress.csv").read_text().splitlines()
+    assert [r.split(",")[0] for r in rows[1:]] == [str(g) for g in range(1, a.generation + 1)]
+
+
 @pytest.mark.parametrize(
     ("extra", "kwargs", "match"),
     [
         (["pairs:0"], {}, "pairs must be an integer >= 1"),
         (["sigma:-1"], {}, "sigma must be"),
         (["sigma_final:0"], {}, "sigma_final must be"),
+        (["sigma_final:0.5"], {}, "sigma_final must be <= sigma"),
         (["normalize:true"], {}, "normalize must be false for es"),
+        (["policy:CnnPolicy"], {}, "es trains an MlpPolicy"),
         (["policy_kwargs:{net_arch: [0]}"], {}, "net_arch must be a list of integers >= 1"),
         (["policy_kwargs:{net_arch: [8], log_std_init: 0}"], {}, "may only set net_arch"),
         (["episodes:0", "nominal_episode:false"], {}, "needs an episode per generation"),
         (["nominal_episode:2"], {}, "nominal_episode must be true or false"),
+        (["env_kwargs:{bogus: 1}"], {}, "env_kwargs must be keywords of"),
         ([], {"n_envs": 4}, "--n-envs does not apply to --algo es"),
         (["n_steps:64"], {}, "'n_steps' is not a key of a es config section"),
     ],
 )
-def test_bad_es_input_is_one_error_naming_it(extra, kwargs, match, tmp_path):
-    args = {"n_envs": None, **kwargs}
+def test_bad_es_input_is_one_error_naming_it_and_nothing_is_written(extra, kwargs, match, tmp_path):
+    out = tmp_path / "run"
     with pytest.raises(ValueError, match=match):
-        check_inputs(ECO, None, tmp_path, 0, 1000, args["n_envs"], None, None, 1, 1000, 1, None, "es",
-                     [*TINY, *extra])  # fmt: skip
-    assert not list(tmp_path.iterdir())  # nothing written
+        train(
+            ECO, algo="es", out=out, timesteps=1000, hyperparams=[*TINY, *extra], progress_bar=False, **kwargs
+        )
+    assert not out.exists()
 
 
-def test_resume_needs_the_state_beside_the_model(run, tmp_path):
+def test_resume_needs_the_state_beside_the_model_and_the_same_net_arch(run, tmp_path):
     model = tmp_path / "m.zip"
     model.write_bytes((run / "final_model.zip").read_bytes())
-    with pytest.raises(ValueError, match="es_state|m_state.npz is missing"):
-        check_inputs(ECO, None, tmp_path / "o", 0, 10**6, None, model, None, 1, 1000, 1, None, "es", TINY)
-    with pytest.raises(ValueError, match="must exceed the"):
-        check_inputs(ECO, None, tmp_path / "o", 0, 10, None, run / "final_model.zip", None, 1, 1000, 1, None,
-                     "es", TINY)  # fmt: skip
+    out = tmp_path / "o"
+    cases = [
+        (model, TINY, 10**6, "m_state.npz is missing"),
+        (run / "final_model.zip", TINY, 10, "must exceed the"),
+        (
+            run / "final_model.zip",
+            [*TINY, "policy_kwargs:{net_arch: [16]}"],
+            10**6,
+            r"net_arch must give as many",
+        ),
+    ]
+    for resume, hyper, steps, match in cases:
+        with pytest.raises(ValueError, match=match):
+            train(
+                ECO, algo="es", out=out, timesteps=steps, hyperparams=hyper, resume=resume, progress_bar=False
+            )
+        assert not out.exists()
+    (tmp_path / "m_state.npz").write_bytes(b"not a zip")
+    with pytest.raises(ValueError, match="cannot be read"):
+        train(ECO, algo="es", out=out, timesteps=10**6, hyperparams=TINY, resume=model, progress_bar=False)
+
+
+def test_a_training_sweep_refuses_n_envs_for_es(tmp_path):
+    from agents.sweep.config import load_sweep
+
+    path = tmp_path / "s.yml"
+    path.write_text(
+        "kind: train\nenv: cvpst_gym/EcoAccel-v0\nseeds: [1]\ntimesteps: 1000\nn_envs: 4\nalgos: {es: {}}\n"
+    )
+    with pytest.raises(ValueError, match="n_envs does not apply to algos.es"):
+        load_sweep(path)

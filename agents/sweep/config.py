@@ -299,6 +299,11 @@ def train_trials(raw: Mapping[str, Any], path: Path, num_samples: int | None = N
             cfg_file = config_file(f"algos.{algo}.config", settings.get("config", f"{algo}.yml"))
         except ValueError as exc:
             raise ValueError(f"{path}: {exc}") from None
+        if algo == "es" and n_envs is not None:
+            raise ValueError(
+                f"{_where(path, 'n_envs')} does not apply to algos.es (its cars are its population), "
+                f"got n_envs={n_envs}: leave it out of a sweep with es"
+            )
         space = search.get(algo, {}) or {}
         if not isinstance(space, Mapping):
             raise ValueError(
@@ -308,7 +313,9 @@ def train_trials(raw: Mapping[str, Any], path: Path, num_samples: int | None = N
             kind = "number" if not isinstance(spec, str | bool) and name != "policy_kwargs" else "any"
             if kind == "number":
                 _check_space(name, spec, "number", f"{path}: search.{algo}.{name}")
-        allowed = set(allowed_keys(algo)) | {"n_timesteps", "n_envs", "normalize", "policy", "env_kwargs"}
+        allowed = set(allowed_keys(algo)) | {"n_timesteps", "normalize", "policy", "env_kwargs"}
+        if algo != "es":
+            allowed.add("n_envs")
         for name in space:
             if name not in allowed:
                 raise ValueError(
@@ -318,6 +325,10 @@ def train_trials(raw: Mapping[str, Any], path: Path, num_samples: int | None = N
         for k in range(n):
             hyper = {name: _round(_draw(spec, rng)) for name, spec in space.items()}
             check_section(hyper, f"{path}: search.{algo} (draw {k})", algo)
+            if algo == "es":
+                from agents.es import check_settings
+
+                check_settings(hyper, f"{path}: search.{algo} (draw {k})")
             for s in seeds:
                 trials.append({
                     "kind": "train", "env": env, "algo": algo, "config_file": str(cfg_file), "seed": int(s),
