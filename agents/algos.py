@@ -50,8 +50,6 @@ KEYS: dict[str, tuple[str, ...]] = {"ppo": PPO_KEYS, "sac": SAC_KEYS, "td3": TD3
 """The keyword arguments of each algorithm, by name."""
 ALGOS = tuple(KEYS)
 """The algorithm names: ``--algo`` and the ``ppo:``/``sac:``/``td3:``/``es:`` agents of ``cvpst evaluate``."""
-SB3_ALGOS = ("ppo", "sac", "td3")
-"""The algorithms stable-baselines3 trains (``es`` is :mod:`agents.es`'s; its models are SB3 policies)."""
 OFF_POLICY = ("sac", "td3")
 """Algorithms with a replay buffer (and rl-zoo3's action noise keys)."""
 NOISE_KEYS = ("noise_type", "noise_std")
