@@ -265,3 +265,28 @@ def test_a_training_sweep_refuses_n_envs_for_es(tmp_path):
     )
     with pytest.raises(ValueError, match="n_envs does not apply to algos.es"):
         load_sweep(path)
+
+
+def test_the_shipped_model_drives_the_same_episode_through_plain_sb3_and_cvpst_evaluate():
+    """README's plain-SB3 use of ``es_ecoaccel.zip`` against the runner ``cvpst evaluate`` uses."""
+    import gymnasium as gym
+    from stable_baselines3.common.policies import ActorCriticPolicy
+
+    from agents.load import make_agent
+    from agents.model_meta import read_model_meta
+    from agents.runner import run_episodes
+
+    path = MODELS / "es_ecoaccel.zip"
+    assert read_model_meta(path, "es").algo == "es"
+    policy = ActorCriticPolicy.load(str(path))
+    env = gym.make(ECO)
+    obs, _ = env.reset(seed=0)
+    done = False
+    while not done:
+        action, _ = policy.predict(obs, deterministic=True)
+        obs, _, term, trunc, info = env.step(action)
+        done = term or trunc
+    summary = run_episodes(ECO, lambda p: make_agent("es", str(path), p), 1, 0)[0].summary()
+    assert info["target_reached"] == 1.0 and summary["success"] == 1.0
+    assert summary["fuel_g"] == pytest.approx(info["fuel_g"], rel=1e-9)
+    assert summary["time_to_target_s"] == pytest.approx(info["target_time_s"], rel=1e-9)
