@@ -299,7 +299,8 @@ class Population:
         steps = count = 0
         for env, per, drawn in self.envs:
             episode_seeds = [seeds[j] if drawn else 0 for _ in range(self.members) for j in range(per)]
-            r, n = _rollout(env, mlp, np.repeat(thetas, per, axis=0), episode_seeds)
+            repeated = np.repeat(thetas, per, axis=0)
+            r, n = _rollout(env, lambda obs, th=repeated: mlp.act(th, obs), episode_seeds)
             total += r.reshape(self.members, per).sum(axis=1)
             steps += n
             count += per
@@ -311,8 +312,8 @@ class Population:
             env.close()
 
 
-def _rollout(env: Any, mlp: MLP, thetas: np.ndarray, seeds: list[int]) -> tuple[np.ndarray, int]:
-    """Car ``i`` driven by policy ``thetas[i]`` from a reset seeded ``seeds[i]`` to its episode's end.
+def _rollout(env: Any, act: Any, seeds: list[int]) -> tuple[np.ndarray, int]:
+    """Every car of ``env`` from a reset seeded ``seeds[i]`` to its episode's end, ``act(obs)`` acting.
 
     Returns each car's undiscounted return and the env steps taken (a car's steps end with its
     episode; the vector env resets it on the next step, whose reward is not counted).
@@ -323,7 +324,7 @@ def _rollout(env: Any, mlp: MLP, thetas: np.ndarray, seeds: list[int]) -> tuple[
     live = np.ones(n, dtype=bool)
     steps = 0
     while live.any():
-        obs, reward, term, trunc, _ = env.step(mlp.act(thetas, obs))
+        obs, reward, term, trunc, _ = env.step(act(obs))
         ret[live] += reward[live]
         steps += int(live.sum())
         live &= ~(term | trunc)
@@ -502,10 +503,8 @@ def train_es(
         (int(pop.observation_space.shape[0]), *s["policy_kwargs"]["net_arch"], int(pop.action_space.shape[0]))
     )
     policy = make_policy(pop.observation_space, pop.action_space, s["policy_kwargs"]["net_arch"])
-    if resume is not None:
+    if resume is not None:  # checked against net_arch by check_resume (agents.train.check_inputs)
         opt = Optimizer.load(es_state_path(resume))
-        if opt.theta.size != mlp.size:
-            raise ValueError(f"--resume {resume} has {opt.theta.size} parameters; net_arch gives {mlp.size}")
     else:
         rng = np.random.default_rng(seed)
         opt = Optimizer.start(mlp.init(rng), rng)
@@ -584,14 +583,11 @@ def _evaluate(policy: Any, env: Any, env_id: str, train_kwargs: dict[str, Any], 
     from agents.obs_map import ObservationMap, training_params
 
     mapping = ObservationMap(env.params, training_params(env_id, train_kwargs))
-    obs, _ = env.reset(seed=seed)
-    ret = np.zeros(env.num_envs)
-    live = np.ones(env.num_envs, dtype=bool)
-    while live.any():
-        action, _ = policy.predict(mapping(obs.astype(np.float32)), deterministic=True)
-        obs, reward, term, trunc, _ = env.step(action)
-        ret[live] += reward[live]
-        live &= ~(term | trunc)
+
+    def act(obs: np.ndarray) -> np.ndarray:
+        return policy.predict(mapping(obs.astype(np.float32)), deterministic=True)[0]
+
+    ret, _ = _rollout(env, act, [seed + i for i in range(env.num_envs)])  # as reset(seed=seed) seeds them
     return float(ret.mean())
 
 

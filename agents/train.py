@@ -462,7 +462,6 @@ def train(
     from agents.saving import atomic_saving
 
     torch.set_num_threads(threads)
-    run = Path(out) if out else Path("runs") / f"{env_id.split('/')[-1]}-seed{seed}"
     norm = _normalize_kwargs(cfg["normalize"], float(cfg.get("gamma", 0.99)))  # SB3's default gamma
 
     res = {"residual": cfg["residual"], "residual_scale": cfg["residual_scale"]}
@@ -481,12 +480,7 @@ def train(
             env = VecNormalize(env, **norm)
         eval_env = VecNormalize(eval_env, training=False, norm_obs=norm["norm_obs"], norm_reward=False)
 
-    run.mkdir(parents=True, exist_ok=True)
-    # the half-written saves of a killed earlier run (the folders this function writes to)
-    atomic.remove_stale_temporaries(run, run / "checkpoints", run / "eval")
-    resolved = {"env_id": env_id, "seed": seed, "algo": algo, **cfg}
-    _write_config(run, resolved)
-    atomic.write_text(run / "versions.json", json.dumps(versions(), indent=2) + "\n")
+    run, resolved = _open_run(out, env_id, seed, algo, cfg)
 
     tb = str(run / "tb") if tensorboard else None
     cls = atomic_saving(algos.algo_class(algo))
@@ -574,12 +568,7 @@ def _train_es(
     """:func:`train` for ``--algo es`` (:mod:`agents.es`): the same run directory, config and export."""
     from agents.es import train_es
 
-    run = Path(out) if out else Path("runs") / f"{env_id.split('/')[-1]}-seed{seed}"
-    run.mkdir(parents=True, exist_ok=True)
-    atomic.remove_stale_temporaries(run, run / "checkpoints")
-    resolved = {"env_id": env_id, "seed": seed, "algo": "es", **cfg}
-    _write_config(run, resolved)
-    atomic.write_text(run / "versions.json", json.dumps(versions(), indent=2) + "\n")
+    run, resolved = _open_run(out, env_id, seed, "es", cfg)
     train_es(
         env_id, cfg, run, seed, None if resume is None else Path(resume), cfg["eval_freq"], eval_episodes,
         checkpoint_freq, progress_bar, resolved,
@@ -587,6 +576,23 @@ def _train_es(
     if export is not None:
         export_model(run, export)
     return run
+
+
+def _open_run(
+    out: str | Path | None, env_id: str, seed: int, algo: str, cfg: dict[str, Any]
+) -> tuple[Path, dict[str, Any]]:
+    """Make the run directory (default ``runs/<env>-seed<seed>``) with ``config.yml`` and ``versions.json``.
+
+    The half-written saves of a killed earlier run are deleted first, in the folders a run writes
+    to. Returns the folder and the resolved configuration (``config.yml``'s content).
+    """
+    run = Path(out) if out else Path("runs") / f"{env_id.split('/')[-1]}-seed{seed}"
+    run.mkdir(parents=True, exist_ok=True)
+    atomic.remove_stale_temporaries(run, run / "checkpoints", run / "eval")
+    resolved = {"env_id": env_id, "seed": seed, "algo": algo, **cfg}
+    _write_config(run, resolved)
+    atomic.write_text(run / "versions.json", json.dumps(versions(), indent=2) + "\n")
+    return run, resolved
 
 
 def _write_config(run: Path, resolved: dict[str, Any]) -> None:

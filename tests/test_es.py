@@ -107,7 +107,7 @@ def test_a_rollout_returns_each_cars_episode_return_as_a_scalar_env_gives_it():
     # in the 15 s budget (car 2): the steps after an episode's end must not count
     thetas = np.stack([shipped, shipped, mlp.init(rng)])
     seeds = [3, 11, 12]
-    returns, steps = es._rollout(venv, mlp, thetas, seeds)
+    returns, steps = es._rollout(venv, lambda obs: mlp.act(thetas, obs), seeds)
     total, lengths = 0, []
     for i in range(3):
         env = gym.make(ECO, **kw)
