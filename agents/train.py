@@ -134,8 +134,16 @@ def load_config(
         )
     if residual is not None:
         agent = {**agent, "residual": residual["base"], "residual_scale": residual.get("scale", [0.5, 0.5])}
+    if algo == "es":  # its cars are its population; it runs no SB3 callbacks (progress.csv instead)
+        for key, why in (("n_envs", "its cars are 2 x pairs + 1 policies times a generation's episodes"),
+                         ("callback", "it logs progress.csv and runs no SB3 callbacks")):  # fmt: skip
+            if key in cfg:
+                where = "--hyperparams" if key in (overrides or {}) else f"{path}: section {env_id!r}"
+                raise ValueError(f"{where}: {key} does not apply to algo es ({why}), got {key}={cfg[key]!r}")
+    else:
+        cfg.setdefault("n_envs", 16)
+        cfg["n_envs"] = int(cfg["n_envs"])
     cfg.setdefault("n_timesteps", 1e5)
-    cfg.setdefault("n_envs", 16)
     cfg.setdefault("policy", "MlpPolicy")
     cfg.setdefault("normalize", algo != "es")  # es ranks returns of observations already in [-1, 1]
     cfg.setdefault("env_kwargs", {})
@@ -143,7 +151,6 @@ def load_config(
     cfg["residual_scale"] = list(agent.get("residual_scale", [0.5, 0.5]))
     cfg["eval_env_kwargs"] = dict(agent.get("eval_env_kwargs") or {})
     cfg["n_timesteps"] = int(float(cfg["n_timesteps"]))
-    cfg["n_envs"] = int(cfg["n_envs"])
     if not isinstance(cfg["env_kwargs"], dict):
         raise ValueError(f"env_kwargs must be a mapping, got {cfg['env_kwargs']!r}")
     return cfg

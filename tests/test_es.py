@@ -219,6 +219,8 @@ def test_a_run_interrupted_inside_a_generation_resumes_to_the_uninterrupted_numb
         (["nominal_episode:2"], {}, "nominal_episode must be true or false"),
         (["env_kwargs:{bogus: 1}"], {}, "env_kwargs must be keywords of"),
         ([], {"n_envs": 4}, "--n-envs does not apply to --algo es"),
+        (["n_envs:4"], {}, "^--hyperparams: n_envs does not apply to algo es"),
+        (["callback:agents.callbacks.PhysicsMetricsCallback"], {}, "^--hyperparams: callback does not apply"),
         (["n_steps:64"], {}, "'n_steps' is not a key of a es config section"),
     ],
 )
@@ -290,3 +292,18 @@ def test_the_shipped_model_drives_the_same_episode_through_plain_sb3_and_cvpst_e
     assert info["target_reached"] == 1.0 and summary["success"] == 1.0
     assert summary["fuel_g"] == pytest.approx(info["fuel_g"], rel=1e-9)
     assert summary["time_to_target_s"] == pytest.approx(info["target_time_s"], rel=1e-9)
+
+
+@pytest.mark.parametrize("line", ["n_envs: 8", "callback: agents.callbacks.PhysicsMetricsCallback"])
+def test_a_config_section_with_a_key_es_does_not_use_is_refused_naming_the_file(line, tmp_path):
+    cfg = tmp_path / "es.yml"
+    cfg.write_text(f"{ECO}:\n  n_timesteps: 1000\n  {line}\n")
+    out = tmp_path / "run"
+    key = line.split(":")[0]
+    with pytest.raises(ValueError, match=f"^{cfg}: section '{ECO}': {key} does not apply to algo es"):
+        train(ECO, algo="es", config=cfg, out=out, timesteps=1000, hyperparams=TINY, progress_bar=False)
+    assert not out.exists()
+
+
+def test_an_es_run_records_no_n_envs(run):
+    assert "n_envs" not in yaml.safe_load((run / "config.yml").read_text())
