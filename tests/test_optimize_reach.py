@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from agents.optimize import result as res
+from agents.optimize import run
 from agents.optimize import shooting as sh
 from agents.optimize.bounds import accel_time_bound
 from agents.optimize.replay import SequenceAgent, replay
@@ -194,6 +195,21 @@ def test_eco_accel_optimum_and_front(tmp_path):
     assert opt["replayed"] == ok[-1]["fuel_g"]  # the nominal (15 s) optimum is the front's last point
 
 
+def test_a_start_agent_nearer_the_optimum_than_every_baseline_is_where_the_shooting_starts(tmp_path):
+    """``--start``: the shipped ES policy burns less than every baseline, so the search starts from it."""
+    model = "agents/models/es_ecoaccel.zip"
+    starts = run.agent_starts(ECO, f"es:{model}")
+    assert list(starts) == [f"es:{model}"]
+    own = replay(ECO, starts[f"es:{model}"])[0]
+    base = [replay(ECO, s)[0]["fuel_g"] for s in sh.starts(ECO).values()]
+    assert own["success"] == 1.0 and own["violation_steps"] == 0 and own["fuel_g"] < min(base)
+    r = sh.optimize_reach(ECO, effort=0.05, population=16, extra_starts=starts)
+    assert r.start == f"es:{model}" and r.start_objective == pytest.approx(own["fuel_g"])
+    assert replay(ECO, r.actions)[0]["fuel_g"] == r.objective <= own["fuel_g"]
+    # Without it the search starts from a baseline.
+    assert sh.optimize_reach(ECO, effort=0.05, population=16).start in sh.starts(ECO)
+
+
 def test_sequence_agent_replays_rows_and_refuses_bad_actions():
     import gymnasium as gym
 
@@ -218,6 +234,10 @@ def test_sequence_agent_replays_rows_and_refuses_bad_actions():
         (["--env", ACCEL, "--budget-s", "nan"], "--budget-s"),
         (["--env", ACCEL, "--budget-s", "-3"], "--budget-s"),
         (["--env", ACCEL, "--out", "/proc/x"], "--out"),
+        (["--env", ACCEL, "--start", "bogus"], "--start"),
+        (["--env", ACCEL, "--start", ","], "--start"),
+        (["--env", "cvpst_gym/Cycle-v0", "--cycle", "udds", "--start", "redline"], "--start"),
+        (["--env", ACCEL, "--start", "es:no/such/model.zip"], "no/such/model.zip"),
     ],
 )
 def test_bad_input_exits_2_with_one_line(argv, option, tmp_path, capsys):

@@ -29,8 +29,9 @@ SHOOTING_ASSUMPTIONS = (
     "nominal episode only (standstill, level road, the registered wind and payload): the env is "
     "deterministic, so one action sequence is the whole policy",
     "decision: one (ratio rate, pedal) action per 0.1 s step, held over the step, as any agent acts",
-    "method: cross-entropy shooting started from the best baseline's own sequence; the value is the "
-    "sequence replayed in the env, an upper bound on the true optimum",
+    "method: cross-entropy shooting started from the best of the baselines' own sequences (and of the "
+    "agents given with --start); the value is the sequence replayed in the env, an upper bound on "
+    "the true optimum",
     "lower bound: Accel, the relaxation of agents.optimize.bounds (grip; at each speed the most power "
     "any ratio and gear passes at full load; the storable rotational energy given back where a joule "
     "saves the most time, each joule once); EcoAccel: none",
@@ -53,9 +54,24 @@ def task_name(env_id: str) -> str:
     return gym_task(env_id)
 
 
-def check_inputs(env_id: str, cycle: str | None, budget_s: float | None, out: str | Path | None) -> str:
+def check_inputs(
+    env_id: str, cycle: str | None, budget_s: float | None, out: str | Path | None, start: str | None = None
+) -> str:
     """Validate every input before any work; returns the task."""
     task = task_name(env_id)
+    if start is not None:
+        if task == "cycle":
+            raise ValueError(
+                f"--start applies to the shooting of Accel-v0 and EcoAccel-v0 (the cycle DP searches every "
+                f"state), got --start {start} for {env_id}"
+            )
+        from agents.load import parse_agents
+
+        try:
+            parse_agents(start)
+        except ValueError as exc:
+            msg = str(exc).replace("--agents", "--start")
+            raise ValueError(msg if msg.startswith("--start") else f"--start: {msg}") from None
     if task == "cycle":
         from cvpst_gym.cycles import CYCLES as CYCLE_NAMES
 
@@ -72,6 +88,28 @@ def check_inputs(env_id: str, cycle: str | None, budget_s: float | None, out: st
 
         checks.output_folder("--out", out)
     return task
+
+
+def agent_starts(env_id: str, spec: str | None) -> dict[str, np.ndarray]:
+    """The nominal episode's action sequence of each agent of ``spec`` (``cvpst evaluate``'s ``--agents``).
+
+    Keyed ``name`` or ``name:PATH``: further starts of the shooting beside the baselines (a learnt
+    policy can sit nearer the optimum than any baseline, as the evolution strategy's EcoAccel
+    policies did). Models are loaded and checked as ``cvpst evaluate`` loads them.
+    """
+    if spec is None:
+        return {}
+    from agents.load import load_models, make_agent, parse_agents
+
+    parsed = parse_agents(spec)
+    loaded = load_models(env_id, parsed)
+    params = sh.make_vec(env_id, 1).unwrapped.params
+    return {
+        name if arg is None else f"{name}:{arg}": sh.record_controller(
+            env_id, make_agent(name, arg, params, loaded)
+        )
+        for name, arg in parsed
+    }
 
 
 def _bar(total: int, desc: str, enabled: bool) -> Any:
@@ -95,23 +133,32 @@ def _ticker(bar: Any) -> sh.Progress | None:
 
 
 def optimize_shooting(
-    env_id: str, task: str, budget_s: float | None, progress: bool, effort: float = 1.0, population: int = 128
+    env_id: str,
+    task: str,
+    budget_s: float | None,
+    progress: bool,
+    effort: float = 1.0,
+    population: int = 128,
+    starts: dict[str, np.ndarray] | None = None,
 ) -> tuple[dict[str, Any], np.ndarray, dict[str, Any]]:
     """Accel/EcoAccel: the optimum, its sequence and (EcoAccel) the front's files.
 
     EcoAccel's optimum is the front's point at the registered budget (15 s). ``budget_s`` caps the
-    wall time (EcoAccel: shared by the front's budgets).
+    wall time (EcoAccel: shared by the front's budgets). ``starts`` (:func:`agent_starts`) are
+    candidate starts beside the baselines, for every budget.
     """
     t0 = time.perf_counter()
     params = sh.make_vec(env_id, 1).unwrapped.params  # the registered (nominal) task's
     extra: dict[str, Any] = {}
     if task == "eco_accel":
         each = None if budget_s is None else budget_s / len(FRONT_BUDGETS_S)
-        pts, results = front_points(env_id, each, progress, effort, population)
+        pts, results = front_points(env_id, each, progress, effort, population, starts)
         if params.task.time_limit in results:
             r = results[params.task.time_limit]
         else:
-            r = sh.optimize_reach(env_id, budget_s=each, effort=effort, population=population)
+            r = sh.optimize_reach(
+                env_id, budget_s=each, effort=effort, population=population, extra_starts=starts
+            )
         extra["front.json"] = res.strict_json.dumps(pts) + "\n"
         from agents.plots import plot_front
 
@@ -120,8 +167,9 @@ def optimize_shooting(
     else:
         bar = _bar(1, f"optimize {env_id}", progress)
         r = sh.optimize_reach(
-            env_id, budget_s=budget_s, effort=effort, population=population, progress=_ticker(bar)
-        )
+            env_id, budget_s=budget_s, effort=effort, population=population, progress=_ticker(bar),
+            extra_starts=starts,
+        )  # fmt: skip
         if bar is not None:
             bar.close()
     metrics, _ = replay(env_id, r.actions)
@@ -157,16 +205,22 @@ def baseline_metrics(env_id: str) -> dict[str, dict[str, float]]:
 
 
 def front_points(
-    env_id: str, budget_s: float | None, progress: bool, effort: float = 1.0, population: int = 128
+    env_id: str,
+    budget_s: float | None,
+    progress: bool,
+    effort: float = 1.0,
+    population: int = 128,
+    starts: dict[str, np.ndarray] | None = None,
 ) -> tuple[list[dict[str, Any]], dict[float, sh.ShootingResult]]:
     """The EcoAccel front: for each budget of :data:`FRONT_BUDGETS_S`, the replayed optimum.
 
     Budgets run from the shortest; each also starts from the optima of the shorter ones (feasible
-    for it), so a longer budget never ends with more fuel. Returns the points and the results.
+    for it), so a longer budget never ends with more fuel, and from ``starts``. Returns the points
+    and the results.
     """
     bar = _bar(len(FRONT_BUDGETS_S), f"front {env_id}", progress)
     pts, results = [], {}
-    found: dict[str, np.ndarray] = {}
+    found: dict[str, np.ndarray] = dict(starts or {})
     for b in FRONT_BUDGETS_S:
         kw = {"time_limit_s": b}
         r = sh.optimize_reach(
@@ -235,21 +289,28 @@ def optimize(
     progress: bool = False,
     effort: float = 1.0,
     population: int = 128,
+    start: str | None = None,
 ) -> dict[str, Any]:
     """Optimise, replay and (with ``out``) write the folder; returns ``optimum.json``'s content.
 
     ``effort`` scales the shooting's iterations and ``population`` is its batch (tests use small
     ones); ``budget_s`` caps the
-    wall time (None: no cap, and the result is the same on every machine).
+    wall time (None: no cap, and the result is the same on every machine). ``start`` names agents
+    (``cvpst evaluate``'s ``--agents`` syntax) whose nominal episodes are further starts of the
+    shooting (:func:`agent_starts`).
     """
-    task = check_inputs(env_id, cycle, budget_s, out)
+    task = check_inputs(env_id, cycle, budget_s, out, start)
     if not (math.isfinite(effort) and effort > 0):
         raise ValueError(f"effort must be a finite number > 0, got effort={effort}")
     if task == "cycle":
         assert cycle is not None
         optimum, actions, extra = optimize_cycle(env_id, cycle, budget_s, progress)
     else:
-        optimum, actions, extra = optimize_shooting(env_id, task, budget_s, progress, effort, population)
+        starts = agent_starts(env_id, start)  # models loaded and checked before the search
+        optimum, actions, extra = optimize_shooting(
+            env_id, task, budget_s, progress, effort, population, starts
+        )
+        optimum["extra_starts"] = sorted(starts)
     if out is not None:
         res.write(out, optimum, actions, extra)
     return {**optimum, "actions_file": res.ACTIONS_FILE}
@@ -267,13 +328,22 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         default=None,
         help="cap on the search's wall time, s (default: none; the result is then machine-independent)",
     )
+    p.add_argument(
+        "--start",
+        default=None,
+        metavar="AGENTS",
+        help="Accel/EcoAccel: agents (as evaluate's --agents, e.g. es:agents/models/es_ecoaccel.zip) "
+        "whose nominal episodes the shooting may also start from, beside the baselines",
+    )
     p.add_argument("--out", required=True, help="output folder (replaced atomically when done)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
 def run_from_args(args: argparse.Namespace) -> int:
     """Run ``cvpst optimize``; print the optimum's line; return the exit code."""
-    opt = optimize(args.env, args.cycle, args.budget_s, args.out, progress=not args.no_progress)
+    opt = optimize(
+        args.env, args.cycle, args.budget_s, args.out, progress=not args.no_progress, start=args.start
+    )
     what = opt["metric"]
     lb = "none" if opt["lower_bound"] is None else f"{opt['lower_bound']:.4g}"
     print(f"{opt['env_id']}{' ' + opt['cycle'] if opt.get('cycle') else ''}: {what} replayed "
