@@ -16,6 +16,10 @@ Outputs (``--out DIR``): ``curves.json`` (per run: steps, wall time, metric, suc
 fraction of optimum; and the final checkpoint's statistics over seeds: mean, standard deviation,
 IQM and a 95 % bootstrap interval of the mean) and ``learning_curves.png`` (the metric against env
 steps and against wall-clock time, one line per seed, the optimum dashed).
+
+``--from-json OLD/curves.json`` instead of run directories re-scores an earlier ``curves.json``
+against today's shipped optimum (:func:`rescore`) and draws it again: for when an optimum moves and
+the runs are no longer at hand. The episodes are not driven again.
 """
 
 from __future__ import annotations
@@ -160,20 +164,67 @@ def plot_curves(curves: list[dict[str, Any]], env_id: str, metric: str, optimum:
     return fig
 
 
+SCORED = ("time_to_target_s", "fuel_g", "success", "violation_steps")
+"""The stored metrics of a checkpoint that its fraction of the optimum is computed from."""
+
+
+def rescore(curves: list[dict[str, Any]], env_id: str) -> list[dict[str, Any]]:
+    """``curves`` (a ``curves.json``'s ``runs``) with every checkpoint's fraction of today's shipped optimum.
+
+    The episodes are not driven again: each checkpoint's stored metrics are scored against the
+    optimum as :func:`run_curve` scores them (for figures whose runs are gone when an optimum moves).
+    """
+    from agents.evaluate import gym_task
+    from agents.optimize.reference import fraction_of_optimum
+
+    task = gym_task(env_id)
+    out = []
+    for c in curves:
+        rows = []
+        for r in c["checkpoints"]:
+            m = {
+                k: float("nan") if v is None else float(v) for k, v in r.items() if k != "fraction_of_optimum"
+            }
+            rows.append({**r, "fraction_of_optimum": fraction_of_optimum(task, m, c.get("cycle"))})
+        out.append({**c, "checkpoints": rows})
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     """Curves and seed statistics of the given runs."""
     p = argparse.ArgumentParser(prog="python -m agents.curves", description=__doc__.splitlines()[0])
-    p.add_argument("runs", nargs="+", help="run directories of cvpst train (one per seed)")
+    p.add_argument("runs", nargs="*", help="run directories of cvpst train (one per seed)")
     p.add_argument("--env", required=True)
     p.add_argument("--out", required=True)
+    p.add_argument(
+        "--from-json",
+        default=None,
+        metavar="CURVES_JSON",
+        help="instead of runs: the curves of an earlier curves.json, re-scored against today's shipped "
+        "optimum (the episodes are not driven again)",
+    )
     args = p.parse_args(argv)
+    if bool(args.runs) == (args.from_json is not None):
+        p.error(f"give run directories or --from-json, not both or neither (got runs={args.runs}, "
+                f"--from-json={args.from_json})")  # fmt: skip
     from agents.evaluate import gym_task
     from agents.optimize.reference import load
     from cvpst_gym.atomic import output_dir, save_figure
 
     task = gym_task(args.env)
     metric = "time_to_target_s" if task == "accel" else "fuel_g"
-    curves = [run_curve(Path(r), args.env) for r in args.runs]
+    if args.from_json is not None:
+        try:
+            old = json.loads(Path(args.from_json).read_text())
+        except (OSError, ValueError) as exc:
+            p.error(f"--from-json must be a readable curves.json, got {args.from_json} ({exc})")
+        if old.get("env_id") != args.env:
+            p.error(
+                f"--from-json {args.from_json} holds curves of {old.get('env_id')!r}, not --env {args.env}"
+            )
+        curves = rescore(old["runs"], args.env)
+    else:
+        curves = [run_curve(Path(r), args.env) for r in args.runs]
     finals = [c["checkpoints"][-1] for c in curves if c["checkpoints"]]
     summary = {
         "env_id": args.env,

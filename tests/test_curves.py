@@ -5,7 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from agents import curves
 from agents.curves import CHECKPOINT, bootstrap_ci, iqm, seed_statistics
+
+ECO = "cvpst_gym/EcoAccel-v0"
 
 
 def test_iqm_is_the_mean_of_the_middle_half():
@@ -41,3 +44,31 @@ def test_a_cycle_run_is_scored_on_the_cycle_it_was_selected_on(tmp_path):
     assert selection_cycle(tmp_path) == "hwfet"
     (tmp_path / "config.yml").write_text("env_id: cvpst_gym/Cycle-v0\neval_env_kwargs: {}\n")
     assert selection_cycle(tmp_path) == "udds"
+
+
+def test_from_json_rescores_stored_checkpoints_against_todays_optimum_and_draws_them(tmp_path):
+    import json
+
+    from agents.optimize.reference import fraction_of_optimum
+
+    reached = {"steps": 200, "wall_s": 2.0, "time_to_target_s": 11.67, "fuel_g": 33.14, "success": 1.0,
+               "violation_steps": 0.0, "time_in_band": None, "fraction_of_optimum": 1.5}  # fmt: skip
+    missed = {**reached, "steps": 100, "time_to_target_s": None, "fuel_g": 20.0, "success": 0.0}
+    old = {"env_id": ECO, "runs": [{"run": "runs/gone", "checkpoints": [missed, reached], "cycle": None}]}
+    src = tmp_path / "old.json"
+    src.write_text(json.dumps(old))
+    out = tmp_path / "new"
+    assert curves.main(["--env", ECO, "--from-json", str(src), "--out", str(out)]) == 0
+    new = json.loads((out / "curves.json").read_text())
+    rows = new["runs"][0]["checkpoints"]
+    want = fraction_of_optimum("eco_accel", {"time_to_target_s": 11.67, "fuel_g": 33.14, "success": 1.0})
+    assert rows[1]["fraction_of_optimum"] == want and 0.9 < want < 1.05  # not the stale 1.5
+    assert rows[0]["fraction_of_optimum"] is None  # a miss has none
+    assert new["final"]["fraction_of_optimum"]["values"] == [want]
+    assert (out / "learning_curves.png").stat().st_size > 10_000
+    for argv in (["--from-json", str(src), "runs/x"], [], ["--from-json", str(src)]):
+        env = "cvpst_gym/Accel-v0" if argv == ["--from-json", str(src)] else ECO
+        with pytest.raises(SystemExit) as exc:
+            curves.main(["--env", env, *argv, "--out", str(tmp_path / "bad")])
+        assert exc.value.code == 2
+    assert not (tmp_path / "bad").exists()
