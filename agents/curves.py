@@ -168,6 +168,30 @@ SCORED = ("time_to_target_s", "fuel_g", "success", "violation_steps")
 """The stored metrics of a checkpoint that its fraction of the optimum is computed from."""
 
 
+def curves_json_problem(data: Any) -> str | None:
+    """What makes ``data`` unusable as a ``curves.json`` for :func:`rescore` (None: nothing)."""
+    if not isinstance(data, dict) or not isinstance(data.get("env_id"), str):
+        return "it must be an object with an env_id"
+    runs = data.get("runs")
+    if not (isinstance(runs, list) and runs and all(isinstance(r, dict) for r in runs)):
+        return "runs must be a non-empty list of runs"
+    for r in runs:
+        rows = r.get("checkpoints")
+        if not (isinstance(r.get("run"), str) and isinstance(rows, list) and rows):
+            return "every run needs its run directory and a non-empty list of checkpoints"
+        for row in rows:
+            if not (isinstance(row, dict) and _is_number(row.get("steps")) and _is_number(row.get("wall_s"))):
+                return "every checkpoint needs its steps and wall_s"
+            bad = [k for k in SCORED if not (row.get(k) is None or _is_number(row[k]))]
+            if bad:
+                return f"{bad[0]} must be a number or null, got {row[bad[0]]!r} (at {row['steps']} steps)"
+    return None
+
+
+def _is_number(x: Any) -> bool:
+    return isinstance(x, (int, float)) and not isinstance(x, bool)
+
+
 def rescore(curves: list[dict[str, Any]], env_id: str) -> list[dict[str, Any]]:
     """``curves`` (a ``curves.json``'s ``runs``) with every checkpoint's fraction of today's shipped optimum.
 
@@ -182,9 +206,7 @@ def rescore(curves: list[dict[str, Any]], env_id: str) -> list[dict[str, Any]]:
     for c in curves:
         rows = []
         for r in c["checkpoints"]:
-            m = {
-                k: float("nan") if v is None else float(v) for k, v in r.items() if k != "fraction_of_optimum"
-            }
+            m = {k: float("nan") if r.get(k) is None else float(r[k]) for k in SCORED}
             rows.append({**r, "fraction_of_optimum": fraction_of_optimum(task, m, c.get("cycle"))})
         out.append({**c, "checkpoints": rows})
     return out
@@ -218,10 +240,11 @@ def main(argv: list[str] | None = None) -> int:
             old = json.loads(Path(args.from_json).read_text())
         except (OSError, ValueError) as exc:
             p.error(f"--from-json must be a readable curves.json, got {args.from_json} ({exc})")
-        if old.get("env_id") != args.env:
-            p.error(
-                f"--from-json {args.from_json} holds curves of {old.get('env_id')!r}, not --env {args.env}"
-            )
+        problem = curves_json_problem(old)
+        if problem:
+            p.error(f"--from-json {args.from_json} is not a curves.json of agents.curves: {problem}")
+        if old["env_id"] != args.env:
+            p.error(f"--from-json {args.from_json} holds curves of {old['env_id']!r}, not --env {args.env}")
         curves = rescore(old["runs"], args.env)
     else:
         curves = [run_curve(Path(r), args.env) for r in args.runs]

@@ -12,6 +12,8 @@ one entry for an env's parameters. A loaded model acts as :class:`ModelAgent`, t
 from __future__ import annotations
 
 import os
+import pickle
+import zipfile
 from pathlib import Path
 from typing import Any
 
@@ -197,7 +199,12 @@ def load_models(
     venv.close()
     loaded = {}
     for p, meta in metas.items():
-        model = algo_class(meta.algo).load(str(meta.path), device="cpu")
+        try:
+            model = algo_class(meta.algo).load(str(meta.path), device="cpu")
+        except (OSError, EOFError, RuntimeError, KeyError, ValueError, pickle.UnpicklingError,
+                zipfile.BadZipFile) as exc:  # fmt: skip
+            why = " ".join(str(exc).split())  # one line
+            raise ValueError(f"{meta.algo}:{p} cannot be loaded ({type(exc).__name__}: {why})") from None
         check_compatible(meta, model, env_id, obs_space, act_space)
         loaded[p] = (model, meta)
     return loaded

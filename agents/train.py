@@ -138,7 +138,13 @@ def load_config(
         for key, why in (("n_envs", "its cars are 2 x pairs + 1 policies times a generation's episodes"),
                          ("callback", "it logs progress.csv and runs no SB3 callbacks")):  # fmt: skip
             if key in cfg:
-                where = "--hyperparams" if key in (overrides or {}) else f"{path}: section {env_id!r}"
+                where = (
+                    "--hyperparams"
+                    if key in (overrides or {})
+                    else f"{path}: section {env_id!r}"
+                    if key in (raw[env_id] or {})
+                    else f"{path}: section 'default'"
+                )
                 raise ValueError(f"{where}: {key} does not apply to algo es ({why}), got {key}={cfg[key]!r}")
     else:
         cfg.setdefault("n_envs", 16)

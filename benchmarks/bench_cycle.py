@@ -165,7 +165,7 @@ def main() -> int:
     )
     ratio = t_ours / t_fs
     verdict = "met" if ratio <= TARGET else "missed"
-    print(f"ratio ours / FASTSim: {ratio:.2f}×  (target ≤ {TARGET:g}×: {verdict})")
+    print(f"ratio ours / FASTSim: {ratio:.3f}×  (target ≤ {TARGET:g}×: {verdict})")
     return 0
 
 

@@ -72,3 +72,33 @@ def test_from_json_rescores_stored_checkpoints_against_todays_optimum_and_draws_
             curves.main(["--env", env, *argv, "--out", str(tmp_path / "bad")])
         assert exc.value.code == 2
     assert not (tmp_path / "bad").exists()
+
+
+@pytest.mark.parametrize(
+    ("content", "match"),
+    [
+        ("[1, 2]", "an object with an env_id"),
+        (f'{{"env_id": "{ECO}"}}', "runs must be a non-empty list"),
+        (f'{{"env_id": "{ECO}", "runs": []}}', "runs must be a non-empty list"),
+        (f'{{"env_id": "{ECO}", "runs": [{{"run": "r"}}]}}', "non-empty list of checkpoints"),
+        (
+            f'{{"env_id": "{ECO}", "runs": [{{"run": "r", "checkpoints": [{{"steps": 1}}]}}]}}',
+            "steps and wall_s",
+        ),
+        (
+            f'{{"env_id": "{ECO}", "runs": [{{"run": "r", "checkpoints": [{{"steps": 1, "wall_s": 0, '
+            f'"fuel_g": "abc"}}]}}]}}',
+            "fuel_g must be a number or null, got 'abc'",
+        ),
+        ("{not json", "must be a readable curves.json"),
+    ],
+)
+def test_from_json_refuses_a_file_that_is_not_a_curves_json_and_writes_nothing(
+    content, match, tmp_path, capsys
+):
+    src = tmp_path / "c.json"
+    src.write_text(content)
+    with pytest.raises(SystemExit) as exc:
+        curves.main(["--env", ECO, "--from-json", str(src), "--out", str(tmp_path / "out")])
+    assert exc.value.code == 2 and match in capsys.readouterr().err
+    assert not (tmp_path / "out").exists()

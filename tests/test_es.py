@@ -307,3 +307,12 @@ def test_a_config_section_with_a_key_es_does_not_use_is_refused_naming_the_file(
 
 def test_an_es_run_records_no_n_envs(run):
     assert "n_envs" not in yaml.safe_load((run / "config.yml").read_text())
+
+
+def test_a_key_es_does_not_use_in_the_default_section_is_blamed_on_that_section(tmp_path):
+    cfg = tmp_path / "es.yml"
+    cfg.write_text(f"default:\n  n_envs: 8\n{ECO}:\n  n_timesteps: 1000\n")
+    with pytest.raises(ValueError, match=f"^{cfg}: section 'default': n_envs does not apply to algo es"):
+        train(ECO, algo="es", config=cfg, out=tmp_path / "run", timesteps=1000, hyperparams=TINY,
+              progress_bar=False)  # fmt: skip
+    assert not (tmp_path / "run").exists()

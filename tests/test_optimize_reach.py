@@ -195,9 +195,12 @@ def test_eco_accel_optimum_and_front(tmp_path):
     assert opt["replayed"] == ok[-1]["fuel_g"]  # the nominal (15 s) optimum is the front's last point
 
 
+ES_ECO = str(Path(__file__).resolve().parent.parent / "agents" / "models" / "es_ecoaccel.zip")
+
+
 def test_a_start_agent_nearer_the_optimum_than_every_baseline_is_where_the_shooting_starts(tmp_path):
     """``--start``: the shipped ES policy burns less than every baseline, so the search starts from it."""
-    model = "agents/models/es_ecoaccel.zip"
+    model = ES_ECO
     starts = run.agent_starts(ECO, f"es:{model}")
     assert list(starts) == [f"es:{model}"]
     own = replay(ECO, starts[f"es:{model}"])[0]
@@ -208,6 +211,38 @@ def test_a_start_agent_nearer_the_optimum_than_every_baseline_is_where_the_shoot
     assert replay(ECO, r.actions)[0]["fuel_g"] == r.objective <= own["fuel_g"]
     # Without it the search starts from a baseline.
     assert sh.optimize_reach(ECO, effort=0.05, population=16).start in sh.starts(ECO)
+    # The caller's sequences are not changed (Accel sets the throttle of its starts to 1 on copies).
+    accel = run.agent_starts(ACCEL, "thesis-bfe")
+    before = accel["thesis-bfe"].copy()
+    assert before[:, 1].min() < 1.0
+    sh.optimize_reach(ACCEL, effort=0.01, population=8, extra_starts=accel)
+    assert np.array_equal(accel["thesis-bfe"], before)
+
+
+def test_optimize_with_start_reaches_the_front_and_records_its_starts(tmp_path):
+    """End to end: ``optimize(start=...)`` hands the agent's episode to every budget of the front."""
+    out = tmp_path / "eco"
+    opt = optimize(ECO, out=out, effort=0.05, population=16, start=f"es:{ES_ECO}")
+    own = replay(ECO, run.agent_starts(ECO, f"es:{ES_ECO}")[f"es:{ES_ECO}"])[0]
+    assert opt["extra_starts"] == [f"es:{ES_ECO}"]
+    assert json.loads((out / "optimum.json").read_text())["extra_starts"] == [f"es:{ES_ECO}"]
+    front = json.loads((out / "front.json").read_text())
+    late = [p for p in front if p["budget_s"] >= own["time_to_target_s"]]
+    assert late and all(p["fuel_g"] <= own["fuel_g"] for p in late)  # each could start from it
+    assert any(p["start"] == f"es:{ES_ECO}" for p in front)
+    assert opt["replayed"] <= own["fuel_g"]
+
+
+def test_a_start_model_that_cannot_be_loaded_is_one_error_line(tmp_path, capsys):
+    bad = tmp_path / "m.zip"
+    bad.write_bytes(Path(ES_ECO).read_bytes()[:100])  # truncated
+    (tmp_path / "m.json").write_bytes(Path(ES_ECO).with_suffix(".json").read_bytes())
+    for cmd in (["optimize", "--env", ECO, "--start"], ["evaluate", "--env", ECO, "--agents"]):
+        out = tmp_path / "o"
+        assert cli.main([*cmd, f"es:{bad}", "--out", str(out), "--no-progress"]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and f"es:{bad} cannot be loaded" in err[0], err
+        assert not out.exists()
 
 
 def test_sequence_agent_replays_rows_and_refuses_bad_actions():

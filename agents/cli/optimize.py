@@ -14,8 +14,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
         help="the optimum of a task's nominal episode (shooting; DP on a drive cycle), replayed in the env",
         description=(
             "Compute a numerical optimum of the task's nominal episode (Accel/EcoAccel: cross-entropy "
-            "shooting from the best baseline, and the EcoAccel fuel-vs-time front; Cycle-v0: dynamic "
-            "programming over one whole cycle), replay it in the env, write optimum.json and actions.csv."
+            "shooting from the best baseline or --start agent, and the EcoAccel fuel-vs-time front; "
+            "Cycle-v0: dynamic programming over one whole cycle), replay it in the env, write "
+            "optimum.json and actions.csv."
         ),
     )
     add_arguments(p)

@@ -1,13 +1,15 @@
 """Accel-v0 and EcoAccel-v0: the nominal episode's optimum by cross-entropy shooting on the actions.
 
 The decision is the whole action sequence of the nominal episode (one ``(ratio rate, pedal)`` row
-per 0.1 s step). Shooting starts from the best baseline's own sequence (each baseline driven once
-in the env, its actions recorded) and improves it with the cross-entropy method (CEM): each
-iteration draws a population of sequences around the current mean, scores every one in one
-batch of the native vector env (the same compiled step as ``gym.make``), and moves the mean to
-the elite. The perturbation lives on knots every ``knot_steps`` steps, linear in between, so a
-population of a few hundred explores a smooth, low-dimensional family; a last pass refines single
-steps. The best sequence ever scored is kept, so the result is never worse than the start.
+per 0.1 s step). Shooting starts from the best of the baselines' own sequences (each baseline
+driven once in the env, its actions recorded) and of the ``extra_starts`` (shorter EcoAccel
+budgets' optima, the episodes of agents given with ``cvpst optimize --start``), and improves it
+with the cross-entropy method (CEM): each iteration draws a population of sequences around the
+current mean, scores every one in one batch of the native vector env (the same compiled step as
+``gym.make``), and moves the mean to the elite. The perturbation lives on knots every
+``knot_steps`` steps, linear in between, so a population of a few hundred explores a smooth,
+low-dimensional family; a last pass refines single steps. The best sequence ever scored is kept,
+so the result is never worse than the start.
 
 Scores (lower is better), from the env's own ``info`` at the step the episode ends:
 
@@ -215,7 +217,8 @@ def starts(
     With ``redline_margins`` (Accel-v0), also the redline hold at each margin of
     :data:`REDLINE_MARGINS_RPM` under the redline. Not for EcoAccel-v0: there the best start by
     objective is not the best place to search from (tried: the front fell at some budgets and rose
-    at 10 s, 35.44 g against 34.73 g), so its starts stay the baselines and the shorter budgets.
+    at 10 s, 35.44 g against 34.73 g), so its starts stay the baselines, the shorter budgets and
+    the agents given with ``cvpst optimize --start``.
     """
     from agents.baselines import BASELINES, RedlineHold
     from cvpst_gym.units import RAD_S_PER_RPM
@@ -268,7 +271,8 @@ def optimize_reach(
     if task not in VIOLATION_COST:
         venv.close()
         raise ValueError(f"shooting optimises Accel-v0 and EcoAccel-v0, got {env_id!r} (task {task!r})")
-    seqs = {**starts(env_id, env_kwargs, redline_margins=task == "accel"), **(extra_starts or {})}
+    seqs = {**starts(env_id, env_kwargs, redline_margins=task == "accel")}
+    seqs.update({k: np.array(v, dtype=np.float32) for k, v in (extra_starts or {}).items()})  # copies
     if task == "accel":
         for seq in seqs.values():
             seq[:, 1] = 1.0  # wide open throttle throughout: traction control trims the torque

@@ -17,7 +17,7 @@ default: &default
 
 cvpst_gym/EcoAccel-v0:
   <<: *default
-  n_timesteps: !!float 4e7  # ~6.5 min a seed beside other runs (docs/results.md: 1.011 +- 0.002 of the front)
+  n_timesteps: !!float 4e7  # ~6.5 min a seed beside other runs (docs/results.md: 0.993 +- 0.001 of the front)
   episodes: 4               # with one drawn start a generation, 3 in 10 randomised starts missed the budget
   # The registered reward (progress 1, fuel 0.02/g, miss 1), undiscounted, and randomised draws as
   # ppo_scratch.yml's.
