@@ -59,6 +59,7 @@ from typing import Any
 
 import numpy as np
 
+from agents.algos import learning_rate
 from cvpst_gym import atomic
 
 __all__ = [
@@ -252,13 +253,6 @@ def noise_scale(sigma: float, sigma_final: float | None, progress: float) -> flo
     if sigma_final is None:
         return float(sigma)
     return float(sigma) * (float(sigma_final) / float(sigma)) ** min(max(progress, 0.0), 1.0)
-
-
-def _rate(value: Any, progress_remaining: float) -> float:
-    """The learning rate now: a number, or rl-zoo3's ``lin_<x>`` (x, decaying to 0 at the run's end)."""
-    if isinstance(value, str):
-        return float(value.removeprefix("lin_")) * progress_remaining
-    return float(value)
 
 
 def _nominal_kwargs(env_kwargs: dict[str, Any]) -> dict[str, Any]:
@@ -493,6 +487,7 @@ def train_es(
     from agents.train import _write_config
 
     s = settings(cfg)
+    rate = learning_rate(s["learning_rate"])  # a number, or rl-zoo3's lin_<x> as a schedule
     pairs = int(s["pairs"])
     members = 2 * pairs + 1  # the last member is θ itself (its fitness is logged)
     pop = Population(env_id, cfg["env_kwargs"], members, s)
@@ -527,7 +522,8 @@ def train_es(
             grad = es_gradient(fitness[:-1], eps, sigma) - float(s["weight_decay"]) * opt.theta
             with atomic.uninterrupted():  # the generation's update, evaluation, row and saves, whole
                 opt.timesteps += steps
-                opt.step(grad, _rate(s["learning_rate"], max(1.0 - opt.timesteps / total, 0.0)))
+                remaining = max(1.0 - opt.timesteps / total, 0.0)
+                opt.step(grad, rate(remaining) if callable(rate) else rate)
                 eval_return = np.nan
                 if opt.timesteps - opt.last_eval >= eval_freq or opt.timesteps >= total:
                     opt.last_eval = opt.timesteps

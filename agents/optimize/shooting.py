@@ -271,7 +271,7 @@ def optimize_reach(
     if task not in VIOLATION_COST:
         venv.close()
         raise ValueError(f"shooting optimises Accel-v0 and EcoAccel-v0, got {env_id!r} (task {task!r})")
-    seqs = {**starts(env_id, env_kwargs, redline_margins=task == "accel")}
+    seqs = starts(env_id, env_kwargs, redline_margins=task == "accel")
     seqs.update({k: np.array(v, dtype=np.float32) for k, v in (extra_starts or {}).items()})  # copies
     if task == "accel":
         for seq in seqs.values():
