@@ -576,12 +576,14 @@ def _evaluate(policy: Any, env: Any, env_id: str, train_kwargs: dict[str, Any], 
     The policy sees the observation on its training env's scaling (:mod:`agents.obs_map`), as
     ``cvpst evaluate`` shows it.
     """
+    from agents.act import DeterministicActor
     from agents.obs_map import ObservationMap, training_params
 
     mapping = ObservationMap(env.params, training_params(env_id, train_kwargs))
+    actor = DeterministicActor(policy)  # policy.predict(..., deterministic=True), bit for bit
 
     def act(obs: np.ndarray) -> np.ndarray:
-        return policy.predict(mapping(obs.astype(np.float32)), deterministic=True)[0]
+        return actor(mapping(obs.astype(np.float32)))
 
     ret, _ = _rollout(env, act, [seed + i for i in range(env.num_envs)])  # as reset(seed=seed) seeds them
     return float(ret.mean())

@@ -62,6 +62,7 @@ class ModelAgent(ObservationPolicy):
         if model is None:
             model = algo_class(self.meta.algo).load(str(self.meta.path), device="cpu")
         self.model = model
+        self._actor: Any = None  # agents.act.DeterministicActor of the model's policy, made on first use
         self._map = ObservationMap(params, training_params(self.meta.env_id, self.meta.env_kwargs))
         norm = self.meta.obs_normalization
         self._norm = None
@@ -89,7 +90,15 @@ class ModelAgent(ObservationPolicy):
     ) -> tuple[np.ndarray, Any]:
         """Env actions for raw observations ``(n, n_obs)``: the model's, composed with the residual's base."""
         obs = observation.astype(np.float32)
-        a, state = self.model.predict(self.normalize(self._map(obs)), state, episode_start, deterministic)
+        x = self.normalize(self._map(obs))
+        if deterministic and state is None:
+            if self._actor is None:
+                from agents.act import DeterministicActor
+
+                self._actor = DeterministicActor(getattr(self.model, "policy", self.model))  # es: a policy
+            a = self._actor(x)  # SB3's predict(x, deterministic=True), bit for bit, a third of the cost
+        else:
+            a, state = self.model.predict(x, state, episode_start, deterministic)
         if self.residual is not None:
             a = self.residual.compose(obs, a, episode_start)
         return a, state

@@ -1,0 +1,79 @@
+"""agents.act: a policy's deterministic action is SB3's ``predict``'s, bit for bit."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import cvpst_gym  # noqa: F401
+
+pytest.importorskip("stable_baselines3")
+
+from stable_baselines3 import PPO, SAC, TD3  # noqa: E402
+
+from agents.act import DeterministicActor  # noqa: E402
+from agents.es import ES  # noqa: E402
+
+MODELS = Path(__file__).resolve().parents[1] / "agents" / "models"
+
+
+def _observations(n_obs: int) -> list[np.ndarray]:
+    rng = np.random.default_rng(3)
+    inside = rng.uniform(-1, 1, (64, n_obs)).astype(np.float32)
+    beyond = rng.uniform(-3, 3, (64, n_obs)).astype(np.float32)  # past the box: clipped or not, as SB3
+    return [inside[:1], inside, beyond, np.ones((2, n_obs), np.float32), inside.astype(np.float64)]
+
+
+def _fresh(kind: str):
+    env = gym.make("cvpst_gym/Accel-v0")
+    small = {"net_arch": [16, 16]}
+    if kind == "sac":
+        return SAC("MlpPolicy", env, policy_kwargs=small, seed=1, device="cpu").policy
+    if kind == "td3":
+        return TD3("MlpPolicy", env, policy_kwargs=small, seed=1, device="cpu").policy
+    if kind == "ppo-gsde":
+        return PPO("MlpPolicy", env, use_sde=True, policy_kwargs=small, seed=1, device="cpu").policy
+    if kind == "ppo-gsde-squashed":
+        kw = {**small, "squash_output": True}
+        return PPO("MlpPolicy", env, use_sde=True, policy_kwargs=kw, seed=1, device="cpu").policy
+    raise AssertionError(kind)
+
+
+@pytest.mark.parametrize(
+    "source", ["ppo_accel.zip", "ppo_cycle.zip", "sac_accel.zip", "es_ecoaccel.zip", "sac", "td3", "ppo-gsde",
+               "ppo-gsde-squashed"],
+)  # fmt: skip
+def test_deterministic_actor_equals_predict(source):
+    """Shipped PPO, SAC and ES models and fresh SAC/TD3/gSDE policies: the same actions as predict()."""
+    if source == "es_ecoaccel.zip":
+        policy = ES.load(MODELS / source)
+    elif source.endswith(".zip"):
+        cls = SAC if source.startswith("sac") else PPO
+        policy = cls.load(str(MODELS / source), device="cpu").policy
+    else:
+        policy = _fresh(source)
+    actor = DeterministicActor(policy)
+    for obs in _observations(int(policy.observation_space.shape[0])):
+        expected, _ = policy.predict(obs, deterministic=True)
+        got = actor(obs)
+        assert got.shape == expected.shape and got.dtype == expected.dtype
+        assert np.array_equal(got, expected), source
+
+
+def test_model_agent_fast_path_is_predict():
+    """cvpst evaluate's model agent acts as model.predict would, deterministic or not asked for a state."""
+    from agents.load import ModelAgent
+
+    kw = {"vectorization_mode": "vector_entry_point", "cycle": "udds"}
+    venv = gym.make_vec("cvpst_gym/Cycle-v0", num_envs=3, **kw)
+    agent = ModelAgent(MODELS / "ppo_cycle.zip", venv.unwrapped.params)
+    obs, _ = venv.reset(seed=0)
+    for _ in range(30):
+        a, _ = agent.predict(obs)
+        x = agent.normalize(agent._map(obs.astype(np.float32)))
+        expected, _ = agent.model.predict(x, deterministic=True)
+        assert np.array_equal(np.clip(expected, -1, 1), a)
+        obs, *_ = venv.step(a)
