@@ -289,19 +289,28 @@ EVAL_FREQ = 10_000
 """The least ``--eval-freq`` by default, env steps (:func:`default_eval_freq`)."""
 EVAL_SHARE_STEPS = 10
 """By default the evaluation runs every this many eval episodes' worth of steps, at least."""
+ES_EVAL_SCALE = 15
+"""``--algo es``: the default evaluation interval is this many times SB3's (:func:`default_eval_freq`).
+
+A step of the evolution strategy's population costs ~1/15 of an evaluation step: on Cycle-v0 a
+generation of 258,000 car-steps (129 policies × four 50 s windows) took ~1.7 s in one vector env,
+the whole-UDDS evaluation of one policy (13,690 sequential steps, :mod:`agents.act`) ~1.4 s
+(``docs/results.md``, "Evolution strategies"). At SB3's interval it evaluated after every
+generation, 45 % of the run (85 % before :mod:`agents.act`)."""
 
 
-def default_eval_freq(env_id: str, eval_env_kwargs: dict[str, Any] | None) -> int:
+def default_eval_freq(env_id: str, eval_env_kwargs: dict[str, Any] | None, algo: str = "ppo") -> int:
     """``--eval-freq``'s default: every :data:`EVAL_FREQ` steps, or ten eval episodes' length if longer.
 
     An eval episode of Accel/EcoAccel is at most 300/150 steps (10,000 then). Cycle-v0 evaluates on
     the whole UDDS, 13,690 steps: evaluated every 10,000 steps, a run spent most of its time
-    evaluating; every 136,900 steps the evaluation is about a tenth of it.
+    evaluating; every 136,900 steps the evaluation is about a tenth of it. ``es`` steps are
+    cheaper (:data:`ES_EVAL_SCALE` times the interval: 150,000 steps on Accel, 2,053,500 on Cycle-v0).
     """
     from agents.obs_map import training_params
 
     steps = training_params(env_id, eval_env_kwargs).max_episode_steps
-    return max(EVAL_FREQ, EVAL_SHARE_STEPS * steps)
+    return max(EVAL_FREQ, EVAL_SHARE_STEPS * steps) * (ES_EVAL_SCALE if algo == "es" else 1)
 
 
 def check_inputs(
@@ -360,7 +369,10 @@ def check_inputs(
         cfg["n_envs"] = checks.int_at_least("--n-envs", n_envs, 1)
     if timesteps is not None:
         cfg["n_timesteps"] = checks.int_at_least("--timesteps", timesteps, 1)
-    cfg["eval_freq"] = default_eval_freq(env_id, cfg["eval_env_kwargs"]) if eval_freq is None else eval_freq
+    if eval_freq is None:
+        cfg["eval_freq"] = default_eval_freq(env_id, cfg["eval_env_kwargs"], algo)
+    else:
+        cfg["eval_freq"] = eval_freq
     if algo == "es":
         from agents.es import check_resume, policy_sizes
 
