@@ -178,18 +178,25 @@ class MLP:
 
 
 def make_policy(observation_space: Any, action_space: Any, net_arch: list[int]) -> Any:
-    """SB3's ``ActorCriticPolicy`` with a tanh actor of ``net_arch`` (the value head: linear, unused)."""
+    """SB3's ``ActorCriticPolicy`` with a tanh actor of ``net_arch`` (the value head: linear, unused).
+
+    Torch initialises the layers from a fixed seed (the process's generator is left as it was): the
+    actor's weights are always overwritten from θ, and the unused value head is then the same in
+    every run, so two runs that reach the same θ save byte-identical models.
+    """
     import torch
     from stable_baselines3.common.policies import ActorCriticPolicy
 
-    return ActorCriticPolicy(
-        observation_space,
-        action_space,
-        lr_schedule=ActorCriticPolicy._dummy_schedule,
-        net_arch={"pi": list(net_arch), "vf": []},
-        activation_fn=torch.nn.Tanh,
-        ortho_init=False,
-    )
+    with torch.random.fork_rng(devices=[]):
+        torch.manual_seed(0)
+        return ActorCriticPolicy(
+            observation_space,
+            action_space,
+            lr_schedule=ActorCriticPolicy._dummy_schedule,
+            net_arch={"pi": list(net_arch), "vf": []},
+            activation_fn=torch.nn.Tanh,
+            ortho_init=False,
+        )
 
 
 def es_state_path(model: str | Path) -> Path:

@@ -178,6 +178,8 @@ def test_a_resumed_run_ends_where_an_uninterrupted_one_does(tmp_path):
     assert a.generation == b.generation and a.timesteps == b.timesteps
     np.testing.assert_array_equal(a.theta, b.theta)
     np.testing.assert_array_equal(a.v, b.v)
+    saved = [es.ES.load(r / "final_model.zip").state_dict() for r in (whole, resumed)]
+    assert all(np.array_equal(saved[0][k].numpy(), saved[1][k].numpy()) for k in saved[0])  # value head too
 
 
 def test_a_run_interrupted_inside_a_generation_resumes_to_the_uninterrupted_numbers(tmp_path, monkeypatch):
