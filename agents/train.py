@@ -289,14 +289,14 @@ EVAL_FREQ = 10_000
 """The least ``--eval-freq`` by default, env steps (:func:`default_eval_freq`)."""
 EVAL_SHARE_STEPS = 10
 """By default the evaluation runs every this many eval episodes' worth of steps, at least."""
-ES_EVAL_SCALE = 15
+ES_EVAL_SCALE = 50
 """``--algo es``: the default evaluation interval is this many times SB3's (:func:`default_eval_freq`).
 
-A step of the evolution strategy's population costs ~1/15 of an evaluation step: on Cycle-v0 a
-generation of 258,000 car-steps (129 policies × four 50 s windows) took ~1.7 s in one vector env,
-the whole-UDDS evaluation of one policy (13,690 sequential steps, :mod:`agents.act`) ~1.4 s
-(``docs/results.md``, "Evolution strategies"). At SB3's interval it evaluated after every
-generation, 45 % of the run (85 % before :mod:`agents.act`)."""
+A step of the evolution strategy's population costs ~1/50 of an evaluation step: on Cycle-v0 a
+generation of 258,000 car-steps (129 policies × four 50 s windows) took 1.4 s in one vector env
+(5.4 µs a car-step), the whole-UDDS evaluation of one policy (13,690 sequential steps, acting
+through :mod:`agents.act`) 3.5 s (256 µs a step). At SB3's interval it evaluated after every
+generation, most of the run; at 50 times it, every 6,845,000 steps, the evaluation is ~9 % of it."""
 
 
 def default_eval_freq(env_id: str, eval_env_kwargs: dict[str, Any] | None, algo: str = "ppo") -> int:
@@ -305,7 +305,7 @@ def default_eval_freq(env_id: str, eval_env_kwargs: dict[str, Any] | None, algo:
     An eval episode of Accel/EcoAccel is at most 300/150 steps (10,000 then). Cycle-v0 evaluates on
     the whole UDDS, 13,690 steps: evaluated every 10,000 steps, a run spent most of its time
     evaluating; every 136,900 steps the evaluation is about a tenth of it. ``es`` steps are
-    cheaper (:data:`ES_EVAL_SCALE` times the interval: 150,000 steps on Accel, 2,053,500 on Cycle-v0).
+    cheaper (:data:`ES_EVAL_SCALE` times the interval: 500,000 steps on Accel, 6,845,000 on Cycle-v0).
     """
     from agents.obs_map import training_params
 
@@ -472,9 +472,15 @@ def train(
         env_id, config, out, seed, timesteps, n_envs, resume, eval_freq, eval_episodes, checkpoint_freq,
         threads, export, algo, hyperparams,
     )  # fmt: skip
+    import torch
+
+    # Also for es, whose policy acts in torch when it is evaluated: with torch's default two threads
+    # beside Numba's pool (libgomp's threads sleep when idle) each small op waited for a thread to
+    # wake, ~120 µs a linear layer against ~12 µs, and an ES run's whole-UDDS evaluation took 9.3 s
+    # instead of 4.3 s.
+    torch.set_num_threads(threads)
     if algo == "es":
         return _train_es(env_id, cfg, out, seed, resume, eval_episodes, checkpoint_freq, progress_bar, export)
-    import torch
     from stable_baselines3.common.callbacks import CallbackList
     from stable_baselines3.common.vec_env import VecNormalize
 
@@ -486,7 +492,6 @@ def train(
     )
     from agents.saving import atomic_saving
 
-    torch.set_num_threads(threads)
     norm = _normalize_kwargs(cfg["normalize"], float(cfg.get("gamma", 0.99)))  # SB3's default gamma
 
     res = {"residual": cfg["residual"], "residual_scale": cfg["residual_scale"]}

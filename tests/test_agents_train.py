@@ -129,11 +129,11 @@ def test_default_eval_freq_keeps_a_whole_cycle_evaluation_to_a_tenth_of_the_run(
 
 
 def test_es_default_eval_freq_is_scaled_to_its_cheaper_steps():
-    """--algo es: the population's steps cost ~1/15 of an evaluation's; the default interval follows."""
+    """--algo es: the population's steps cost ~1/50 of an evaluation's; the default interval follows."""
     no_freq = (None, 0, None, None, None, None, 4, 50_000, 1, None)
     accel = check_inputs("cvpst_gym/Accel-v0", None, *no_freq, "es")
     cycle = check_inputs("cvpst_gym/Cycle-v0", None, *no_freq, "es")
-    assert accel["eval_freq"] == 15 * 10_000 and cycle["eval_freq"] == 15 * 10 * 13_690
+    assert accel["eval_freq"] == 50 * 10_000 and cycle["eval_freq"] == 50 * 10 * 13_690
     assert check_inputs("cvpst_gym/Cycle-v0", None, *ARGS, "es")["eval_freq"] == 10_000  # given
 
 
