@@ -2,8 +2,8 @@
 
 ``policy.predict(obs, deterministic=True)`` checks and reshapes the observation, switches the
 policy to evaluation mode, and for PPO's ``ActorCriticPolicy`` builds a Gaussian distribution only
-to return its mean: about 240 µs a call for a [32, 32] MLP on this project's machine, against
-about 80 µs for the same forward pass alone (``docs/benchmarks.md``, "Evaluating a model"). A
+to return its mean: 240–340 µs a call for the shipped models on this project's machine, against
+84–200 µs for the same forward pass alone (``docs/benchmarks.md``, "Evaluating a trained model"). A
 whole UDDS is 13,690 sequential calls, so evaluations and the learning curves of Cycle-v0 spent
 most of their time there. :class:`DeterministicActor` runs the forward pass directly:
 

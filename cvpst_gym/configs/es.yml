@@ -42,11 +42,18 @@ agents:
 
 cvpst_gym/Cycle-v0:
   <<: *default
-  # Not learnt yet (docs/results.md: with 50 s windows it tracks, on twice the fuel); a starting point.
-  n_timesteps: !!float 5e7
-  nominal_episode: false    # no nominal start: 150 s windows from random offsets, as ppo_scratch.yml's
-  episodes: 2
+  # From scratch on UDDS and HWFET windows; US06 and WLTC 3b held out (docs/results.md, "Evolution
+  # strategies": ~17 min a seed alone on the 2 cores with --eval-freq 10000000).
+  n_timesteps: !!float 1.5e8
+  nominal_episode: false    # no nominal start: 50 s windows from random offsets
+  episodes: 4               # windows a generation, the same for every policy
+  sigma: 0.05
+  learning_rate: lin_0.02
   env_kwargs:
     cycle: [udds, hwfet]
-    window_s: 150.0
+    window_s: 50.0
     random_offset: true
+    # Fuel at 0.2/g (the registered 0.05/g: tracked, on twice the fuel), and the road drawn as the
+    # reach tasks' (without it US06's hard accelerations were not tracked: 78 % in band).
+    reward: {fuel: 0.2}
+    randomize: {grade_percent: [-3, 5], payload_kg: [0, 300], wind_kmh: [-20, 30]}

@@ -1,0 +1,44 @@
+env_id: cvpst_gym/Cycle-v0
+seed: 1
+algo: es
+policy: MlpPolicy
+normalize: false
+pairs: 64
+sigma: 0.05
+learning_rate: lin_0.02
+weight_decay: 0.005
+episodes: 4
+nominal_episode: false
+policy_kwargs:
+  net_arch:
+  - 32
+  - 32
+n_timesteps: 150000000
+env_kwargs:
+  cycle:
+  - udds
+  - hwfet
+  window_s: 50.0
+  random_offset: true
+  reward:
+    fuel: 0.2
+  randomize:
+    grade_percent:
+    - -3
+    - 5
+    payload_kg:
+    - 0
+    - 300
+    wind_kmh:
+    - -20
+    - 30
+residual: null
+residual_scale:
+- 0.5
+- 0.5
+eval_env_kwargs:
+  cycle: udds
+config_file: /work/main/cvpst_gym/configs/es.yml
+eval_freq: 10000000
+wall_time_s: 1190.6
+timesteps_done: 150156000
