@@ -660,11 +660,31 @@ def export_model(run: str | Path, dest: str | Path, which: str = "best") -> Path
     stats = run / f"{which}_vecnormalize.pkl"
     if stats.exists():
         meta["obs_normalization"] = normalization_stats(stats)
+    record = (run / "config.yml").read_text()
+    shipped = _shipped_config_name(cfg.get("config_file"))
+    if shipped is not None:  # a path of this machine, to the name any install resolves
+        record = yaml.safe_dump({**cfg, "config_file": shipped}, sort_keys=False)
     # The sidecar first, the model last: a model file never appears without its metadata.
     atomic.write_text(dest.with_suffix(".json"), json.dumps(meta, indent=2) + "\n")
-    atomic.write_bytes(dest.with_suffix(".yml"), (run / "config.yml").read_bytes())
+    atomic.write_text(dest.with_suffix(".yml"), record)
     atomic.write_bytes(dest, (run / f"{which}_model.zip").read_bytes())
     return dest
+
+
+def _shipped_config_name(config_file: Any) -> str | None:
+    """``es.yml`` for a run's ``config_file`` that is a path into the shipped configs, else None.
+
+    A run records the path it read (``/home/me/cvpst-gym/cvpst_gym/configs/es.yml``); a model
+    exported to be shipped records the name, which ``--config`` resolves in any install.
+    """
+    from cvpst_gym.config import configs_dir
+
+    if not isinstance(config_file, str):
+        return None
+    path = Path(config_file)
+    if path.is_absolute() and path.parent.resolve() == configs_dir().resolve():
+        return path.name
+    return None
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:

@@ -64,6 +64,27 @@ def test_evaluate_a_run_directory_model_equals_its_exported_model(run_dir, tmp_p
     assert results[0] == results[1]
 
 
+def test_an_exported_model_names_its_shipped_config_not_this_machines_path(run_dir, tmp_path):
+    import shutil
+
+    import yaml
+
+    from agents.train import export_model
+    from cvpst_gym.config import configs_dir
+
+    copy = tmp_path / "run"
+    shutil.copytree(run_dir, copy)
+    cfg = yaml.safe_load((copy / "config.yml").read_text())
+    for recorded, exported in ((str(configs_dir() / "ppo.yml"), "ppo.yml"), ("/elsewhere/ppo.yml", None)):
+        (copy / "config.yml").write_text(yaml.safe_dump({**cfg, "config_file": recorded}, sort_keys=False))
+        export_model(copy, tmp_path / "m.zip")
+        record = yaml.safe_load((tmp_path / "m.yml").read_text())
+        assert record["config_file"] == (exported or recorded)
+        assert {k: v for k, v in record.items() if k != "config_file"} == {
+            k: v for k, v in cfg.items() if k != "config_file"
+        }
+
+
 def test_a_run_without_its_normaliser_is_refused_naming_the_file(run_dir, tmp_path, capsys):
     import shutil
 

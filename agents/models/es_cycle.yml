@@ -38,7 +38,7 @@ residual_scale:
 - 0.5
 eval_env_kwargs:
   cycle: udds
-config_file: /work/main/cvpst_gym/configs/es.yml
+config_file: es.yml
 eval_freq: 10000000
 wall_time_s: 1190.6
 timesteps_done: 150156000
