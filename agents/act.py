@@ -1,4 +1,4 @@
-"""A trained SB3 policy's deterministic action, as ``policy.predict`` computes it, at a third of the cost.
+"""A trained SB3 policy's deterministic action, as ``policy.predict`` computes it, 2–3× faster.
 
 ``policy.predict(obs, deterministic=True)`` checks and reshapes the observation, switches the
 policy to evaluation mode, and for PPO's ``ActorCriticPolicy`` builds a Gaussian distribution only
@@ -39,8 +39,9 @@ class DeterministicActor:
         self._torch = torch
         self._features = BaseModel.extract_features  # what get_distribution calls (super()'s)
         policy.set_training_mode(False)
-        self._mean_only = isinstance(policy, ActorCriticPolicy) and isinstance(
-            policy.action_dist, DiagGaussianDistribution
+        # The exact class: SquashedDiagGaussianDistribution, a subclass, applies a tanh to the mean.
+        self._mean_only = (
+            isinstance(policy, ActorCriticPolicy) and type(policy.action_dist) is DiagGaussianDistribution
         )
         self._shape = tuple(policy.observation_space.shape)
         self._act_shape = tuple(policy.action_space.shape)
@@ -55,7 +56,11 @@ class DeterministicActor:
 
     def __call__(self, observation: np.ndarray) -> np.ndarray:
         """Actions ``(n, n_act)`` for observations ``(n, *observation_space.shape)``."""
-        obs = np.asarray(observation).reshape((-1, *self._shape))
+        obs = np.asarray(observation)
+        if obs.shape[1:] != self._shape:
+            raise ValueError(
+                f"observation must have shape (n, {', '.join(map(str, self._shape))}), got {obs.shape}"
+            )
         with self._torch.no_grad():
             actions = self._forward(self._torch.as_tensor(obs, device=self.policy.device))
         out = actions.cpu().numpy().reshape((-1, *self._act_shape))

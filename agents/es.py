@@ -182,13 +182,14 @@ def make_policy(observation_space: Any, action_space: Any, net_arch: list[int]) 
 
     Torch initialises the layers from a fixed seed (the process's generator is left as it was): the
     actor's weights are always overwritten from θ, and the unused value head is then the same in
-    every run, so two runs that reach the same θ save byte-identical models.
+    every run, so two runs that reach the same θ save the same tensors (the zip's entry names still
+    follow its temporary file's name).
     """
     import torch
     from stable_baselines3.common.policies import ActorCriticPolicy
 
     with torch.random.fork_rng(devices=[]):
-        torch.manual_seed(0)
+        torch.default_generator.manual_seed(0)  # the CPU generator only, restored by fork_rng
         return ActorCriticPolicy(
             observation_space,
             action_space,

@@ -96,7 +96,7 @@ class ModelAgent(ObservationPolicy):
                 from agents.act import DeterministicActor
 
                 self._actor = DeterministicActor(getattr(self.model, "policy", self.model))  # es: a policy
-            a = self._actor(x)  # SB3's predict(x, deterministic=True), bit for bit, a third of the cost
+            a = self._actor(x)  # SB3's predict(x, deterministic=True), bit for bit, 2-3x faster
         else:
             a, state = self.model.predict(x, state, episode_start, deterministic)
         if self.residual is not None:

@@ -295,8 +295,9 @@ ES_EVAL_SCALE = 50
 A step of the evolution strategy's population costs ~1/50 of an evaluation step: on Cycle-v0 a
 generation of 258,000 car-steps (129 policies × four 50 s windows) took 1.4 s in one vector env
 (5.4 µs a car-step), the whole-UDDS evaluation of one policy (13,690 sequential steps, acting
-through :mod:`agents.act`) 3.5 s (256 µs a step). At SB3's interval it evaluated after every
-generation, most of the run; at 50 times it, every 6,845,000 steps, the evaluation is ~9 % of it."""
+through :mod:`agents.act`) 3.5 s alone (256 µs a step) and 4.3 s inside a run. At SB3's
+interval it evaluated after every generation, most of the run; at 50 times it, every 6,845,000
+steps, the evaluation is ~9–11 % of it."""
 
 
 def default_eval_freq(env_id: str, eval_env_kwargs: dict[str, Any] | None, algo: str = "ppo") -> int:
@@ -713,7 +714,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--eval-freq",
         type=int,
         default=None,
-        help="evaluate every N steps (default 10000, or ten eval episodes' steps if more: Cycle-v0 136900)",
+        help="evaluate every N steps (default 10000, or ten eval episodes' steps if more: Cycle-v0 "
+        "136900; for es 50 times that: 500000, Cycle-v0 6845000)",
     )
     p.add_argument("--eval-episodes", type=int, default=4)
     p.add_argument("--checkpoint-freq", type=int, default=50_000)

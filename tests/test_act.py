@@ -77,3 +77,10 @@ def test_model_agent_fast_path_is_predict():
         expected, _ = agent.model.predict(x, deterministic=True)
         assert np.array_equal(np.clip(expected, -1, 1), a)
         obs, *_ = venv.step(a)
+
+
+def test_a_batch_of_the_wrong_shape_is_refused_not_reshaped():
+    """predict raises on a (12, 8) batch for a 12-entry observation; the actor must not make 8 rows of it."""
+    actor = DeterministicActor(ES.load(MODELS / "es_ecoaccel.zip"))
+    with pytest.raises(ValueError, match=r"observation must have shape \(n, 12\), got \(12, 8\)"):
+        actor(np.zeros((12, 8), np.float32))
