@@ -648,7 +648,8 @@ def export_model(run: str | Path, dest: str | Path, which: str = "best") -> Path
     run = Path(run)
     dest = Path(dest)
     dest.parent.mkdir(parents=True, exist_ok=True)
-    cfg = yaml.safe_load((run / "config.yml").read_text())
+    record = (run / "config.yml").read_text()
+    cfg = yaml.safe_load(record)
     meta: dict[str, Any] = {
         "versions": json.loads((run / "versions.json").read_text()),
         "model": which,
@@ -661,7 +662,6 @@ def export_model(run: str | Path, dest: str | Path, which: str = "best") -> Path
     stats = run / f"{which}_vecnormalize.pkl"
     if stats.exists():
         meta["obs_normalization"] = normalization_stats(stats)
-    record = (run / "config.yml").read_text()
     shipped = _shipped_config_name(cfg.get("config_file"))
     if shipped is not None:  # a path of this machine, to the name any install resolves
         record = yaml.safe_dump({**cfg, "config_file": shipped}, sort_keys=False)

@@ -33,14 +33,10 @@ MODELS = Path(__file__).resolve().parents[1] / "agents" / "models"
 class PredictAgent(ModelAgent):
     """The model agent acting through SB3's ``model.predict`` (the path before agents.act)."""
 
-    def batch_predict(
-        self, observation: np.ndarray, state: Any, episode_start: Any, deterministic: bool
-    ) -> Any:
-        x = self.normalize(self._map(observation.astype(np.float32)))
-        a, state = self.model.predict(x, state, episode_start, deterministic)
-        if self.residual is not None:
-            a = self.residual.compose(observation.astype(np.float32), a, episode_start)
-        return a, state
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        """As :class:`ModelAgent`, its actor replaced by ``model.predict(x, deterministic=True)``."""
+        super().__init__(*args, **kwargs)
+        self._actor = lambda x: self.model.predict(x, deterministic=True)[0]
 
 
 def per_call(policy: Any, repeats: int, calls: int = 2000) -> tuple[float, float]:
