@@ -38,7 +38,8 @@ es``), ``versions.json``, ``checkpoints/es_<steps>_steps.zip`` with ``es_state_<
 beside each (θ, Adam's moments, the generator, the counters: ``--resume`` continues from them,
 to the same numbers as an uninterrupted run), ``best_model.zip`` (the best evaluation of the
 registered default task, deterministic, every ``--eval-freq`` steps, as SB3's ``EvalCallback``),
-``final_model.zip`` and ``progress.csv`` (one row per generation). Every file is written
+``final_model.zip`` and ``progress.csv`` (one row per generation, rewritten every
+:data:`PROGRESS_EVERY_S` seconds while the run trains). Every file is written
 atomically, a model and its state in one uninterruptible block (:mod:`cvpst_gym.atomic`). A
 generation's update, evaluation, progress row and saves are one uninterruptible block too: a Ctrl-C
 during its rollouts drops the generation, and ``interrupted_model.zip`` holds the state it started
@@ -474,6 +475,10 @@ def check_resume(path: Path, cfg: dict[str, Any], env_id: str) -> None:
 PROGRESS_COLUMNS = (
     "generation", "timesteps", "wall_s", "fitness_mean", "fitness_max", "centre_fitness", "eval_return",
 )  # fmt: skip
+PROGRESS_EVERY_S = 5.0
+"""Wall seconds between rewrites of a running ES run's ``progress.csv`` (and at every checkpoint and at
+the end): a run's progress can be followed while it trains, as SB3's ``progress.csv`` can, at a cost
+of one atomic write per interval, not per generation (a generation of Accel-v0 takes ~0.2 s)."""
 
 
 def train_es(
@@ -516,6 +521,7 @@ def train_es(
     total = cfg["n_timesteps"]
     bar = _bar(progress_bar, total, opt.timesteps)
     t0 = time.time() - (float(rows[-1][2]) if rows else 0.0)
+    written = time.time()
     start, committed = opt, True
     try:
         while opt.timesteps < total:
@@ -544,11 +550,14 @@ def train_es(
                     (opt.generation, opt.timesteps, round(time.time() - t0, 2), float(fitness[:-1].mean()),
                      float(fitness[:-1].max()), float(fitness[-1]), float(eval_return))
                 )  # fmt: skip
-                if opt.timesteps - opt.last_checkpoint >= checkpoint_freq:
+                checkpoint = opt.timesteps - opt.last_checkpoint >= checkpoint_freq
+                if checkpoint:
                     opt.last_checkpoint = opt.timesteps
                     mlp.to_policy(opt.theta, policy)
                     _save(policy, opt, run / "checkpoints" / f"es_{opt.timesteps}_steps.zip")
+                if checkpoint or time.time() - written >= PROGRESS_EVERY_S:
                     _write_progress(progress, rows)
+                    written = time.time()
                 committed = True
             if bar is not None:
                 bar.update(steps)

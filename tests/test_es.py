@@ -206,6 +206,23 @@ def test_a_run_interrupted_inside_a_generation_resumes_to_the_uninterrupted_numb
     assert [r.split(",")[0] for r in rows[1:]] == [str(g) for g in range(1, a.generation + 1)]
 
 
+def test_a_running_es_run_keeps_its_progress_on_disk(tmp_path, monkeypatch):
+    """Between checkpoints, ``progress.csv`` already holds every committed generation (as SB3's does)."""
+    monkeypatch.setattr(es, "PROGRESS_EVERY_S", 0.0)
+    gradient, seen = es.es_gradient, []
+
+    def watched(*args):
+        path = tmp_path / "run" / "progress.csv"
+        rows = path.read_text().splitlines()[1:] if path.is_file() else []
+        seen.append([r.split(",")[0] for r in rows])
+        return gradient(*args)
+
+    monkeypatch.setattr(es, "es_gradient", watched)
+    train(ECO, algo="es", out=tmp_path / "run", seed=2, timesteps=6_000, hyperparams=TINY,
+          checkpoint_freq=10**9, eval_freq=10**9, eval_episodes=1, progress_bar=False)  # fmt: skip
+    assert len(seen) >= 3 and seen == [[str(g) for g in range(1, k + 1)] for k in range(len(seen))]
+
+
 @pytest.mark.parametrize(
     ("extra", "kwargs", "match"),
     [
