@@ -443,7 +443,8 @@ def policy_sizes(env_id: str, cfg: dict[str, Any]) -> tuple[int, ...]:
 def check_resume(path: Path, cfg: dict[str, Any], env_id: str) -> None:
     """A ``--resume`` of ``es`` must be one of its models with the optimiser state beside it, steps left.
 
-    Its parameters must fit the section's ``net_arch`` on ``env_id``.
+    Its parameters must fit the section's ``net_arch`` on ``env_id``, and the state's θ must be the
+    model's actor (θ is float64, the saved policy float32).
     """
     from cvpst_gym.cli import checks
 
@@ -458,12 +459,23 @@ def check_resume(path: Path, cfg: dict[str, Any], env_id: str) -> None:
         opt = Optimizer.load(state)
     except (OSError, KeyError, ValueError, EOFError, zipfile.BadZipFile) as exc:
         raise ValueError(f"--resume {path}: its state {state.name} cannot be read ({exc})") from None
-    size = MLP(policy_sizes(env_id, cfg)).size
-    if opt.theta.size != size:
+    mlp = MLP(policy_sizes(env_id, cfg))
+    if opt.theta.size != mlp.size:
         arch = settings(cfg)["policy_kwargs"]["net_arch"]
         raise ValueError(
             f"--resume {path} has {opt.theta.size} parameters; policy_kwargs.net_arch must give as many, "
-            f"got net_arch={arch} ({size} parameters)"
+            f"got net_arch={arch} ({mlp.size} parameters)"
+        )
+    try:
+        saved = mlp.from_policy(ES.load(path))
+    except Exception as exc:  # torch's and zipfile's errors: whatever keeps the model from loading
+        raise ValueError(f"--resume {path} cannot be loaded as an es model ({exc})") from None
+    # The model and its state are two files, each written atomically: a run killed between the two
+    # writes of best_model.zip leaves the new model beside the old state (or the other way round).
+    if saved.shape != opt.theta.shape or not np.array_equal(saved, opt.theta.astype(np.float32)):
+        raise ValueError(
+            f"--resume {path}: its state {state.name} holds other parameters than the model (a run "
+            f"killed between the two saves?); resume from a checkpoint whose state matches"
         )
     if cfg["n_timesteps"] <= opt.timesteps:
         raise ValueError(

@@ -360,7 +360,10 @@ def check_inputs(
     if algo == "es":
         from agents.es import check_settings
 
-        check_settings(cfg, f"{config}: section {env_id!r}")
+        where = f"{config}: section {env_id!r}"
+        if overrides:  # the value at fault may be the override's: name both sources
+            where += f" with --hyperparams {' '.join(hyperparams or [])}"
+        check_settings(cfg, where)
         if n_envs is not None:
             raise ValueError(
                 f"--n-envs does not apply to --algo es (its cars are 2 x pairs + 1 policies times the "

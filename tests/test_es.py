@@ -229,7 +229,11 @@ def test_a_running_es_run_keeps_its_progress_on_disk(tmp_path, monkeypatch):
         (["pairs:0"], {}, "pairs must be an integer >= 1"),
         (["sigma:-1"], {}, "sigma must be"),
         (["sigma_final:0"], {}, "sigma_final must be"),
-        (["sigma_final:0.5"], {}, "sigma_final must be <= sigma"),
+        (
+            ["sigma_final:0.5"],
+            {},
+            r"with --hyperparams pairs:3 .* sigma_final:0.5: sigma_final must be <= sigma",
+        ),
         (["normalize:true"], {}, "normalize must be false for es"),
         (["policy:CnnPolicy"], {}, "es trains an MlpPolicy"),
         (["policy_kwargs:{net_arch: [0]}"], {}, "net_arch must be a list of integers >= 1"),
@@ -275,6 +279,30 @@ def test_resume_needs_the_state_beside_the_model_and_the_same_net_arch(run, tmp_
     (tmp_path / "m_state.npz").write_bytes(b"not a zip")
     with pytest.raises(ValueError, match="cannot be read"):
         train(ECO, algo="es", out=out, timesteps=10**6, hyperparams=TINY, resume=model, progress_bar=False)
+
+
+def test_resume_refuses_a_model_beside_another_models_state(run, tmp_path):
+    """A kill between the two saves of best_model.zip leaves the new model beside the old state."""
+    first, second = sorted(
+        (run / "checkpoints").glob("es_*_steps.zip"), key=lambda p: int(p.stem.split("_")[1])
+    )[:2]
+    model = tmp_path / "best_model.zip"
+    model.write_bytes(second.read_bytes())
+    (tmp_path / "best_state.npz").write_bytes(es.es_state_path(first).read_bytes())
+    out = tmp_path / "o"
+    with pytest.raises(ValueError, match="holds other parameters than the model"):
+        train(ECO, algo="es", out=out, timesteps=10**6, hyperparams=TINY, resume=model, progress_bar=False)
+    assert not out.exists()
+    (tmp_path / "best_state.npz").write_bytes(es.es_state_path(second).read_bytes())  # the matching state
+    run_dir = train(
+        ECO, algo="es", out=out, timesteps=12_000, hyperparams=TINY, resume=model, progress_bar=False
+    )
+    assert (run_dir / "final_model.zip").is_file()
+    model.write_bytes(b"not a zip")
+    with pytest.raises(ValueError, match="cannot be loaded as an es model"):
+        train(ECO, algo="es", out=tmp_path / "o2", timesteps=10**6, hyperparams=TINY, resume=model,
+              progress_bar=False)  # fmt: skip
+    assert not (tmp_path / "o2").exists()
 
 
 def test_a_training_sweep_refuses_n_envs_for_es(tmp_path):
