@@ -14,7 +14,9 @@ On the drive-cycle env (``cvpst_gym/Cycle-v0``) the sets are the cycles instead 
 default all four shipped): each agent drives each **whole** cycle from its start, the registered
 car and road (the env is deterministic, so one episode per cycle is the default), and the table
 per cycle has the drive-cycle metrics (:data:`agents.metrics.CYCLE_SUMMARY_KEYS`: L/100 km, mpg,
-tracking RMS, time inside the ±2 km/h band, engine efficiency, step-up shifts, constraint counts).
+tracking RMS, time inside the ±2 km/h band, engine efficiency, step-up shifts, constraint counts),
+and a second table says where the fuel goes (:func:`agents.metrics.fuel_by_phase`: the fuel burnt
+while the trace rises, cruises, falls and rests, and how often a closed throttle got the fuel cut).
 
 Outputs in ``--out``: ``results.json`` (per-episode metrics and mean ± std, :mod:`agents.metrics`),
 ``results.md`` (the tables), ``trajectories.png`` (speed, engine speed, variator ratio, throttle
@@ -49,7 +51,7 @@ from agents.load import ModelAgent, agent_labels, load_models, make_agent, parse
 from agents.optimize.reference import fraction_of_optimum
 from agents.optimize.reference import load as load_optimum
 from agents.report import (
-    CYCLE_TABLE_KEYS,
+    CYCLE_KEYS,
     FRACTION,
     JSON_REASONS,
     LABELS,
@@ -192,7 +194,7 @@ def evaluate(
         results["cycle_band_kmh"] = training_params(env_id, {}).task.band * 3.6
     else:
         results["randomize"] = RANDOMIZE
-    keys = CYCLE_TABLE_KEYS if cycle_env else TABLE_KEYS
+    keys = CYCLE_KEYS if cycle_env else TABLE_KEYS
     traces: dict[str, dict[str, dict[str, np.ndarray]]] = {}
     for set_name, name, arg in jobs:
         kwargs, n = sets[set_name]

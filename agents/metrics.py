@@ -27,7 +27,8 @@ On a drive cycle (Cycle-v0, whose ``info`` carries the episode metrics of
 :func:`cvpst_gym.envs.metrics.cycle_metrics`) :meth:`EpisodeRecorder.summary` gives
 :data:`CYCLE_SUMMARY_KEYS` instead: the env's metrics at the episode's last step (fuel economy in
 L/100 km and US mpg, tracking RMS, the fraction of time inside the band, engine efficiency, step-up
-shifts), with the fuel in g, the distance, and the constraint counts and highest engine speed above.
+shifts), with the fuel in g, the distance, and the constraint counts and highest engine speed above,
+and where the fuel goes (:data:`PHASE_KEYS`, :func:`fuel_by_phase`).
 """
 
 from __future__ import annotations
@@ -66,6 +67,12 @@ CYCLE_SUMMARY_KEYS = (
     "max_engine_speed_rpm",
 )  # fmt: skip
 """Keys of :meth:`EpisodeRecorder.summary` on a drive cycle, in table order."""
+
+PHASE_KEYS = ("fuel_accel_g", "fuel_cruise_g", "fuel_decel_g", "fuel_stop_g", "closed_throttle_cut")
+"""Where a drive cycle's fuel goes (:func:`fuel_by_phase`), also in its summary."""
+PHASE_SLOPE = 0.05
+"""Trace slope, m/s², beyond which a step is an acceleration or a deceleration of the trace (the
+gentlest ramps of the EPA traces, 0.1 mph/s, are 0.045 m/s²)."""
 
 
 @dataclass
@@ -175,6 +182,34 @@ def summarize(tr: dict[str, np.ndarray]) -> dict[str, float]:
     }
 
 
+def fuel_by_phase(tr: dict[str, np.ndarray]) -> dict[str, float]:
+    """The fuel of a drive-cycle episode split by what its trace does in each step, and the fuel cut.
+
+    Each step (row ``k`` of the trace against row ``k − 1``; row 0 is the reset) is *stop* if the
+    trace is at rest at both ends, else *accel*/*decel* if the trace's slope over it exceeds
+    ±:data:`PHASE_SLOPE`, else *cruise*; the four fuels sum to the episode's. ``closed_throttle_cut``
+    is the share of the steps with the throttle closed and the car moving at their end in which no
+    fuel was burnt: the engine's overrun fuel cut, which an engine dropped to idle speed does not get
+    (NaN if there is no such step).
+    """
+    fuel = np.diff(tr["fuel_g"])
+    target = tr["target_speed_kmh"] / 3.6
+    dt = np.diff(tr["time_s"])
+    slope = np.diff(target) / np.where(dt > 0, dt, np.nan)
+    stop = (target[1:] <= 0.0) & (target[:-1] <= 0.0)
+    accel = ~stop & (slope > PHASE_SLOPE)
+    decel = ~stop & (slope < -PHASE_SLOPE)
+    cruise = ~(stop | accel | decel)
+    closed = (tr["throttle"][1:] <= 0.0) & (tr["speed_kmh"][1:] > 0.0)
+    return {
+        "fuel_accel_g": float(fuel[accel].sum()),
+        "fuel_cruise_g": float(fuel[cruise].sum()),
+        "fuel_decel_g": float(fuel[decel].sum()),
+        "fuel_stop_g": float(fuel[stop].sum()),
+        "closed_throttle_cut": float(np.mean(fuel[closed] <= 0.0)) if closed.any() else float("nan"),
+    }
+
+
 def summarize_cycle(tr: dict[str, np.ndarray]) -> dict[str, float]:
     """Drive-cycle episode metrics (module docstring) from a :meth:`EpisodeRecorder.trace`.
 
@@ -196,4 +231,5 @@ def summarize_cycle(tr: dict[str, np.ndarray]) -> dict[str, float]:
         "belt_zone_steps": base["belt_zone_steps"],
         "stop_steps": base["stop_steps"],
         "max_engine_speed_rpm": base["max_engine_speed_rpm"],
+        **fuel_by_phase(tr),
     }

@@ -14,13 +14,13 @@ from typing import Any
 
 import numpy as np
 
-from agents.metrics import CYCLE_SUMMARY_KEYS, SUMMARY_KEYS
+from agents.metrics import CYCLE_SUMMARY_KEYS, PHASE_KEYS, PHASE_SLOPE, SUMMARY_KEYS
 from cvpst_gym import strict_json
 from cvpst_gym.atomic import write_text
 
 __all__ = [
-    "CYCLE_TABLE_KEYS", "FRACTION", "JSON_REASONS", "LABELS", "TABLE_KEYS", "format_cycle_markdown",
-    "format_markdown", "update_markdown", "write_outputs",
+    "CYCLE_KEYS", "CYCLE_TABLE_KEYS", "FRACTION", "JSON_REASONS", "LABELS", "TABLE_KEYS",
+    "format_cycle_markdown", "format_markdown", "update_markdown", "write_outputs",
 ]  # fmt: skip
 
 FRACTION = "fraction_of_optimum"
@@ -30,6 +30,8 @@ TABLE_KEYS = (*SUMMARY_KEYS, FRACTION)
 """Columns of the reach-speed tables (and the metrics aggregated per agent)."""
 CYCLE_TABLE_KEYS = (*CYCLE_SUMMARY_KEYS, FRACTION)
 """Columns of the drive-cycle tables."""
+CYCLE_KEYS = (*CYCLE_TABLE_KEYS, *PHASE_KEYS)
+"""The metrics aggregated per agent on a drive cycle: the table's, then where the fuel goes."""
 
 LABELS = {
     "time_to_target_s": ("time to target", "s", 2),
@@ -49,11 +51,16 @@ LABELS = {
     "shift_count": ("step-up shifts", "—", 0),
     "distance_km": ("distance", "km", 2),
     "fraction_of_optimum": ("of optimum", "—", 3),
+    "fuel_accel_g": ("trace accelerating", "g", 1),
+    "fuel_cruise_g": ("cruising", "g", 1),
+    "fuel_decel_g": ("decelerating", "g", 1),
+    "fuel_stop_g": ("at rest", "g", 1),
+    "closed_throttle_cut": ("closed-throttle steps with fuel cut", "%", 1),
 }
 """Column label, unit and decimals per metric."""
 CYCLE_DECIMALS = {"fuel_l_per_100km": 2, "fuel_g": 1}
 """Decimals of the drive-cycle tables where they differ from :data:`LABELS` (agents differ by ~1 %)."""
-PERCENT = ("time_in_band",)
+PERCENT = ("time_in_band", "closed_throttle_cut")
 """Metrics stored as fractions and shown in %."""
 JSON_REASONS = {
     "time_to_target_s": "target speed not reached",
@@ -61,6 +68,7 @@ JSON_REASONS = {
     "engine_efficiency": "no fuel burnt",
     "belt_power_share": "engine never delivered power",
     "fraction_of_optimum": "no optimum for this episode (randomised start, missed target or none shipped)",
+    "closed_throttle_cut": "the throttle was never closed while the car moved",
     "mean": "no episode has a finite value (n = 0)",
     "std": "no episode has a finite value (n = 0)",
 }
@@ -144,6 +152,16 @@ def format_cycle_markdown(results: dict[str, Any]) -> str:
             *_table(entry, CYCLE_TABLE_KEYS, CYCLE_DECIMALS),
             "",
         ]
+        if all(k in res["summary"] for res in entry["agents"].values() for k in PHASE_KEYS):
+            lines += [
+                f"Where the fuel goes on {cycle}: each step by what the trace does in it (at rest; "
+                f"rising or falling by more than {PHASE_SLOPE:g} m/s²; else cruising), and the share "
+                "of the steps with the throttle closed on a moving car in which the engine's overrun "
+                "fuel cut burnt nothing (an engine let down to idle speed burns its idle fuel).",
+                "",
+                *_table(entry, PHASE_KEYS),
+                "",
+            ]
     return "\n".join(lines).rstrip()
 
 

@@ -64,6 +64,41 @@ def test_cycle_baseline_through_evaluate_equals_by_hand(tiny):
     assert got["time_in_band"]["mean"] == pytest.approx(1.0 - float(info["outside_band_frac"]), abs=1e-12)
 
 
+def test_the_fuel_by_phase_sums_to_the_cycles_fuel(tiny):
+    out, _, res = tiny
+    for cycle in ("udds", "us06"):
+        s = res["sets"][cycle]["agents"]["cycle-tracker"]["summary"]
+        parts = sum(s[k]["mean"] for k in ("fuel_accel_g", "fuel_cruise_g", "fuel_decel_g", "fuel_stop_g"))
+        assert parts == pytest.approx(s["fuel_g"]["mean"], rel=1e-12) and s["fuel_accel_g"]["mean"] > 0
+        cut = s["closed_throttle_cut"]["mean"]
+        assert np.isnan(cut) or 0.0 <= cut <= 1.0  # NaN: the throttle never closed on a moving car
+    assert "| agent | trace accelerating (g) | cruising (g) |" in (out / "cyc" / "results.md").read_text()
+    hill = evaluate(ID, "cycle-tracker", cycles="udds", progress=False, env_kwargs={"window_s": 150.0})
+    s = hill["sets"]["udds"]["agents"]["cycle-tracker"]["summary"]
+    assert 0.5 <= s["closed_throttle_cut"]["mean"] <= 1.0  # UDDS's first hill: it coasts on the fuel cut
+    assert s["fuel_decel_g"]["mean"] > 0 and s["fuel_stop_g"]["mean"] > 0
+
+
+def test_fuel_by_phase_classifies_each_step_by_the_trace():
+    """Six steps: at rest, the trace rising, cruising, falling, a gentle fall (cruise), at rest."""
+    from agents.metrics import fuel_by_phase
+
+    kmh = 3.6 * 0.1  # a 1 m/s² slope over a 0.1 s step, in km/h
+    tr = {
+        "time_s": np.arange(7) * 0.1,
+        "target_speed_kmh": np.array([0.0, 0.0, kmh, kmh, 0.5 * kmh, 0.49 * kmh, 0.0]),
+        "fuel_g": np.cumsum([0.0, 1.0, 10.0, 100.0, 1000.0, 10_000.0, 100_000.0]),
+        "throttle": np.array([0.0, 0.0, 1.0, 0.5, 0.0, 0.0, 0.0]),
+        "speed_kmh": np.array([0.0, 0.0, 0.4, 0.4, 0.2, 0.2, 0.0]),
+    }
+    tr["fuel_g"][5:] -= 10_000.0  # step 5: closed throttle, moving, no fuel (the cut)
+    got = fuel_by_phase(tr)
+    # step 6 falls to rest (0.49 m/s²): a deceleration, not a stop; of steps 4 and 5 (throttle closed,
+    # moving) step 5 burns nothing
+    assert got == {"fuel_accel_g": 10.0, "fuel_cruise_g": 100.0, "fuel_decel_g": 1000.0 + 100_000.0,
+                   "fuel_stop_g": 1.0, "closed_throttle_cut": 0.5}  # fmt: skip
+
+
 def test_evaluate_rejects_cycle_arguments_where_they_do_not_apply(capsys):
     assert main(["evaluate", "--env", ID, "--cycles", "nedc", "--no-progress"]) == 2
     assert "cycles must be a comma list" in capsys.readouterr().err
