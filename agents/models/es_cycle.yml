@@ -1,5 +1,5 @@
 env_id: cvpst_gym/Cycle-v0
-seed: 1
+seed: 3
 algo: es
 policy: MlpPolicy
 normalize: false
@@ -21,11 +21,11 @@ env_kwargs:
   window_s: 50.0
   random_offset: true
   reward:
-    fuel: 0.2
+    fuel: 0.4
   randomize:
     grade_percent:
     - -3
-    - 5
+    - 8
     payload_kg:
     - 0
     - 300
@@ -40,5 +40,5 @@ eval_env_kwargs:
   cycle: udds
 config_file: es.yml
 eval_freq: 10000000
-wall_time_s: 1190.6
+wall_time_s: 979.4
 timesteps_done: 150156000
