@@ -467,12 +467,18 @@ def check_resume(path: Path, cfg: dict[str, Any], env_id: str) -> None:
             f"got net_arch={arch} ({mlp.size} parameters)"
         )
     try:
-        saved = mlp.from_policy(ES.load(path))
+        model = ES.load(path)
     except Exception as exc:  # torch's and zipfile's errors: whatever keeps the model from loading
         raise ValueError(f"--resume {path} cannot be loaded as an es model ({exc})") from None
-    # The model and its state are two files, each written atomically: a run killed between the two
-    # writes of best_model.zip leaves the new model beside the old state (or the other way round).
-    if saved.shape != opt.theta.shape or not np.array_equal(saved, opt.theta.astype(np.float32)):
+    saved = mlp.from_policy(model)
+    if saved.shape != opt.theta.shape:
+        raise ValueError(
+            f"--resume {path} has {saved.size} parameters and its state {state.name} {opt.theta.size}: "
+            f"they are not of one run"
+        )
+    # The model and its state are two files, each written atomically, the model first: a run killed
+    # between the two writes of best_model.zip leaves the new model beside the old state.
+    if not np.array_equal(saved, opt.theta.astype(np.float32)):
         raise ValueError(
             f"--resume {path}: its state {state.name} holds other parameters than the model (a run "
             f"killed between the two saves?); resume from a checkpoint whose state matches"

@@ -80,23 +80,24 @@ def test_the_fuel_by_phase_sums_to_the_cycles_fuel(tiny):
 
 
 def test_fuel_by_phase_classifies_each_step_by_the_trace():
-    """Six steps: at rest, the trace rising, cruising, falling, a gentle fall (cruise), at rest."""
+    """Six steps: at rest, rising, a gentle rise (cruise), falling, a gentler fall (cruise), to rest."""
     from agents.metrics import fuel_by_phase
 
     kmh = 3.6 * 0.1  # a 1 m/s² slope over a 0.1 s step, in km/h
+    target = np.cumsum([0.0, 0.0, kmh, 0.04 * kmh, -0.5 * kmh, -0.01 * kmh])
     tr = {
         "time_s": np.arange(7) * 0.1,
-        "target_speed_kmh": np.array([0.0, 0.0, kmh, kmh, 0.5 * kmh, 0.49 * kmh, 0.0]),
-        "fuel_g": np.cumsum([0.0, 1.0, 10.0, 100.0, 1000.0, 10_000.0, 100_000.0]),
-        "throttle": np.array([0.0, 0.0, 1.0, 0.5, 0.0, 0.0, 0.0]),
+        "target_speed_kmh": np.append(target, 0.0),
+        "fuel_g": np.cumsum([0.0, 1.0, 10.0, 100.0, 1000.0, 0.0, 100_000.0]),
+        "throttle": np.array([0.0, 1.0, 1.0, 0.0, 0.0, 0.0, 0.0]),
         "speed_kmh": np.array([0.0, 0.0, 0.4, 0.4, 0.2, 0.2, 0.0]),
     }
-    tr["fuel_g"][5:] -= 10_000.0  # step 5: closed throttle, moving, no fuel (the cut)
     got = fuel_by_phase(tr)
-    # step 6 falls to rest (0.49 m/s²): a deceleration, not a stop; of steps 4 and 5 (throttle closed,
-    # moving) step 5 burns nothing
+    # Step 3 rises at 0.04 m/s² (0.144 km/h/s): cruise, below the 0.05 m/s² of a ramp. Step 6 falls
+    # to rest: a deceleration, not a stop. Steps 3-5 end with the throttle closed on a moving car
+    # (step 6 ends at rest), and only step 5 burns nothing: the cut on one in three.
     assert got == {"fuel_accel_g": 10.0, "fuel_cruise_g": 100.0, "fuel_decel_g": 1000.0 + 100_000.0,
-                   "fuel_stop_g": 1.0, "closed_throttle_cut": 0.5}  # fmt: skip
+                   "fuel_stop_g": 1.0, "closed_throttle_cut": pytest.approx(1 / 3)}  # fmt: skip
 
 
 def test_evaluate_rejects_cycle_arguments_where_they_do_not_apply(capsys):

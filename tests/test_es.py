@@ -298,6 +298,12 @@ def test_resume_refuses_a_model_beside_another_models_state(run, tmp_path):
         ECO, algo="es", out=out, timesteps=12_000, hyperparams=TINY, resume=model, progress_bar=False
     )
     assert (run_dir / "final_model.zip").is_file()
+    wider = train(ECO, algo="es", out=tmp_path / "w", timesteps=1_000, progress_bar=False,
+                  hyperparams=[*TINY, "policy_kwargs:{net_arch: [16]}"])  # fmt: skip
+    model.write_bytes((wider / "final_model.zip").read_bytes())  # beside the [8] run's state
+    with pytest.raises(ValueError, match=r"has \d+ parameters and its state best_state.npz \d+"):
+        train(ECO, algo="es", out=tmp_path / "o3", timesteps=10**6, hyperparams=TINY, resume=model,
+              progress_bar=False)  # fmt: skip
     model.write_bytes(b"not a zip")
     with pytest.raises(ValueError, match="cannot be loaded as an es model"):
         train(ECO, algo="es", out=tmp_path / "o2", timesteps=10**6, hyperparams=TINY, resume=model,
