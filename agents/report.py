@@ -152,16 +152,15 @@ def format_cycle_markdown(results: dict[str, Any]) -> str:
             *_table(entry, CYCLE_TABLE_KEYS, CYCLE_DECIMALS),
             "",
         ]
-        if all(k in res["summary"] for res in entry["agents"].values() for k in PHASE_KEYS):
-            lines += [
-                f"Where the fuel goes on {cycle}: each step by what the trace does in it (at rest; "
-                f"rising or falling by more than {PHASE_SLOPE:g} m/s²; else cruising), and the share "
-                "of the steps with the throttle closed on a moving car in which the engine's overrun "
-                "fuel cut burnt nothing (an engine let down to idle speed burns its idle fuel).",
-                "",
-                *_table(entry, PHASE_KEYS),
-                "",
-            ]
+        lines += [
+            f"Where the fuel goes on {cycle}: each step by what the trace does in it (at rest; "
+            f"rising or falling by more than {PHASE_SLOPE:g} m/s²; else cruising), and the share "
+            "of the steps with the throttle closed on a moving car in which the engine's overrun "
+            "fuel cut burnt nothing (an engine let down to idle speed burns its idle fuel).",
+            "",
+            *_table(entry, PHASE_KEYS),
+            "",
+        ]
     return "\n".join(lines).rstrip()
 
 

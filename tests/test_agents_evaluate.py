@@ -122,10 +122,10 @@ def test_agents_of_one_figure_are_drawn_distinctly():
 
 def test_cycle_table_says_the_optimum_is_missing_only_when_it_is():
     """Without an ``optimal`` row the fractions may still be defined (an optimum is shipped)."""
-    from agents.report import CYCLE_TABLE_KEYS, format_cycle_markdown
+    from agents.report import CYCLE_KEYS, format_cycle_markdown
 
     def results(fraction: float) -> dict:
-        summary = {k: {"mean": 1.0, "std": 0.0, "n": 1} for k in CYCLE_TABLE_KEYS}
+        summary = {k: {"mean": 1.0, "std": 0.0, "n": 1} for k in CYCLE_KEYS}
         summary["fraction_of_optimum"] = {"mean": fraction, "std": 0.0, "n": 1}
         agents = {"ppo (m.zip)": {"summary": summary, "episodes": []}}
         return {"env_id": "cvpst_gym/Cycle-v0", "seed": 0, "cycle_band_kmh": 2.0,
