@@ -2,9 +2,9 @@
 
 Every agent (a baseline of :mod:`agents.baselines`, or a trained PPO, SAC, TD3 or ES model acting
 through :class:`agents.act.DeterministicActor`, SB3's deterministic ``predict`` without its per-call
-checks, on ``--threads`` torch threads, default 1) acts on the registered env's **default task**,
-in the native vector env with one car per episode: episode ``i`` is reset with seed ``seed + i``,
-so every agent sees the same episodes. Two sets are run:
+checks) acts on the registered env's **default task**, in the native vector env with one car per
+episode: episode ``i`` is reset with seed ``seed + i``, so every agent sees the same episodes. Two
+sets are run:
 
 * ``nominal`` — the task as registered (standstill, level road, 10 km/h headwind, no payload; the
   env is deterministic, so all nominal episodes are the same);
@@ -110,19 +110,13 @@ def parse_cycles(spec: str | None) -> list[str]:
 
 
 def check_inputs(
-    env_id: str,
-    seed: int,
-    out: str | Path | None,
-    results_md: str | Path | None,
-    random_episodes: int | None,
-    threads: int = 1,
+    env_id: str, seed: int, out: str | Path | None, results_md: str | Path | None, random_episodes: int | None
 ) -> None:
-    """Refuse a bad env id, seed, thread count or output path before any episode runs (CLI names)."""
+    """Refuse a bad env id, seed or output path before any episode runs (named as the CLI options)."""
     from cvpst_gym.cli import checks
 
     checks.env_id("--env", env_id)
     checks.int_in_range("--seed", seed, 0, 2**31 - 1)
-    checks.int_at_least("--threads", threads, 1)
     if random_episodes is not None:
         checks.int_at_least("--random-episodes", random_episodes, 0)
     if out is not None:
@@ -143,17 +137,15 @@ def evaluate(
     progress: bool = True,
     cycles: str | None = None,
     env_kwargs: dict[str, Any] | None = None,
-    threads: int = 1,
 ) -> dict[str, Any]:
     """Evaluate every agent of ``agents`` on the same episodes (module docstring).
 
     Reach-speed envs: ``episodes`` nominal (default 10) and ``random_episodes`` randomised
     (default ``episodes``). Drive-cycle env: ``episodes`` whole runs (default 1) of each cycle of
     ``cycles`` (default all four); no randomised set. ``env_kwargs`` are added to every set's env
-    (e.g. ``{"window_s": 20.0}``: the first 20 s of each cycle, for quick checks). ``threads`` is
-    torch's thread count while trained models act (as ``cvpst train --threads``).
+    (e.g. ``{"window_s": 20.0}``: the first 20 s of each cycle, for quick checks).
     """
-    check_inputs(env_id, seed, out, results_md, random_episodes, threads)
+    check_inputs(env_id, seed, out, results_md, random_episodes)
     cycle_env = is_cycle_env(env_id)
     if not cycle_env and cycles is not None:
         raise ValueError(f"cycles apply to a drive-cycle env (cvpst_gym/Cycle-v0), got env {env_id!r}")
@@ -176,35 +168,6 @@ def evaluate(
         if n_rand > 0:
             sets["randomized"] = ({"randomize": RANDOMIZE}, n_rand)
     loaded = load_models(env_id, parsed, env_kwargs)
-    if not loaded:
-        return _run_sets(env_id, parsed, loaded, sets, seed, out, results_md, plots, progress, env_kwargs)
-    import torch
-
-    # A model acts on one small batch per step: with torch's default threads beside Numba's pool
-    # each layer waits for a sleeping thread to wake (docs/benchmarks.md, "Evaluating a trained
-    # model"), so the default is one, as for training; the caller's setting is restored after.
-    before = torch.get_num_threads()
-    torch.set_num_threads(threads)
-    try:
-        return _run_sets(env_id, parsed, loaded, sets, seed, out, results_md, plots, progress, env_kwargs)
-    finally:
-        torch.set_num_threads(before)
-
-
-def _run_sets(
-    env_id: str,
-    parsed: list[tuple[str, str | None]],
-    loaded: dict[str, Any],
-    sets: dict[str, tuple[dict[str, Any], int]],
-    seed: int,
-    out: str | Path | None,
-    results_md: str | Path | None,
-    plots: bool,
-    progress: bool,
-    env_kwargs: dict[str, Any] | None,
-) -> dict[str, Any]:
-    """:func:`evaluate`'s episodes and outputs, its inputs checked and its models loaded."""
-    cycle_env = is_cycle_env(env_id)
     # The optimum is one sequence for the episode it was optimised on: none for randomised starts,
     # none for a cycle without a shipped optimum (the table says so instead of a row).
     task = gym_task(env_id)
@@ -282,7 +245,6 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--results-md", default=None, help="also write/update this env's section of this file")
     p.add_argument("--no-plots", action="store_true")
     p.add_argument("--no-progress", action="store_true")
-    p.add_argument("--threads", type=int, default=1, help="torch threads while models act (default 1)")
 
 
 def run_from_args(args: argparse.Namespace) -> int:
@@ -298,7 +260,6 @@ def run_from_args(args: argparse.Namespace) -> int:
         plots=not args.no_plots,
         progress=not args.no_progress,
         cycles=args.cycles,
-        threads=args.threads,
     )
     print(res["markdown"])
     return 0

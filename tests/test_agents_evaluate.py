@@ -58,43 +58,6 @@ def test_two_models_of_one_file_name_are_two_rows(tmp_path):
     assert set(rows) == {"ppo (a/final_model.zip)", "ppo (b/final_model.zip)"}
 
 
-def test_models_act_on_the_given_torch_threads_and_the_callers_setting_returns(monkeypatch):
-    """A model's small per-step batches ran on torch's default threads, each layer waiting for one
-    to wake; ``evaluate`` now sets ``threads`` (default 1) while agents act, and restores after."""
-    from pathlib import Path
-
-    import torch
-
-    import agents.evaluate as ev
-
-    seen = []
-    real = ev.run_agent
-
-    def spy(*args, **kwargs):
-        seen.append(torch.get_num_threads())
-        return real(*args, **kwargs)
-
-    monkeypatch.setattr(ev, "run_agent", spy)
-    model = Path(__file__).resolve().parent.parent / "agents" / "models" / "ppo_accel.zip"
-    before = torch.get_num_threads()
-    torch.set_num_threads(2)
-    try:
-        ev.evaluate("cvpst_gym/Accel-v0", f"redline,ppo:{model}", episodes=1, random_episodes=0,
-                    plots=False, progress=False)  # fmt: skip
-        assert seen == [1, 1] and torch.get_num_threads() == 2
-        seen.clear()
-        ev.evaluate("cvpst_gym/Accel-v0", f"ppo:{model}", episodes=1, random_episodes=0, plots=False,
-                    progress=False, threads=2)  # fmt: skip
-        assert seen == [2]
-        seen.clear()
-        torch.set_num_threads(1)
-        ev.evaluate("cvpst_gym/Accel-v0", "redline", episodes=1, random_episodes=0, plots=False,
-                    progress=False, threads=2)  # fmt: skip
-        assert seen == [1]  # no model: torch is left alone
-    finally:
-        torch.set_num_threads(before)
-
-
 def test_evaluate_rejects_unknown_agent(capsys):
     assert main(["evaluate", "--env", "cvpst_gym/Accel-v0", "--agents", "bogus", "--no-progress"]) == 2
     assert "agent must be one of" in capsys.readouterr().err

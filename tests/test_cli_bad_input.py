@@ -68,7 +68,6 @@ CASES = [
     ([*SIM, "--vehicle", "nope"], "--vehicle", "no such file"),
     (["calibrate", "--vehicle", "configs/nope.yml"], "--vehicle", "shipped config"),
     ([*TR, "--threads", "0"], "--threads", ">= 1"),
-    ([*EV, "--agents", "redline", "--threads", "0"], "--threads", ">= 1"),
     ([*TR, "--hyperparams", "gamma:1.5"], "--hyperparams: gamma", "in (0, 1]"),
     ([*TR, "--hyperparams", "n_epochs"], "--hyperparams", "KEY:VALUE"),
     ([*TR, "--resume", "/nonexistent.zip"], "--resume", "existing file"),
