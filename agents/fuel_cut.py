@@ -22,13 +22,20 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from agents.evaluate import parse_cycles
 from agents.load import agent_labels, load_models, parse_agents
 from agents.runner import run_agent
 
 ENV_ID = "cvpst_gym/Cycle-v0"
 DEFAULT_EDGES = (10.0, 25.0)
 """Speed band edges, km/h: below 10 (the clutch opens in any ratio), 10–25, above 25."""
+
+
+def band_bounds(edges: Sequence[float]) -> tuple[float, ...]:
+    """``(0, *edges, inf)``, the bands' bounds in km/h; refuses edges that are not increasing and > 0."""
+    bounds = (0.0, *(float(e) for e in edges), float("inf"))
+    if any(not b > a for a, b in zip(bounds[:-1], bounds[1:], strict=True)):
+        raise ValueError(f"edges must be increasing speeds > 0 km/h, got edges={list(edges)}")
+    return bounds
 
 
 def closed_throttle_by_speed(
@@ -43,9 +50,7 @@ def closed_throttle_by_speed(
     step-up gear), ``variator_ratio`` (median) and ``fuel_g``; the shares and the median are NaN for
     a band without steps.
     """
-    bounds = (0.0, *(float(e) for e in edges), float("inf"))
-    if any(not b > a for a, b in zip(bounds[:-1], bounds[1:], strict=True)):
-        raise ValueError(f"edges must be increasing speeds > 0 km/h, got edges={list(edges)}")
+    bounds = band_bounds(edges)
     fuel = np.diff(tr["fuel_g"])
     speed = tr["speed_kmh"][1:]
     closed = (tr["throttle"][1:] <= 0.0) & (speed > 0.0)
@@ -53,7 +58,7 @@ def closed_throttle_by_speed(
     rc = tr["variator_ratio"][1:]
     rows = []
     for lo, hi in zip(bounds[:-1], bounds[1:], strict=True):
-        m = closed & (speed >= lo) & (speed < hi) if lo > 0.0 else closed & (speed < hi)
+        m = closed & (speed >= lo) & (speed < hi)  # closed: speed > 0, so the first band is (0, hi)
         n = int(m.sum())
         rows.append(
             {
@@ -89,11 +94,19 @@ def format_table(label_rows: dict[str, list[dict[str, float]]], cycle: str) -> s
 
 
 def fuel_cut_table(agents: str, cycle: str, edges: Sequence[float] = DEFAULT_EDGES) -> str:
-    """Drive ``cycle`` once with every agent of ``agents`` and return :func:`format_table`'s table."""
-    names = parse_cycles(cycle)
-    if len(names) != 1:
-        raise ValueError(f"cycle must name one cycle, got cycle={cycle!r}")
-    name = names[0]
+    """Drive ``cycle`` once with every agent of ``agents`` and return :func:`format_table`'s table.
+
+    Every input is checked before any episode runs.
+    """
+    from cvpst_gym.cycles import CYCLES
+
+    if cycle not in CYCLES:
+        raise ValueError(f"--cycle must be one of {list(CYCLES)}, got --cycle={cycle!r}")
+    name = cycle
+    try:
+        band_bounds(edges)
+    except ValueError:
+        raise ValueError(f"--edges must be increasing speeds > 0 km/h, got --edges={list(edges)}") from None
     parsed = parse_agents(agents)
     loaded = load_models(ENV_ID, parsed)
     out = {}

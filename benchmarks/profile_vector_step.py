@@ -2,9 +2,10 @@
 
 Compiles the kernels into an empty temporary cache (a cold compile: 1–2 min), so that every
 compiled function's code address is known in this process, steps 4096 cars of Accel-v0 with
-random actions on one Numba thread, samples the process with ``perf record`` while it steps, and
-attributes each sample to the compiled function whose code holds its address. A function Numba
-inlines (``njit_inline``: the physics leaves, the per-car step) counts in its caller.
+random actions on one Numba thread (timed once without, then once with the sampling), samples
+the process with ``perf record`` (user space) while it steps, and attributes each sample to the
+compiled function whose code holds its address. A function inlined into its caller (by Numba,
+``njit_inline``: the physics leaves, the per-car step; or by LLVM) counts in that caller.
 
     .venv/bin/python benchmarks/profile_vector_step.py [--steps 600]
 
@@ -18,6 +19,7 @@ import bisect
 import collections
 import os
 import shutil
+import signal
 import subprocess
 import sys
 import tempfile
@@ -58,7 +60,7 @@ def _short(symbol: str) -> str:
     words, i = [], 3
     while i < len(symbol) and symbol[i].isdigit():
         j = i
-        while symbol[j].isdigit():
+        while j < len(symbol) and symbol[j].isdigit():
             j += 1
         n = int(symbol[i:j])
         words.append(symbol[j : j + n])
@@ -78,6 +80,20 @@ def main() -> None:
     if shutil.which("perf") is None:
         sys.exit("profile_vector_step: needs Linux perf on the PATH")
     cache = tempfile.mkdtemp(prefix="cvpst-profile-")
+    try:
+        _profile(cache, args.steps)
+    finally:
+        shutil.rmtree(cache, ignore_errors=True)
+
+
+def _timed(env, actions, steps: int) -> float:  # noqa: ANN001
+    t0 = time.perf_counter()
+    for i in range(steps):
+        env.step(actions[i % 50])
+    return (time.perf_counter() - t0) / steps / N_CARS * 1e6
+
+
+def _profile(cache: str, steps: int) -> None:
     os.environ["NUMBA_CACHE_DIR"] = cache
     import gymnasium as gym
     import numba
@@ -93,14 +109,16 @@ def main() -> None:
         env.step(actions[i % 50])
     addresses = _addresses()
     starts = [a for a, _ in addresses]
+    unsampled = _timed(env, actions, steps)
     data = os.path.join(cache, "perf.data")
-    rec = subprocess.Popen(["perf", "record", "-q", "-F", "4000", "-o", data, "-p", str(os.getpid())])
+    # User-space samples only: a kernel address would otherwise fall after the last compiled function.
+    rec = subprocess.Popen(["perf", "record", "-q", "-e", "cpu-clock:u", "-F", "4000", "-o", data,
+                            "-p", str(os.getpid())])  # fmt: skip
     time.sleep(1.0)
-    t0 = time.perf_counter()
-    for i in range(args.steps):
-        env.step(actions[i % 50])
-    elapsed = time.perf_counter() - t0
-    rec.send_signal(2)
+    if rec.poll() is not None:
+        sys.exit(f"profile_vector_step: perf record exited with code {rec.returncode} (perf_event_paranoid?)")
+    sampled = _timed(env, actions, steps)
+    rec.send_signal(signal.SIGINT)
     rec.wait()
     script = ["perf", "script", "-i", data, "-F", "ip,dso"]
     lines = subprocess.run(script, capture_output=True, text=True, check=True).stdout.splitlines()
@@ -113,14 +131,14 @@ def main() -> None:
         ip, dso = int(fields[0], 16), (fields[1] if len(fields) > 1 else "").strip("()")
         total += 1
         k = bisect.bisect_right(starts, ip) - 1
-        if os.path.isfile(dso) and not dso.startswith("/tmp/perf-"):  # a shared library or python
-            counts[f"(outside compiled code: {os.path.basename(dso)})"] += 1
-        else:
+        if dso in ("[unknown]", "//anon", "[anon]") or dso.startswith("/tmp/perf-"):  # JIT code
             counts[_short(addresses[k][1]) if k >= 0 else "(unknown)"] += 1
-    shutil.rmtree(cache, ignore_errors=True)
-    per_car = elapsed / args.steps / N_CARS * 1e6
-    print(f"{args.steps} steps of {N_CARS} cars, one Numba thread: {per_car:.2f} µs a car-step")
-    print(f"{total} samples; share of samples by compiled function (inlined callees in their caller):")
+        else:  # a shared library, python, the kernel, the vdso
+            counts[f"(outside compiled code: {os.path.basename(dso) or dso})"] += 1
+    print(f"{steps} steps of {N_CARS} cars, one Numba thread: {unsampled:.2f} µs a car-step "
+          f"({sampled:.2f} µs while sampled)")  # fmt: skip
+    print(f"{total} samples; share of samples by compiled function (callees inlined by Numba or LLVM "
+          "count in their caller):")  # fmt: skip
     for name, c in counts.most_common(20):
         print(f"{100 * c / total:6.1f} %  {name}")
 

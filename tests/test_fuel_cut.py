@@ -40,6 +40,10 @@ def test_steps_are_split_by_the_speed_at_their_end():
     assert mid["cut"] == 0.5 and mid["first_gear"] == 0.5 and mid["variator_ratio"] == pytest.approx(1.6)
     assert mid["fuel_g"] == pytest.approx(0.02)
     assert high["cut"] == 1.0 and high["fuel_g"] == 0.0 and high["hi_kmh"] == math.inf
+    # a speed on an edge belongs to the band above it: 10 km/h is 10-25, 25 km/h is >= 25
+    edge = _trace(speed=[30, 25, 10], throttle=[0, 0, 0], fuel_step=np.array([0, 0.0, 0.01]), gear=[1, 1, 0],
+                  rc=[2.0, 2.0, 1.0])  # fmt: skip
+    assert [r["steps"] for r in closed_throttle_by_speed(edge, (10, 25))] == [0, 1, 1]
     empty = closed_throttle_by_speed(tr, (50, 60))[2]
     assert empty["steps"] == 0 and math.isnan(empty["cut"]) and empty["fuel_g"] == 0.0
     with pytest.raises(ValueError, match="edges must be increasing"):
@@ -54,16 +58,29 @@ def test_the_bands_add_up_to_the_cut_share_evaluate_reports():
     rows = closed_throttle_by_speed(tr)
     steps = sum(r["steps"] for r in rows)
     assert steps > 100
+    fuel = np.diff(tr["fuel_g"])
+    closed = (tr["throttle"][1:] <= 0.0) & (tr["speed_kmh"][1:] > 0.0)  # fuel_by_phase's steps
+    assert steps == closed.sum()
+    assert sum(r["fuel_g"] for r in rows) == pytest.approx(fuel[closed].sum(), rel=1e-12)
     cut = sum(r["cut"] * r["steps"] for r in rows if r["steps"]) / steps
     assert cut == pytest.approx(fuel_by_phase(tr)["closed_throttle_cut"], rel=1e-12)
 
 
-def test_cli_prints_a_row_per_agent_and_band_and_refuses_bad_input(capsys):
+def test_cli_prints_a_row_per_agent_and_band_and_refuses_bad_input(capsys, monkeypatch):
     assert main(["--agents", "cycle-tracker", "--cycle", "hwfet"]) == 0
     out = capsys.readouterr().out
     assert out.count("| cycle-tracker |") == 3 and "hwfet" in out
-    for argv, word in ((["--cycle", "udds,us06"], "one cycle"), (["--edges", "25,x"], "--edges"),
-                       (["--edges", "25,10"], "increasing")):  # fmt: skip
+    driven = []
+    monkeypatch.setattr("agents.fuel_cut.run_agent", lambda *a, **k: driven.append(a))
+    cases = (
+        (["--cycle", "udds,us06"], "--cycle="),
+        (["--cycle", "foo"], "--cycle="),
+        (["--edges", "25,x"], "--edges="),
+        (["--edges", "25,10"], "--edges=[25.0, 10.0]"),
+        (["--edges", "0"], "increasing"),
+    )
+    for argv, word in cases:
         assert main(["--agents", "cycle-tracker", *argv]) == 2
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and word in err[0], err
+    assert driven == []  # refused before any cycle is driven
