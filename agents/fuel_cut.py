@@ -23,6 +23,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from agents.load import agent_labels, load_models, parse_agents
+from agents.metrics import closed_throttle_steps
 from agents.runner import run_agent
 
 ENV_ID = "cvpst_gym/Cycle-v0"
@@ -53,7 +54,7 @@ def closed_throttle_by_speed(
     bounds = band_bounds(edges)
     fuel = np.diff(tr["fuel_g"])
     speed = tr["speed_kmh"][1:]
-    closed = (tr["throttle"][1:] <= 0.0) & (speed > 0.0)
+    closed = closed_throttle_steps(tr)
     gear = tr["step_up_gear"][1:]
     rc = tr["variator_ratio"][1:]
     rows = []
@@ -102,7 +103,6 @@ def fuel_cut_table(agents: str, cycle: str, edges: Sequence[float] = DEFAULT_EDG
 
     if cycle not in CYCLES:
         raise ValueError(f"--cycle must be one of {list(CYCLES)}, got --cycle={cycle!r}")
-    name = cycle
     try:
         band_bounds(edges)
     except ValueError:
@@ -111,9 +111,9 @@ def fuel_cut_table(agents: str, cycle: str, edges: Sequence[float] = DEFAULT_EDG
     loaded = load_models(ENV_ID, parsed)
     out = {}
     for label, (agent, arg) in zip(agent_labels(parsed), parsed, strict=True):
-        recs, _ = run_agent(ENV_ID, agent, arg, 1, 0, {"cycle": name}, loaded)
+        recs, _ = run_agent(ENV_ID, agent, arg, 1, 0, {"cycle": cycle}, loaded)
         out[label] = closed_throttle_by_speed(recs[0].trace(), edges)
-    return format_table(out, name)
+    return format_table(out, cycle)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -182,6 +182,14 @@ def summarize(tr: dict[str, np.ndarray]) -> dict[str, float]:
     }
 
 
+def closed_throttle_steps(tr: dict[str, np.ndarray]) -> np.ndarray:
+    """Mask of the steps (rows ``1 …`` of the trace) that end with the throttle closed on a moving car.
+
+    The steps whose fuel cut :func:`fuel_by_phase` and :mod:`agents.fuel_cut` count.
+    """
+    return (tr["throttle"][1:] <= 0.0) & (tr["speed_kmh"][1:] > 0.0)
+
+
 def fuel_by_phase(tr: dict[str, np.ndarray]) -> dict[str, float]:
     """The fuel of a drive-cycle episode split by what its trace does in each step, and the fuel cut.
 
@@ -200,7 +208,7 @@ def fuel_by_phase(tr: dict[str, np.ndarray]) -> dict[str, float]:
     accel = ~stop & (slope > PHASE_SLOPE)
     decel = ~stop & (slope < -PHASE_SLOPE)
     cruise = ~(stop | accel | decel)
-    closed = (tr["throttle"][1:] <= 0.0) & (tr["speed_kmh"][1:] > 0.0)
+    closed = closed_throttle_steps(tr)
     return {
         "fuel_accel_g": float(fuel[accel].sum()),
         "fuel_cruise_g": float(fuel[cruise].sum()),
