@@ -305,12 +305,26 @@ def _ratio_action_k(
     force: float,
 ) -> tuple[float, float, bool]:
     """Step 2: the ratio-rate action toward the best-efficiency line; returns ``(a₀, ω_in, slipping)``."""
+    power = _maximum_k(force * speed / eta, 0.0)
+    w_best = _clip_k(_interp_k(line_power, line_speed, power), T[T_AIM_LOW], T[T_AIM_HIGH])
+    return ratio_toward_k(P, T, speed, rc, gear, rtf, w_best * P[V_RADIUS] / _maximum_k(speed, 0.1))
+
+
+@njit_inline
+def ratio_toward_k(
+    P, T, speed: float, rc: float, gear: int, rtf: float, rtf_want: float
+) -> tuple[float, float, bool]:
+    """The ratio-rate action toward the total ratio ``rtf_want``; returns ``(a₀, ω_in, slipping)``.
+
+    Inside the current step-up gear's span the rate reaches it in one step; beyond the span by more
+    than the hysteresis ``T[T_HYSTERESIS]`` it runs into the stop and shifts
+    (:func:`_shift_rate_k`); while the launch clutch slips the variator goes to its largest ratio.
+    Reads ``T[T_HYSTERESIS]``, ``T[T_RATE_STEP]`` and ``T[T_SLIP_SPEED]`` only (also the engine-speed
+    action of :mod:`agents.setpoint`).
+    """
     r, rf = P[V_RADIUS], P[V_RF]
     rc_min, rc_max = P[C_RC_MIN], P[C_RC_MAX]
     n_gears = int(P[P_N_GEARS])
-    power = _maximum_k(force * speed / eta, 0.0)
-    w_best = _clip_k(_interp_k(line_power, line_speed, power), T[T_AIM_LOW], T[T_AIM_HIGH])
-    rtf_want = w_best * r / _maximum_k(speed, 0.1)
     rtf_lo = transmission_ratio_k(P, gear, rc_min) * rf
     rtf_hi = transmission_ratio_k(P, gear, rc_max) * rf
     h = T[T_HYSTERESIS]

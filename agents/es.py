@@ -24,6 +24,11 @@ reward: ``nominal_episode``) and ``episodes`` episodes drawn from the training `
 population (common random numbers; new draws each generation). The fitness is the mean return over
 them.
 
+A section may set ``env_wrapper: agents.setpoint.EngineSpeedWrapper``: the policy's first action is
+then a target engine speed, turned into the env's rate action by the ratio controller of
+:mod:`agents.setpoint` (in the population's rollouts, the evaluations and ``cvpst evaluate``, which
+reads it from the run's ``action_map``). No residual: the policy is trained from scratch.
+
 The policy is stable-baselines3's ``ActorCriticPolicy`` (``MlpPolicy``: a tanh MLP of
 ``policy_kwargs.net_arch`` and a linear output; its value head is not trained), saved with SB3's
 ``policy.save``: ``ActorCriticPolicy.load(path)`` reads a model, and ``cvpst evaluate --agents
@@ -272,7 +277,14 @@ def _nominal_kwargs(env_kwargs: dict[str, Any]) -> dict[str, Any]:
 class Population:
     """The cars of one generation: ``members`` policies × the generation's episodes, in vector envs."""
 
-    def __init__(self, env_id: str, env_kwargs: dict[str, Any], members: int, s: dict[str, Any]) -> None:
+    def __init__(
+        self,
+        env_id: str,
+        env_kwargs: dict[str, Any],
+        members: int,
+        s: dict[str, Any],
+        action_map: dict[str, Any] | None = None,
+    ) -> None:
         import gymnasium as gym
 
         import cvpst_gym  # noqa: F401
@@ -288,6 +300,7 @@ class Population:
             n = members * self.k
             env = gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point", **env_kwargs)
             self.envs.append((env.unwrapped, self.k, True))
+        self.maps = [_action_map(action_map, env) for env, _, _ in self.envs]
         first = self.envs[0][0]
         self.observation_space = first.single_observation_space
         self.action_space = first.single_action_space
@@ -300,10 +313,10 @@ class Population:
         """
         total = np.zeros(self.members)
         steps = count = 0
-        for env, per, drawn in self.envs:
+        for (env, per, drawn), amap in zip(self.envs, self.maps, strict=True):
             episode_seeds = [seeds[j] if drawn else 0 for _ in range(self.members) for j in range(per)]
             repeated = np.repeat(thetas, per, axis=0)
-            r, n = _rollout(env, lambda obs, th=repeated: mlp.act(th, obs), episode_seeds)
+            r, n = _rollout(env, lambda obs, th=repeated, m=amap: m(obs, mlp.act(th, obs)), episode_seeds)
             total += r.reshape(self.members, per).sum(axis=1)
             steps += n
             count += per
@@ -313,6 +326,19 @@ class Population:
         """Close the envs."""
         for env, _, _ in self.envs:
             env.close()
+
+
+def _action_map(spec: dict[str, Any] | None, env: Any) -> Any:
+    """``f(obs, a)``: the env actions of policy actions ``a`` (``a`` itself without an action map).
+
+    With the engine-speed action (:mod:`agents.setpoint`) ``a``'s first entry is a target engine
+    speed, turned into the rate action on ``env``'s own observation.
+    """
+    if spec is None:
+        return lambda obs, a: a
+    from agents.setpoint import make_action_map
+
+    return make_action_map(spec, env.params).compose
 
 
 def _rollout(env: Any, act: Any, seeds: list[int]) -> tuple[np.ndarray, int]:
@@ -521,7 +547,7 @@ def train_es(
     rate = learning_rate(s["learning_rate"])  # a number, or rl-zoo3's lin_<x> as a schedule
     pairs = int(s["pairs"])
     members = 2 * pairs + 1  # the last member is θ itself (its fitness is logged)
-    pop = Population(env_id, cfg["env_kwargs"], members, s)
+    pop = Population(env_id, cfg["env_kwargs"], members, s, cfg.get("action_map"))
     eval_env = gym.make_vec(
         env_id, num_envs=eval_episodes, vectorization_mode="vector_entry_point", **cfg["eval_env_kwargs"]
     ).unwrapped
@@ -560,7 +586,9 @@ def train_es(
                 if opt.timesteps - opt.last_eval >= eval_freq or opt.timesteps >= total:
                     opt.last_eval = opt.timesteps
                     mlp.to_policy(opt.theta, policy)
-                    eval_return = _evaluate(policy, eval_env, env_id, cfg["env_kwargs"], seed + 10_000)
+                    eval_return = _evaluate(
+                        policy, eval_env, env_id, cfg["env_kwargs"], seed + 10_000, cfg.get("action_map")
+                    )
                     if eval_return > opt.best:
                         opt.best = eval_return
                         _save(policy, opt, run / "best_model.zip")
@@ -605,11 +633,19 @@ def train_es(
     return run
 
 
-def _evaluate(policy: Any, env: Any, env_id: str, train_kwargs: dict[str, Any], seed: int) -> float:
+def _evaluate(
+    policy: Any,
+    env: Any,
+    env_id: str,
+    train_kwargs: dict[str, Any],
+    seed: int,
+    action_map: dict[str, Any] | None = None,
+) -> float:
     """Mean return of ``policy``'s deterministic action on ``env``'s episodes (as SB3's ``EvalCallback``).
 
     The policy sees the observation on its training env's scaling (:mod:`agents.obs_map`), as
-    ``cvpst evaluate`` shows it.
+    ``cvpst evaluate`` shows it; the action map (if any) acts on ``env``'s own observation, as
+    :class:`agents.load.ModelAgent` composes it.
     """
     from agents.act import DeterministicActor
     from agents.obs_map import ObservationMap, training_params
@@ -617,8 +653,10 @@ def _evaluate(policy: Any, env: Any, env_id: str, train_kwargs: dict[str, Any], 
     mapping = ObservationMap(env.params, training_params(env_id, train_kwargs))
     actor = DeterministicActor(policy)  # policy.predict(..., deterministic=True), bit for bit
 
+    amap = _action_map(action_map, env)
+
     def act(obs: np.ndarray) -> np.ndarray:
-        return actor(mapping(obs.astype(np.float32)))
+        return amap(obs, actor(mapping(obs.astype(np.float32))))
 
     ret, _ = _rollout(env, act, [seed + i for i in range(env.num_envs)])  # as reset(seed=seed) seeds them
     return float(ret.mean())

@@ -28,7 +28,7 @@ __all__ = ["ModelAgent", "load_models", "make_agent", "parse_agents"]
 
 
 class ModelAgent(ObservationPolicy):
-    """A trained SB3 model (PPO, SAC, TD3) with its observation normalisation and residual baseline.
+    """A trained model (PPO, SAC, TD3, ES) with its observation normalisation and action composition.
 
     The metadata (:mod:`agents.model_meta`) comes from the ``<model>.json`` sidecar written by
     :func:`agents.train.export_model` or from the model's run directory (``config.yml``,
@@ -52,7 +52,8 @@ class ModelAgent(ObservationPolicy):
         ``algo`` (ppo, sac, td3; None: the recorded one) must be the algorithm the metadata read
         here records. The policy sees the observation on its training env's scaling
         (:mod:`agents.obs_map`: a Cycle-v0 model trained on windows, evaluated on whole cycles);
-        the residual baseline acts on the env's own observation.
+        the residual baseline and the engine-speed action (:mod:`agents.setpoint`) act on the env's
+        own observation.
         """
         from agents.obs_map import ObservationMap, training_params
 
@@ -77,6 +78,11 @@ class ModelAgent(ObservationPolicy):
             from agents.residual import Residual
 
             self.residual = Residual(self.meta.residual, params, self.meta.residual_scale)
+        self.action_map = None
+        if self.meta.action_map:
+            from agents.setpoint import make_action_map
+
+            self.action_map = make_action_map(self.meta.action_map, params)
 
     def normalize(self, observation: np.ndarray) -> np.ndarray:
         """The observation as the policy saw it in training (VecNormalize statistics)."""
@@ -88,7 +94,7 @@ class ModelAgent(ObservationPolicy):
     def batch_predict(
         self, observation: np.ndarray, state: Any, episode_start: np.ndarray | None, deterministic: bool
     ) -> tuple[np.ndarray, Any]:
-        """Env actions for raw observations ``(n, n_obs)``: the model's, composed with the residual's base."""
+        """Env actions for raw observations ``(n, n_obs)``: the model's, through its residual or map."""
         obs = observation.astype(np.float32)
         x = self.normalize(self._map(obs))
         if deterministic and state is None:
@@ -101,6 +107,8 @@ class ModelAgent(ObservationPolicy):
             a, state = self.model.predict(x, state, episode_start, deterministic)
         if self.residual is not None:
             a = self.residual.compose(obs, a, episode_start)
+        if self.action_map is not None:
+            a = self.action_map.compose(obs, a)
         return a, state
 
     def predict(

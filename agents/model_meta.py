@@ -53,6 +53,8 @@ class ModelMeta:
     """Baseline the policy acts as a residual on (:mod:`agents.residual`), if any."""
     residual_scale: tuple[float, float] = (0.5, 0.5)
     """Scale of the residual actions."""
+    action_map: dict[str, Any] | None = None
+    """The engine-speed action the policy's first output is (:mod:`agents.setpoint`), if any."""
     obs_normalization: dict[str, Any] | None = None
     """``obs_mean``, ``obs_var``, ``clip_obs``, ``epsilon`` of ``VecNormalize``, if it was used."""
 
@@ -120,6 +122,7 @@ def _from_sidecar(model: Path, sidecar: Path) -> ModelMeta:
         env_kwargs=dict(env_kwargs or {}),
         residual=meta.get("residual"),
         residual_scale=tuple(meta.get("residual_scale") or (0.5, 0.5)),
+        action_map=meta.get("action_map"),
         obs_normalization=meta.get("obs_normalization"),
     )
 
@@ -145,6 +148,7 @@ def _from_run_dir(model: Path, config: Path) -> ModelMeta:
         env_kwargs=dict(cfg.get("env_kwargs") or {}),
         residual=cfg.get("residual"),
         residual_scale=tuple(cfg.get("residual_scale") or (0.5, 0.5)),
+        action_map=cfg.get("action_map"),
         obs_normalization=stats,
     )
 

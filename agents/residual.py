@@ -58,10 +58,14 @@ class Residual:
 
 
 class ResidualVecEnv(VecEnvWrapper):
-    """A VecEnv whose actions are residuals on a baseline (module docstring)."""
+    """A VecEnv whose actions are residuals on a baseline (module docstring).
 
-    def __init__(self, venv: VecEnv, residual: Residual) -> None:
-        """Wrap ``venv`` (raw observations) with ``residual``."""
+    Any ``compose(raw_obs, action, episode_start)`` serves: ``cvpst train`` also wraps the
+    engine-speed action (:class:`agents.setpoint.EngineSpeedAction`) in it.
+    """
+
+    def __init__(self, venv: VecEnv, residual: Residual | Any) -> None:
+        """Wrap ``venv`` (raw observations) with ``residual`` (or another composition of its actions)."""
         super().__init__(venv)
         self.residual = residual
         self._obs: np.ndarray | None = None

@@ -6,14 +6,17 @@ rest of this docstring is about the SB3 algorithms). The configuration
 is rl-zoo3's YAML (default: the algorithm's shipped ``ppo.yml``, ``sac.yml`` or ``td3.yml``,
 :func:`agents.algos.default_config`): one section per env id, a ``default:`` section merged under
 it, ``n_timesteps``, ``n_envs``, ``policy``, ``normalize``, ``env_kwargs``, ``env_wrapper`` (the
-residual: :data:`RESIDUAL_WRAPPER`), ``callback`` and the algorithm's keyword arguments
+residual, :data:`RESIDUAL_WRAPPER`, or the engine-speed action, :data:`SETPOINT_WRAPPER`),
+``callback`` and the algorithm's keyword arguments
 (:data:`agents.algos.KEYS`; SAC and TD3 also rl-zoo3's ``noise_type``/``noise_std``); rl-zoo3
 trains the same agent from the same file (README). The cars of one run step together in
 :class:`~cvpst_gym.envs.vector_env.CVPSTVectorEnv` behind :class:`~cvpst_gym.wrappers.sb3.SB3VecEnv`,
 with SB3's ``VecNormalize`` (observation and reward; SAC's and TD3's replay buffer keeps the raw
 transitions and normalises the sampled ones), and the policy's action, if configured, as a
 residual on a baseline (:class:`~agents.residual.ResidualVecEnv`, the vector form of the zoo's
-:class:`~agents.residual.ResidualWrapper`; an env wrapper, so for every algorithm). During training:
+:class:`~agents.residual.ResidualWrapper`; an env wrapper, so for every algorithm) or as a target
+engine speed (:class:`agents.setpoint.EngineSpeedAction` in the same VecEnv wrapper, the vector
+form of :class:`~agents.setpoint.EngineSpeedWrapper`). During training:
 
 * ``EvalCallback`` on the registered env's *default* task (no ``env_kwargs``; or the config's
   ``agents: {env: {eval_env_kwargs: ...}}``), deterministic, saving ``best_model.zip``
@@ -56,11 +59,15 @@ from cvpst_gym import atomic
 
 RUN_KEYS = ("n_timesteps", "n_envs", "policy", "normalize", "env_kwargs", "env_wrapper", "callback")
 """rl-zoo3's run keys (not passed to the algorithm). ``env_wrapper`` may name only :data:`RESIDUAL_WRAPPER`
-(applied here as :class:`~agents.residual.ResidualVecEnv` on the native vector env), ``callback``
-only :data:`PHYSICS_CALLBACK` (which ``cvpst train`` always adds)."""
+or :data:`SETPOINT_WRAPPER`, one of them (applied here as :class:`~agents.residual.ResidualVecEnv` on
+the native vector env), ``callback`` only :data:`PHYSICS_CALLBACK` (which ``cvpst train`` always adds)."""
 RESIDUAL_WRAPPER = "agents.residual.ResidualWrapper"
 """rl-zoo3's ``env_wrapper`` that makes the policy a residual on a baseline:
 ``{base: NAME, scale: [s0, s1]}``."""
+SETPOINT_WRAPPER = "agents.setpoint.EngineSpeedWrapper"
+"""rl-zoo3's ``env_wrapper`` that makes the policy's first action a target engine speed
+(:mod:`agents.setpoint`): ``{low_rpm: X, high_rpm: Y}``, both optional. The resolved config and the
+model's metadata record it as ``action_map: {name: engine_speed, low_rpm, high_rpm}``."""
 PHYSICS_CALLBACK = "agents.callbacks.PhysicsMetricsCallback"
 """rl-zoo3's ``callback`` that logs the ``cvpst/*`` physics metrics."""
 AGENT_KEYS = ("residual", "residual_scale", "eval_env_kwargs")
@@ -125,7 +132,7 @@ def load_config(
     if unknown:
         raise ValueError(f"{path}: unknown keys in section {env_id!r} for algo {algo}: {unknown}")
     check_section(cfg, f"{path}: section {env_id!r}", algo)
-    residual = _residual_wrapper(cfg.get("env_wrapper"), f"{path}: section {env_id!r}")
+    residual, action_map = _wrapper(cfg.get("env_wrapper"), f"{path}: section {env_id!r}")
     _check_callback(cfg.get("callback"), f"{path}: section {env_id!r}")
     if residual is not None and "residual" in agent:
         raise ValueError(
@@ -155,6 +162,12 @@ def load_config(
     cfg.setdefault("env_kwargs", {})
     cfg["residual"] = agent.get("residual")
     cfg["residual_scale"] = list(agent.get("residual_scale", [0.5, 0.5]))
+    if action_map is not None and cfg["residual"] is not None:
+        raise ValueError(
+            f"{path}: section {env_id!r} sets the engine-speed action and agents[{env_id!r}].residual; "
+            f"a policy is either a residual on a baseline or sets the engine speed, not both"
+        )
+    cfg["action_map"] = action_map
     cfg["eval_env_kwargs"] = dict(agent.get("eval_env_kwargs") or {})
     cfg["n_timesteps"] = int(float(cfg["n_timesteps"]))
     if not isinstance(cfg["env_kwargs"], dict):
@@ -180,18 +193,39 @@ def _zoo_entries(value: Any, key: str, where: str) -> list[tuple[str, dict[str, 
     return out
 
 
-def _residual_wrapper(value: Any, where: str) -> dict[str, Any] | None:
-    """The keywords of the residual ``env_wrapper`` (None: no wrapper); any other wrapper is refused."""
+def _wrapper(value: Any, where: str) -> tuple[dict[str, Any] | None, dict[str, Any] | None]:
+    """``(residual keywords, action map)`` of ``env_wrapper`` (None, None: no wrapper).
+
+    The residual's keywords are ``base`` (and ``scale``); the action map is
+    ``{name: engine_speed, low_rpm, high_rpm}`` (None for a default). Any other wrapper is refused.
+    """
     if value is None:
-        return None
+        return None, None
     entries = _zoo_entries(value, "env_wrapper", where)
-    if len(entries) != 1 or entries[0][0] != RESIDUAL_WRAPPER:
+    if len(entries) != 1 or entries[0][0] not in (RESIDUAL_WRAPPER, SETPOINT_WRAPPER):
         names = [name for name, _ in entries]
-        raise ValueError(f"{where}: env_wrapper must be {RESIDUAL_WRAPPER} alone, got {names}")
-    kwargs = entries[0][1]
+        raise ValueError(
+            f"{where}: env_wrapper must be one of {RESIDUAL_WRAPPER} or {SETPOINT_WRAPPER}, alone, "
+            f"got {names}"
+        )
+    name, kwargs = entries[0]
+    if name == SETPOINT_WRAPPER:
+        if not set(kwargs) <= {"low_rpm", "high_rpm"}:
+            raise ValueError(f"{where}: {SETPOINT_WRAPPER} takes low_rpm and high_rpm, got {sorted(kwargs)}")
+        for key, v in kwargs.items():
+            if isinstance(v, bool) or not isinstance(v, int | float) or not 0 < v < float("inf"):
+                raise ValueError(
+                    f"{where}: {SETPOINT_WRAPPER}'s {key} must be a number > 0 (rpm), got {key}={v!r}"
+                )
+        low, high = kwargs.get("low_rpm"), kwargs.get("high_rpm")
+        if low is not None and high is not None and not low < high:
+            raise ValueError(
+                f"{where}: {SETPOINT_WRAPPER} needs low_rpm < high_rpm, got low_rpm={low}, high_rpm={high}"
+            )
+        return None, {"name": "engine_speed", "low_rpm": low, "high_rpm": high}
     if "base" not in kwargs or not set(kwargs) <= {"base", "scale"}:
         raise ValueError(f"{where}: {RESIDUAL_WRAPPER} takes base (and scale), got {sorted(kwargs)}")
-    return kwargs
+    return kwargs, None
 
 
 def _check_callback(value: Any, where: str) -> None:
@@ -231,6 +265,7 @@ def make_vec_env(
     residual: str | None = None,
     residual_scale: list[float] | None = None,
     policy_params: Any = None,
+    action_map: dict[str, Any] | None = None,
 ) -> Any:
     """The native vector env of ``env_id`` behind the SB3 adapter and ``VecMonitor``, seeded ``seed + i``.
 
@@ -254,6 +289,11 @@ def make_vec_env(
         # env_kwargs that only reshape the reward leave unchanged.
         params = getattr(venv, "unwrapped", venv).params
         env = ResidualVecEnv(env, Residual(residual, params, residual_scale or (0.5, 0.5)))
+    if action_map is not None:
+        from agents.residual import ResidualVecEnv
+        from agents.setpoint import make_action_map
+
+        env = ResidualVecEnv(env, make_action_map(action_map, getattr(venv, "unwrapped", venv).params))
     if policy_params is not None:
         from agents.obs_map import MappedObservationVecEnv, ObservationMap
 
@@ -498,7 +538,11 @@ def train(
 
     norm = _normalize_kwargs(cfg["normalize"], float(cfg.get("gamma", 0.99)))  # SB3's default gamma
 
-    res = {"residual": cfg["residual"], "residual_scale": cfg["residual_scale"]}
+    res = {
+        "residual": cfg["residual"],
+        "residual_scale": cfg["residual_scale"],
+        "action_map": cfg["action_map"],
+    }
     env = make_vec_env(env_id, cfg["n_envs"], cfg["env_kwargs"], seed, **res)
     from agents.obs_map import training_params
 
@@ -660,6 +704,7 @@ def export_model(run: str | Path, dest: str | Path, which: str = "best") -> Path
         "env_id": cfg["env_id"],
         "residual": cfg.get("residual"),
         "residual_scale": cfg.get("residual_scale"),
+        "action_map": cfg.get("action_map"),
         "env_kwargs": cfg.get("env_kwargs") or {},
     }
     stats = run / f"{which}_vecnormalize.pkl"

@@ -164,7 +164,7 @@ def test_rl_zoo3_train_script_trains_sac_and_td3_from_their_configs(algo, tmp_pa
 @pytest.mark.parametrize(
     ("section", "match"),
     [
-        ("env_wrapper: gymnasium.wrappers.ClipAction", "env_wrapper must be agents.residual.ResidualWrapper"),
+        ("env_wrapper: gymnasium.wrappers.ClipAction", "env_wrapper must be one of agents.residual"),
         ("env_wrapper: [{agents.residual.ResidualWrapper: {scale: [0.5, 0.5]}}]", "takes base"),
         ("env_wrapper: [{agents.residual.ResidualWrapper: {base: redline, gain: 2}}]", "takes base"),
         ("env_wrapper: [3]", "env_wrapper must be a name"),

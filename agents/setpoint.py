@@ -1,0 +1,169 @@
+"""The engine-speed action: the policy sets a target engine speed, a ratio controller reaches it.
+
+The env's first action is the variator's ratio rate; a powertrain's transmission controller
+instead tracks a target engine speed and shifts the step-up gearbox itself. :class:`EngineSpeedAction`
+maps a policy's first action ``a₀ ∈ [−1, 1]`` affinely to a target engine speed
+``ω* ∈ [low_rpm, high_rpm]`` and turns it into the env's rate action with the drive-cycle
+tracker's own ratio controller (:func:`agents.cycle_baselines.ratio_toward_k`: the total ratio
+``ω* r / V``, reached in one step inside the current step-up gear's span, a run into the stop that
+shifts beyond it with a 3 % hysteresis, the variator to its largest ratio while the launch clutch
+slips). The second action, the pedal, passes through. The env, its reward and its physics are
+unchanged; only what the policy's first output means is: no baseline acts here, the policy alone
+chooses the engine speed and the pedal (a from-scratch policy, in another action coordinate).
+
+Defaults: ``low_rpm`` 1.08 × the clutch's lock-up speed, the tracker's ``idle_margin``: a target
+at the floor keeps the engine above the overrun fuel cut's threshold (1.02 × idle) on a closed
+throttle, also while the 3 % hysteresis holds the variator at its stop before a downshift (with
+1.05 the engine fell to 1.05/1.03 = 1.019 × idle there, and a floor target got the cut on 52 % of
+UDDS's closed-throttle steps at 10–25 km/h). ``high_rpm`` 0.97 × the redline (the tracker's
+margin, which ratio transients otherwise cross).
+
+:class:`EngineSpeedWrapper` is the same on one Gymnasium env (rl-zoo3's ``env_wrapper``).
+"""
+
+from __future__ import annotations
+
+from typing import Any, SupportsFloat
+
+import gymnasium as gym
+import numpy as np
+
+from agents.cycle_baselines import N_T, T_HYSTERESIS, T_RATE_STEP, T_SLIP_SPEED, ratio_toward_k
+from cvpst_gym.envs import observation as obs_mod
+from cvpst_gym.envs.params import EnvParams
+from cvpst_gym.physics.jit import njit
+from cvpst_gym.physics.vehicle import V_RADIUS, V_RF
+from cvpst_gym.powertrain import P_N_GEARS, transmission_ratio_k
+from cvpst_gym.units import RAD_S_PER_RPM as RPM
+
+NAME = "engine_speed"
+"""The action map's name in configs and model metadata."""
+
+_COLS = ("speed", "variator_ratio", "step_up_gear")
+
+
+class EngineSpeedAction:
+    """``compose(obs, a)``: env actions for scaled observations and engine-speed actions (module docstring).
+
+    Args:
+        params: The env's parameters (``env.unwrapped.params``).
+        low_rpm: Target engine speed at ``a₀ = −1``; None: 1.08 × the clutch's lock-up speed.
+        high_rpm: Target engine speed at ``a₀ = +1``; None: 0.97 × the redline.
+    """
+
+    def __init__(
+        self, params: EnvParams, low_rpm: float | None = None, high_rpm: float | None = None
+    ) -> None:
+        """The map for the env described by ``params``."""
+        pt = params.powertrain
+        low = 1.08 * pt.clutch_speed if low_rpm is None else float(low_rpm) * RPM
+        high = 0.97 * pt.engine.max_speed if high_rpm is None else float(high_rpm) * RPM
+        if not (np.isfinite(low) and np.isfinite(high) and 0.0 < low < high):
+            raise ValueError(
+                f"engine-speed action: low_rpm and high_rpm must be finite with 0 < low_rpm < high_rpm, "
+                f"got low_rpm={low / RPM:g}, high_rpm={high / RPM:g}"
+            )
+        self.low, self.high = low, high
+        entries = params.observation_table()
+        names = [e.name for e in entries]
+        self._cols = np.array([names.index(n) for n in _COLS], dtype=np.int64)
+        sc = obs_mod.scaling(entries)
+        self._half, self._centre = (
+            np.asarray(sc.half, dtype=np.float64),
+            np.asarray(sc.centre, dtype=np.float64),
+        )
+        self._P = pt.packed
+        t = np.zeros(N_T)
+        t[T_HYSTERESIS] = 0.03
+        t[T_RATE_STEP] = params.rc_rate_max * params.dt
+        t[T_SLIP_SPEED] = pt.clutch_speed * (1.0 - 1e-6)
+        self._T = t
+
+    def kwargs(self) -> dict[str, float]:
+        """The map's keywords as a config or the model metadata records them (rpm)."""
+        return {"low_rpm": self.low / RPM, "high_rpm": self.high / RPM}
+
+    def target_speed(self, action: np.ndarray) -> np.ndarray:
+        """The target engine speed (rad/s) of policy actions ``(n, 2)``."""
+        a0 = np.clip(np.atleast_2d(action)[:, 0].astype(np.float64), -1.0, 1.0)
+        return self.low + 0.5 * (a0 + 1.0) * (self.high - self.low)
+
+    def compose(
+        self, obs: np.ndarray, action: np.ndarray, episode_start: np.ndarray | None = None
+    ) -> np.ndarray:
+        """Env actions ``(n, 2)`` float32 for scaled observations ``(n, n_obs)`` and policy actions.
+
+        ``episode_start`` is accepted for the residual's interface; the map keeps no state.
+        """
+        o = np.ascontiguousarray(np.atleast_2d(obs), dtype=np.float64)
+        a = np.ascontiguousarray(np.clip(np.atleast_2d(action), -1.0, 1.0), dtype=np.float64)
+        if o.shape[0] != a.shape[0] or a.shape[1] != 2:
+            raise ValueError(
+                f"engine-speed action: {o.shape[0]} observations need ({o.shape[0]}, 2) actions, "
+                f"got {a.shape}"
+            )
+        out = np.empty((o.shape[0], 2))
+        setpoint_k(self._P, self._T, self._cols, self._half, self._centre, o, a, self.low, self.high, out)
+        if not np.all(np.isfinite(out)):
+            raise ValueError("engine-speed action: a non-finite observation or action reached the map")
+        return out.astype(np.float32)
+
+
+@njit
+def setpoint_k(P, T, cols, half, centre, obs, action, low, high, out) -> None:  # type: ignore[no-untyped-def]
+    """Every row: the rate toward ``ω* r / V`` (:func:`~agents.cycle_baselines.ratio_toward_k`), the pedal."""
+    r, rf = P[V_RADIUS], P[V_RF]
+    for i in range(obs.shape[0]):
+        speed = max(obs[i, cols[0]] * half[cols[0]] + centre[cols[0]], 0.0)
+        rc = obs[i, cols[1]] * half[cols[1]] + centre[cols[1]]
+        gear = int(
+            min(max(np.rint(obs[i, cols[2]] * half[cols[2]] + centre[cols[2]]), 0.0), P[P_N_GEARS] - 1.0)
+        )
+        rtf = transmission_ratio_k(P, gear, rc) * rf
+        w_set = low + 0.5 * (action[i, 0] + 1.0) * (high - low)
+        a0, _, _ = ratio_toward_k(P, T, speed, rc, gear, rtf, w_set * r / max(speed, 0.1))
+        out[i, 0] = a0
+        out[i, 1] = action[i, 1]
+
+
+def make_action_map(spec: dict[str, Any], params: EnvParams) -> EngineSpeedAction:
+    """The action map a resolved config or a model's metadata records (``{name: engine_speed, ...}``)."""
+    if (
+        not isinstance(spec, dict)
+        or spec.get("name") != NAME
+        or not set(spec) <= {"name", "low_rpm", "high_rpm"}
+    ):
+        raise ValueError(f"action_map must be {{name: {NAME}, low_rpm, high_rpm}}, got action_map={spec!r}")
+    return EngineSpeedAction(params, spec.get("low_rpm"), spec.get("high_rpm"))
+
+
+class EngineSpeedWrapper(gym.Wrapper[np.ndarray, np.ndarray, np.ndarray, np.ndarray]):
+    """One env whose first action is a target engine speed (module docstring): rl-zoo3's ``env_wrapper``.
+
+    The observation, reward and action space are the env's; the env receives
+    :meth:`EngineSpeedAction.compose` of the previous observation (of the reset on the first step).
+    """
+
+    def __init__(self, env: gym.Env, low_rpm: float | None = None, high_rpm: float | None = None) -> None:
+        """Wrap ``env`` (a cvpst env: its ``unwrapped.params`` build the map)."""
+        super().__init__(env)
+        self.action_map = EngineSpeedAction(env.unwrapped.params, low_rpm, high_rpm)  # type: ignore[attr-defined]
+        self._obs: np.ndarray | None = None
+        self.env_action: np.ndarray | None = None
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        """Reset the env and remember its observation."""
+        obs, info = self.env.reset(seed=seed, options=options)
+        self._obs = np.asarray(obs)
+        return obs, info
+
+    def step(self, action: np.ndarray) -> tuple[np.ndarray, SupportsFloat, bool, bool, dict[str, Any]]:
+        """Step the env with the rate toward the target engine speed and the pedal of ``action``."""
+        if self._obs is None:
+            raise RuntimeError("EngineSpeedWrapper: reset() before step()")
+        self.env_action = self.action_map.compose(self._obs[None], np.asarray(action)[None])[0]
+        obs, reward, terminated, truncated, info = self.env.step(self.env_action)
+        self._obs = np.asarray(obs)
+        return obs, reward, terminated, truncated, info

@@ -1,0 +1,180 @@
+"""The engine-speed action (:mod:`agents.setpoint`): a target engine speed reached by the ratio controller.
+
+The map must make the engine follow the target it is given, shift the step-up gearbox itself (down
+while the car brakes, so that a target above the fuel cut's threshold keeps the cut down to low
+speed), refuse bad ranges and non-finite input, and travel with a trained model: a run records
+it, its model composes it in ``cvpst evaluate`` as the zoo's wrapper does on one env.
+"""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import yaml
+
+import cvpst_gym  # noqa: F401
+from agents.cycle_baselines import CycleTracker
+from agents.fuel_cut import closed_throttle_by_speed
+from agents.setpoint import EngineSpeedAction, EngineSpeedWrapper, make_action_map
+from agents.train import load_config, train
+from cvpst_gym.units import RAD_S_PER_RPM as RPM
+
+CYCLE = "cvpst_gym/Cycle-v0"
+
+
+def _drive(cycle: str, a0: float, seconds: float | None = None):
+    """Drive ``cycle`` with the tracker's pedal and the constant engine-speed action ``a0``; the trace."""
+    from agents.metrics import TRACE_KEYS
+
+    env = gym.make(CYCLE, cycle=cycle)
+    params = env.unwrapped.params
+    amap, tracker = EngineSpeedAction(params), CycleTracker(params)
+    obs, info = env.reset(seed=0)
+    rows, state, start = [info], None, np.array([True])
+    while True:
+        pedal, state = tracker.predict(obs[None], state, start)
+        start = np.array([False])
+        obs, _, term, trunc, info = env.step(amap.compose(obs[None], np.array([[a0, pedal[0, 1]]]))[0])
+        rows.append(info)
+        if term or trunc or (seconds is not None and info["time_s"] >= seconds):
+            break
+    keys = [k for k in (*TRACE_KEYS, "clutch_slipping") if k in rows[0]]
+    return amap, {k: np.array([float(r[k]) for r in rows]) for k in keys}
+
+
+def test_the_action_spans_the_range_from_low_to_high_rpm():
+    params = gym.make(CYCLE).unwrapped.params
+    amap = EngineSpeedAction(params, 1200.0, 3000.0)
+    w = amap.target_speed(np.array([[-1.0, 0.0], [0.0, 0.0], [1.0, 0.0], [7.0, 0.0]])) / RPM
+    assert w == pytest.approx([1200.0, 2100.0, 3000.0, 3000.0])
+    default = EngineSpeedAction(params)
+    assert default.low == pytest.approx(1.08 * params.powertrain.clutch_speed)
+    assert default.high == pytest.approx(0.97 * params.powertrain.engine.max_speed)
+
+
+@pytest.mark.parametrize("a0, rpm", [(-0.6, 1543.0), (0.2, 2469.0)])
+def test_the_engine_follows_the_target_while_the_car_cruises(a0, rpm):
+    """HWFET's cruise at ~80-95 km/h: the engine at the commanded speed, through either step-up gear."""
+    amap, tr = _drive("hwfet", a0, seconds=300.0)
+    target = amap.target_speed(np.array([[a0, 0.0]]))[0] / RPM
+    assert target == pytest.approx(rpm, abs=1.0)  # 1080 + (a0 + 1) / 2 · (3395 − 1080)
+    cruise = (tr["time_s"] > 60.0) & (tr["speed_kmh"] > 40.0) & (tr["clutch_slipping"] == 0.0)
+    assert cruise.sum() > 1000
+    # one step of the rate limit is ~0.03 of variator ratio: the engine within 2 % of its target
+    err = np.abs(tr["engine_speed_rpm"][cruise] / target - 1.0)
+    assert np.median(err) < 0.005 and np.quantile(err, 0.95) < 0.02
+
+
+def test_a_target_above_the_fuel_cut_keeps_the_cut_while_the_car_brakes_to_low_speed():
+    """The map shifts down while braking: UDDS's closed-throttle steps at 10-25 km/h get the cut."""
+    _, tr = _drive("udds", -1.0)
+    low, mid, high = closed_throttle_by_speed(tr)
+    assert mid["steps"] > 300 and mid["first_gear"] > 0.8 and mid["cut"] > 0.95
+    assert high["cut"] > 0.95
+    assert tr["step_up_shifts"][-1] > 20  # it shifts, up and down, by itself
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        ({"low_rpm": 3000.0, "high_rpm": 1200.0}, "must be finite with 0 < low_rpm < high_rpm"),
+        ({"low_rpm": float("nan")}, "low_rpm=nan"),
+        ({"high_rpm": -5.0}, "high_rpm=-5"),
+    ],
+)
+def test_a_bad_range_is_one_error_naming_both_ends(kwargs, match):
+    params = gym.make(CYCLE).unwrapped.params
+    with pytest.raises(ValueError, match=match):
+        EngineSpeedAction(params, **kwargs)
+
+
+def test_a_non_finite_observation_or_a_bad_shape_is_refused():
+    env = gym.make(CYCLE)
+    obs, _ = env.reset(seed=0)
+    amap = EngineSpeedAction(env.unwrapped.params)
+    bad = obs.copy()
+    bad[0] = np.nan
+    with pytest.raises(ValueError, match="non-finite observation or action"):
+        amap.compose(bad[None], np.zeros((1, 2)))
+    with pytest.raises(ValueError, match=r"1 observations need \(1, 2\) actions"):
+        amap.compose(obs[None], np.zeros((2, 2)))
+    with pytest.raises(ValueError, match="action_map must be"):
+        make_action_map({"name": "torque"}, env.unwrapped.params)
+
+
+def test_the_wrapper_steps_the_env_with_the_composed_action():
+    env = EngineSpeedWrapper(gym.make(CYCLE, cycle="udds"))
+    with pytest.raises(RuntimeError, match="reset"):
+        env.step(np.zeros(2, dtype=np.float32))
+    plain = gym.make(CYCLE, cycle="udds")
+    obs, _ = env.reset(seed=3)
+    plain_obs, _ = plain.reset(seed=3)
+    rng = np.random.default_rng(0)
+    for _ in range(200):
+        a = rng.uniform(-1, 1, 2).astype(np.float32)
+        expected = env.action_map.compose(plain_obs[None], a[None])[0]
+        obs, r, *_ = env.step(a)
+        plain_obs, r_plain, *_ = plain.step(expected)
+        assert np.array_equal(env.env_action, expected) and np.array_equal(obs, plain_obs) and r == r_plain
+
+
+@pytest.mark.parametrize(
+    "wrapper, match",
+    [
+        ("{agents.setpoint.EngineSpeedWrapper: {low_rpm: 900, idle: 1}}", "takes low_rpm and high_rpm, got"),
+        ("{agents.setpoint.EngineSpeedWrapper: {low_rpm: 0}}", "low_rpm must be a number > 0"),
+        ("{agents.setpoint.EngineSpeedWrapper: {low_rpm: 3000, high_rpm: 2000}}", "needs low_rpm < high_rpm"),
+        ("gymnasium.wrappers.ClipAction", "env_wrapper must be one of"),
+    ],
+)
+def test_a_bad_wrapper_in_a_config_is_one_error_naming_it(wrapper, match, tmp_path):
+    cfg = tmp_path / "es.yml"
+    cfg.write_text(f"{CYCLE}:\n  n_timesteps: 1000\n  env_wrapper: {wrapper}\n")
+    with pytest.raises(ValueError, match=match):
+        load_config(cfg, CYCLE, "es")
+
+
+def test_a_policy_cannot_be_a_residual_and_set_the_engine_speed(tmp_path):
+    cfg = tmp_path / "ppo.yml"
+    cfg.write_text(
+        f"{CYCLE}:\n  env_wrapper: agents.setpoint.EngineSpeedWrapper\n"
+        f"agents:\n  {CYCLE}:\n    residual: cycle-tracker\n"
+    )
+    with pytest.raises(ValueError, match="not both"):
+        load_config(cfg, CYCLE, "ppo")
+
+
+def test_an_es_run_records_the_map_and_its_model_composes_it_as_the_wrapper_does(tmp_path):
+    """A tiny ES run with the map: its config and model carry it; ``ModelAgent`` and the wrapper agree."""
+    from stable_baselines3.common.policies import ActorCriticPolicy
+
+    from agents.load import ModelAgent
+    from agents.runner import run_episodes
+
+    run = train(
+        CYCLE, algo="es", out=tmp_path / "run", seed=1, timesteps=6_000, progress_bar=False,
+        hyperparams=["pairs:2", "episodes:1", "policy_kwargs:{net_arch: [8]}", "learning_rate:0.05",
+                     "env_wrapper:agents.setpoint.EngineSpeedWrapper"],
+        checkpoint_freq=10**9, eval_freq=10**9, eval_episodes=1,
+    )  # fmt: skip
+    cfg = yaml.safe_load((run / "config.yml").read_text())
+    assert cfg["action_map"] == {"name": "engine_speed", "low_rpm": None, "high_rpm": None}
+    model = run / "final_model.zip"
+    # the training env's own keywords (without its draws): the observation the policy saw in training
+    kwargs = {k: v for k, v in cfg["env_kwargs"].items() if k != "randomize"}
+    rec = run_episodes(CYCLE, lambda p: ModelAgent(model, p, algo="es"), 1, 5, kwargs)[0]
+    env = EngineSpeedWrapper(gym.make(CYCLE, **kwargs))
+    policy = ActorCriticPolicy.load(str(model))
+    obs, _ = env.reset(seed=5)
+    done = False
+    while not done:
+        action, _ = policy.predict(obs, deterministic=True)
+        obs, _, term, trunc, info = env.step(action)
+        done = term or trunc
+    assert rec.summary()["fuel_g"] == pytest.approx(info["fuel_g"], rel=1e-12)
+    # without the map the same policy drives another episode: the map is what was applied
+    bare = ModelAgent(model, gym.make(CYCLE, **kwargs).unwrapped.params, algo="es")
+    bare.action_map = None
+    rec_bare = run_episodes(CYCLE, lambda p: bare, 1, 5, kwargs)[0]
+    assert rec_bare.summary()["fuel_g"] != pytest.approx(info["fuel_g"], rel=1e-3)
