@@ -178,3 +178,44 @@ def test_an_es_run_records_the_map_and_its_model_composes_it_as_the_wrapper_does
     bare.action_map = None
     rec_bare = run_episodes(CYCLE, lambda p: bare, 1, 5, kwargs)[0]
     assert rec_bare.summary()["fuel_g"] != pytest.approx(info["fuel_g"], rel=1e-3)
+
+
+def test_a_ppo_run_with_the_map_exports_a_model_that_composes_it(tmp_path):
+    """The SB3 path: ``cvpst train`` wraps the vector env with the map; the exported model carries it."""
+    from agents.load import ModelAgent
+
+    cfg = tmp_path / "ppo.yml"
+    cfg.write_text(
+        f"{CYCLE}:\n  n_steps: 64\n  batch_size: 64\n  n_epochs: 1\n"
+        f"  env_kwargs: {{cycle: udds, window_s: 20.0, random_offset: true}}\n"
+        f"  env_wrapper: {{agents.setpoint.EngineSpeedWrapper: {{low_rpm: 1100, high_rpm: 3000}}}}\n"
+    )
+    run = train(
+        CYCLE, config=cfg, out=tmp_path / "run", timesteps=256, n_envs=2, eval_freq=10**9,
+        eval_episodes=1, progress_bar=False, tensorboard=False, export=tmp_path / "m.zip",
+    )  # fmt: skip
+    expected = {"name": "engine_speed", "low_rpm": 1100, "high_rpm": 3000}
+    assert yaml.safe_load((run / "config.yml").read_text())["action_map"] == expected
+    params = gym.make(CYCLE).unwrapped.params
+    agent = ModelAgent(tmp_path / "m.zip", params)
+    assert agent.meta.action_map == expected and agent.action_map is not None
+    assert agent.action_map.low / RPM == pytest.approx(1100.0)
+
+
+def test_the_training_vec_env_steps_the_cars_with_the_composed_action():
+    from agents.train import make_vec_env
+
+    kwargs = {"cycle": "udds"}
+    spec = {"name": "engine_speed", "low_rpm": None, "high_rpm": None}
+    wrapped = make_vec_env(CYCLE, 3, kwargs, 7, action_map=spec)
+    plain = make_vec_env(CYCLE, 3, kwargs, 7)
+    obs, plain_obs = wrapped.reset(), plain.reset()
+    amap = make_action_map(spec, gym.make(CYCLE, **kwargs).unwrapped.params)
+    rng = np.random.default_rng(1)
+    for _ in range(50):
+        a = rng.uniform(-1, 1, (3, 2)).astype(np.float32)
+        env_action = amap.compose(plain_obs, a)
+        obs, *_ = wrapped.step(a)
+        plain_obs, *_ = plain.step(env_action)
+        assert np.array_equal(obs, plain_obs)
+    assert not np.array_equal(env_action, a)
