@@ -43,6 +43,21 @@ def _drive(cycle: str, a0: float, seconds: float | None = None):
     return amap, {k: np.array([float(r[k]) for r in rows]) for k in keys}
 
 
+def _plain_episode(model, kwargs, seed):
+    """One episode of an ES model through plain SB3 (``policy.predict``) and the wrapper: the last info."""
+    from stable_baselines3.common.policies import ActorCriticPolicy
+
+    policy = ActorCriticPolicy.load(str(model))
+    env = EngineSpeedWrapper(gym.make(CYCLE, **kwargs))
+    obs, _ = env.reset(seed=seed)
+    done = False
+    while not done:
+        action, _ = policy.predict(obs, deterministic=True)
+        obs, _, term, trunc, info = env.step(action)
+        done = term or trunc
+    return info
+
+
 def test_the_action_spans_the_range_from_low_to_high_rpm():
     params = gym.make(CYCLE).unwrapped.params
     amap = EngineSpeedAction(params, 1200.0, 3000.0)
@@ -147,8 +162,6 @@ def test_a_policy_cannot_be_a_residual_and_set_the_engine_speed(tmp_path):
 
 def test_an_es_run_records_the_map_and_its_model_composes_it_as_the_wrapper_does(tmp_path):
     """A tiny ES run with the map: its config and model carry it; ``ModelAgent`` and the wrapper agree."""
-    from stable_baselines3.common.policies import ActorCriticPolicy
-
     from agents.load import ModelAgent
     from agents.runner import run_episodes
 
@@ -164,14 +177,7 @@ def test_an_es_run_records_the_map_and_its_model_composes_it_as_the_wrapper_does
     # the training env's own keywords (without its draws): the observation the policy saw in training
     kwargs = {k: v for k, v in cfg["env_kwargs"].items() if k != "randomize"}
     rec = run_episodes(CYCLE, lambda p: ModelAgent(model, p, algo="es"), 1, 5, kwargs)[0]
-    env = EngineSpeedWrapper(gym.make(CYCLE, **kwargs))
-    policy = ActorCriticPolicy.load(str(model))
-    obs, _ = env.reset(seed=5)
-    done = False
-    while not done:
-        action, _ = policy.predict(obs, deterministic=True)
-        obs, _, term, trunc, info = env.step(action)
-        done = term or trunc
+    info = _plain_episode(model, kwargs, 5)
     assert rec.summary()["fuel_g"] == pytest.approx(info["fuel_g"], rel=1e-12)
     # without the map the same policy drives another episode: the map is what was applied
     bare = ModelAgent(model, gym.make(CYCLE, **kwargs).unwrapped.params, algo="es")
@@ -219,3 +225,23 @@ def test_the_training_vec_env_steps_the_cars_with_the_composed_action():
         plain_obs, *_ = plain.step(env_action)
         assert np.array_equal(obs, plain_obs)
     assert not np.array_equal(env_action, a)
+
+
+def test_the_shipped_cycle_model_through_the_wrapper_drives_the_episode_cvpst_evaluate_drives():
+    """README's plain-SB3 use of ``es_cycle.zip`` (through the wrapper) against the runner."""
+    from pathlib import Path
+
+    from agents.load import make_agent
+    from agents.model_meta import read_model_meta
+    from agents.runner import run_episodes
+
+    path = Path(__file__).resolve().parent.parent / "agents" / "models" / "es_cycle.zip"
+    assert read_model_meta(path, "es").action_map == {
+        "name": "engine_speed",
+        "low_rpm": None,
+        "high_rpm": None,
+    }
+    kwargs = {"cycle": "udds", "window_s": 50.0}
+    info = _plain_episode(path, kwargs, 0)
+    summary = run_episodes(CYCLE, lambda p: make_agent("es", str(path), p), 1, 0, kwargs)[0].summary()
+    assert summary["fuel_g"] == pytest.approx(info["fuel_g"], rel=1e-9) and info["fuel_g"] > 1.0

@@ -1,5 +1,5 @@
 env_id: cvpst_gym/Cycle-v0
-seed: 3
+seed: 2
 algo: es
 policy: MlpPolicy
 normalize: false
@@ -14,6 +14,7 @@ policy_kwargs:
   - 32
   - 32
 n_timesteps: 150000000
+env_wrapper: agents.setpoint.EngineSpeedWrapper
 env_kwargs:
   cycle:
   - udds
@@ -36,9 +37,13 @@ residual: null
 residual_scale:
 - 0.5
 - 0.5
+action_map:
+  name: engine_speed
+  low_rpm: null
+  high_rpm: null
 eval_env_kwargs:
   cycle: udds
 config_file: es.yml
 eval_freq: 10000000
-wall_time_s: 979.4
+wall_time_s: 923.8
 timesteps_done: 150156000

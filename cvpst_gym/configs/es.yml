@@ -45,6 +45,11 @@ cvpst_gym/Cycle-v0:
   # From scratch on UDDS and HWFET windows; US06 and WLTC 3b held out (docs/results.md, "Evolution
   # strategies": 16-19 min a seed, two at a time on the 2 cores, with --eval-freq 10000000).
   n_timesteps: !!float 1.5e8
+  # The policy's first action is a target engine speed that the ratio controller of agents/setpoint.py
+  # reaches (and shifts for): on the rate action no seed learnt to shift down while braking, and three
+  # seeds stayed at 0.948 and 0.912 of the optimum on US06 and WLTC 3b. The rate-action recipe is
+  # --hyperparams env_wrapper:null.
+  env_wrapper: agents.setpoint.EngineSpeedWrapper
   nominal_episode: false    # no nominal start: 50 s windows from random offsets
   episodes: 4               # windows a generation, the same for every policy
   sigma: 0.05
