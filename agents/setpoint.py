@@ -61,7 +61,8 @@ class EngineSpeedAction:
         if not (np.isfinite(low) and np.isfinite(high) and 0.0 < low < high):
             raise ValueError(
                 f"engine-speed action: low_rpm and high_rpm must be finite with 0 < low_rpm < high_rpm, "
-                f"got low_rpm={low / RPM:g}, high_rpm={high / RPM:g}"
+                f"got low_rpm={low / RPM:g}, high_rpm={high / RPM:g} (an end not given is its default: "
+                f"1.08 × the clutch's lock-up speed, 0.97 × the redline)"
             )
         self.low, self.high = low, high
         entries = params.observation_table()
@@ -96,6 +97,8 @@ class EngineSpeedAction:
         ``episode_start`` is accepted for the residual's interface; the map keeps no state.
         """
         o = np.ascontiguousarray(np.atleast_2d(obs), dtype=np.float64)
+        if not np.all(np.isfinite(action)):
+            raise ValueError("engine-speed action: a non-finite observation or action reached the map")
         a = np.ascontiguousarray(np.clip(np.atleast_2d(action), -1.0, 1.0), dtype=np.float64)
         if o.shape[0] != a.shape[0] or a.shape[1] != 2:
             raise ValueError(
@@ -134,6 +137,12 @@ def make_action_map(spec: dict[str, Any], params: EnvParams) -> EngineSpeedActio
         or not set(spec) <= {"name", "low_rpm", "high_rpm"}
     ):
         raise ValueError(f"action_map must be {{name: {NAME}, low_rpm, high_rpm}}, got action_map={spec!r}")
+    for key in ("low_rpm", "high_rpm"):
+        v = spec.get(key)
+        if v is not None and (isinstance(v, bool) or not isinstance(v, int | float)):
+            raise ValueError(
+                f"action_map's {key} must be a number of rpm or null (the default), got {key}={v!r}"
+            )
     return EngineSpeedAction(params, spec.get("low_rpm"), spec.get("high_rpm"))
 
 

@@ -132,7 +132,8 @@ def load_config(
     if unknown:
         raise ValueError(f"{path}: unknown keys in section {env_id!r} for algo {algo}: {unknown}")
     check_section(cfg, f"{path}: section {env_id!r}", algo)
-    residual, action_map = _wrapper(cfg.get("env_wrapper"), f"{path}: section {env_id!r}")
+    wrapper_where = "--hyperparams" if "env_wrapper" in (overrides or {}) else f"{path}: section {env_id!r}"
+    residual, action_map = _wrapper(cfg.get("env_wrapper"), wrapper_where)
     _check_callback(cfg.get("callback"), f"{path}: section {env_id!r}")
     if residual is not None and "residual" in agent:
         raise ValueError(
@@ -213,6 +214,8 @@ def _wrapper(value: Any, where: str) -> tuple[dict[str, Any] | None, dict[str, A
         if not set(kwargs) <= {"low_rpm", "high_rpm"}:
             raise ValueError(f"{where}: {SETPOINT_WRAPPER} takes low_rpm and high_rpm, got {sorted(kwargs)}")
         for key, v in kwargs.items():
+            if v is None:  # the default (as a run's config.yml records it)
+                continue
             if isinstance(v, bool) or not isinstance(v, int | float) or not 0 < v < float("inf"):
                 raise ValueError(
                     f"{where}: {SETPOINT_WRAPPER}'s {key} must be a number > 0 (rpm), got {key}={v!r}"
@@ -427,10 +430,45 @@ def check_inputs(
         _check_updates(cfg, algo)
         if resume is not None:
             _check_resume(Path(resume), cfg, algo)
+    if cfg.get("action_map") is not None:
+        _check_action_map(env_id, cfg, f"{config}: section {env_id!r}")
+    if resume is not None:
+        _check_resume_action_map(Path(resume), cfg)
     checks.writable_folder("--out", Path(out) if out is not None else Path("runs"))
     if export is not None:
         checks.output_file("--export", export, suffix=".zip")
     return cfg
+
+
+def _check_action_map(env_id: str, cfg: dict[str, Any], where: str) -> None:
+    """The engine-speed action's range on the training env's car (a default end against a given one)."""
+    import gymnasium as gym
+
+    import cvpst_gym  # noqa: F401
+    from agents.setpoint import make_action_map
+
+    env = gym.make_vec(env_id, num_envs=1, vectorization_mode="vector_entry_point", **cfg["env_kwargs"])
+    try:
+        make_action_map(cfg["action_map"], env.unwrapped.params)
+    except ValueError as exc:
+        raise ValueError(f"{where}: {SETPOINT_WRAPPER}: {exc}") from None
+    finally:
+        env.close()
+
+
+def _check_resume_action_map(path: Path, cfg: dict[str, Any]) -> None:
+    """A ``--resume`` goes on in the action coordinates it was trained in (its run's ``action_map``)."""
+    from agents.model_meta import read_model_meta
+
+    try:
+        meta = read_model_meta(path)
+    except ValueError:  # a checkpoint without its run's record: nothing to compare
+        return
+    if meta.action_map != cfg.get("action_map"):
+        raise ValueError(
+            f"--resume {path} was trained with action_map={meta.action_map} ({meta.source}); the section's "
+            f"env_wrapper must give the same, got action_map={cfg.get('action_map')}"
+        )
 
 
 def _check_updates(cfg: dict[str, Any], algo: str) -> None:

@@ -18,6 +18,7 @@ from agents.cycle_baselines import CycleTracker
 from agents.fuel_cut import closed_throttle_by_speed
 from agents.setpoint import EngineSpeedAction, EngineSpeedWrapper, make_action_map
 from agents.train import load_config, train
+from cvpst_gym.config import configs_dir
 from cvpst_gym.units import RAD_S_PER_RPM as RPM
 
 CYCLE = "cvpst_gym/Cycle-v0"
@@ -245,3 +246,57 @@ def test_the_shipped_cycle_model_through_the_wrapper_drives_the_episode_cvpst_ev
     info = _plain_episode(path, kwargs, 0)
     summary = run_episodes(CYCLE, lambda p: make_agent("es", str(path), p), 1, 0, kwargs)[0].summary()
     assert summary["fuel_g"] == pytest.approx(info["fuel_g"], rel=1e-9) and info["fuel_g"] > 1.0
+
+
+def test_a_non_finite_action_or_a_bad_recorded_value_is_refused():
+    env = gym.make(CYCLE)
+    obs, _ = env.reset(seed=0)
+    amap = EngineSpeedAction(env.unwrapped.params)
+    with pytest.raises(ValueError, match="non-finite observation or action"):
+        amap.compose(obs[None], np.array([[np.nan, 0.0]]))  # at rest the kernel's output would be finite
+    with pytest.raises(
+        ValueError, match=r"low_rpm must be a number of rpm or null \(the default\), got low_rpm=True"
+    ):
+        make_action_map({"name": "engine_speed", "low_rpm": True}, env.unwrapped.params)
+
+
+def test_the_shipped_es_config_gives_the_rate_action_back_with_env_wrapper_null():
+    from agents.train import parse_hyperparams
+
+    cfg = load_config(configs_dir() / "es.yml", CYCLE, "es")
+    assert cfg["action_map"] == {"name": "engine_speed", "low_rpm": None, "high_rpm": None}
+    rate = load_config(configs_dir() / "es.yml", CYCLE, "es", parse_hyperparams(["env_wrapper:null"], "es"))
+    assert rate["action_map"] is None and {
+        k: v for k, v in rate.items() if k not in ("env_wrapper", "action_map")
+    } == {k: v for k, v in cfg.items() if k not in ("env_wrapper", "action_map")}
+    # the recorded form (null for a default) reads back
+    rec = parse_hyperparams(
+        ["env_wrapper:{agents.setpoint.EngineSpeedWrapper: {low_rpm: null, high_rpm: 3000}}"], "es"
+    )
+    assert load_config(configs_dir() / "es.yml", CYCLE, "es", rec)["action_map"]["high_rpm"] == 3000
+
+
+def test_one_end_against_the_others_default_is_checked_before_anything_is_written(tmp_path):
+    hp = ["env_wrapper:{agents.setpoint.EngineSpeedWrapper: {low_rpm: 3500}}"]  # above 0.97 x the redline
+    with pytest.raises(
+        ValueError, match=r"EngineSpeedWrapper: .*low_rpm=3500, high_rpm=3395 \(an end not given"
+    ):
+        train(
+            CYCLE, algo="es", out=tmp_path / "run", seed=1, timesteps=1000, hyperparams=hp, progress_bar=False
+        )
+    assert not (tmp_path / "run").exists()
+
+
+def test_a_resume_goes_on_in_the_action_coordinates_it_was_trained_in(tmp_path):
+    """A run on the rate action cannot be resumed in engine-speed coordinates (es.yml's section changed)."""
+    tiny = ["pairs:2", "episodes:1", "policy_kwargs:{net_arch: [8]}"]
+    run = train(
+        CYCLE, algo="es", out=tmp_path / "rate", seed=1, timesteps=3_000, progress_bar=False,
+        hyperparams=[*tiny, "env_wrapper:null"], checkpoint_freq=10**9, eval_freq=10**9, eval_episodes=1,
+    )  # fmt: skip
+    with pytest.raises(
+        ValueError, match=r"was trained with action_map=None .* got action_map=\{'name': 'engine_speed'"
+    ):
+        train(CYCLE, algo="es", out=tmp_path / "on", seed=1, timesteps=9_000, progress_bar=False,
+              hyperparams=tiny, resume=run / "final_model.zip", eval_episodes=1)  # fmt: skip
+    assert not (tmp_path / "on").exists()

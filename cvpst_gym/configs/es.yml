@@ -43,7 +43,8 @@ agents:
 cvpst_gym/Cycle-v0:
   <<: *default
   # From scratch on UDDS and HWFET windows; US06 and WLTC 3b held out (docs/results.md, "Evolution
-  # strategies": 16-19 min a seed, two at a time on the 2 cores, with --eval-freq 10000000).
+  # strategies": 15.4 min a seed alone on the 2 cores, 28-30 min three at a time, with
+  # --eval-freq 10000000).
   n_timesteps: !!float 1.5e8
   # The policy's first action is a target engine speed that the ratio controller of agents/setpoint.py
   # reaches (and shifts for): on the rate action no seed learnt to shift down while braking, and three
