@@ -91,7 +91,43 @@ class ResidualVecEnv(VecEnvWrapper):
         return obs, reward, done, infos
 
 
-class ResidualWrapper(gym.Wrapper[np.ndarray, np.ndarray, np.ndarray, np.ndarray]):
+class ComposedActionWrapper(gym.Wrapper[np.ndarray, np.ndarray, np.ndarray, np.ndarray]):
+    """One env whose action is composed from the policy's by ``composer.compose(raw_obs, a, episode_start)``.
+
+    The single-env form of :class:`ResidualVecEnv`: the observation, reward and action space are
+    the env's; the env receives the composition on the raw observation of the previous step (of the
+    reset on the first step, which is flagged as an episode start). :attr:`env_action` is the last
+    step's. :class:`ResidualWrapper` and :class:`agents.setpoint.EngineSpeedWrapper` are its forms.
+    """
+
+    def __init__(self, env: gym.Env, composer: Any) -> None:
+        """Wrap ``env`` with ``composer``."""
+        super().__init__(env)
+        self.composer = composer
+        self._obs: np.ndarray | None = None
+        self._start = True
+        self.env_action: np.ndarray | None = None
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        """Reset the env; the next step is an episode start for the composer."""
+        obs, info = self.env.reset(seed=seed, options=options)
+        self._obs, self._start = np.asarray(obs), True
+        return obs, info
+
+    def step(self, action: np.ndarray) -> tuple[np.ndarray, SupportsFloat, bool, bool, dict[str, Any]]:
+        """Step the env with the composition of ``action``."""
+        if self._obs is None:
+            raise RuntimeError(f"{type(self).__name__}: reset() before step()")
+        start = np.array([self._start])
+        self.env_action = self.composer.compose(self._obs[None], np.asarray(action)[None], start)[0]
+        obs, reward, terminated, truncated, info = self.env.step(self.env_action)
+        self._obs, self._start = np.asarray(obs), False
+        return obs, reward, terminated, truncated, info
+
+
+class ResidualWrapper(ComposedActionWrapper):
     """One env whose actions are residuals on a baseline (module docstring): rl-zoo3's ``env_wrapper``.
 
     The observation, reward and action space are the env's; the action the policy gives is the
@@ -107,28 +143,11 @@ class ResidualWrapper(gym.Wrapper[np.ndarray, np.ndarray, np.ndarray, np.ndarray
 
     def __init__(self, env: gym.Env, base: str, scale: Sequence[float] = (0.5, 0.5)) -> None:
         """Wrap ``env`` with the residual on ``base``."""
-        super().__init__(env)
         self.residual = Residual(base, env.unwrapped.params, scale)  # type: ignore[attr-defined]
-        self._obs: np.ndarray | None = None
-        self._start = True
-        self.base_action: np.ndarray | None = None
-        self.env_action: np.ndarray | None = None
+        super().__init__(env, self.residual)
 
-    def reset(
-        self, *, seed: int | None = None, options: dict[str, Any] | None = None
-    ) -> tuple[np.ndarray, dict[str, Any]]:
-        """Reset the env; the next step restarts the baseline's state."""
-        obs, info = self.env.reset(seed=seed, options=options)
-        self._obs, self._start = np.asarray(obs), True
-        return obs, info
-
-    def step(self, action: np.ndarray) -> tuple[np.ndarray, SupportsFloat, bool, bool, dict[str, Any]]:
-        """Step the env with the baseline's action plus the scaled correction ``action``."""
-        if self._obs is None:
-            raise RuntimeError("ResidualWrapper: reset() before step()")
-        start = np.array([self._start])
-        self.env_action = self.residual.compose(self._obs[None], np.asarray(action)[None], start)[0]
-        self.base_action = np.asarray(self.residual.last_base)[0]
-        obs, reward, terminated, truncated, info = self.env.step(self.env_action)
-        self._obs, self._start = np.asarray(obs), False
-        return obs, reward, terminated, truncated, info
+    @property
+    def base_action(self) -> np.ndarray | None:
+        """The baseline's action of the last step (None before the first)."""
+        last = self.residual.last_base
+        return None if last is None else np.asarray(last)[0]

@@ -23,12 +23,13 @@ margin, which ratio transients otherwise cross).
 
 from __future__ import annotations
 
-from typing import Any, SupportsFloat
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
 
 from agents.cycle_baselines import N_T, T_HYSTERESIS, T_RATE_STEP, T_SLIP_SPEED, ratio_toward_k
+from agents.residual import ComposedActionWrapper
 from cvpst_gym.envs import observation as obs_mod
 from cvpst_gym.envs.params import EnvParams
 from cvpst_gym.physics.jit import njit
@@ -129,24 +130,38 @@ def setpoint_k(P, T, cols, half, centre, obs, action, low, high, out) -> None:  
         out[i, 1] = action[i, 1]
 
 
+def action_map_spec(kwargs: dict[str, Any]) -> dict[str, Any]:
+    """The recorded form ``{name: engine_speed, low_rpm, high_rpm}`` of the wrapper's keywords.
+
+    ``ValueError`` naming the keyword for an unknown one, a value that is not a number > 0 (rpm)
+    or null (the default), or ``low_rpm >= high_rpm``. A given end against the other's default is
+    checked on the car (:class:`EngineSpeedAction`).
+    """
+    if not set(kwargs) <= {"low_rpm", "high_rpm"}:
+        raise ValueError(f"takes low_rpm and high_rpm, got {sorted(kwargs)}")
+    for key, v in kwargs.items():
+        if v is not None and (
+            isinstance(v, bool) or not isinstance(v, int | float) or not 0 < v < float("inf")
+        ):
+            raise ValueError(f"{key} must be a number > 0 (rpm) or null (the default), got {key}={v!r}")
+    low, high = kwargs.get("low_rpm"), kwargs.get("high_rpm")
+    if low is not None and high is not None and not low < high:
+        raise ValueError(f"needs low_rpm < high_rpm, got low_rpm={low}, high_rpm={high}")
+    return {"name": NAME, "low_rpm": low, "high_rpm": high}
+
+
 def make_action_map(spec: dict[str, Any], params: EnvParams) -> EngineSpeedAction:
     """The action map a resolved config or a model's metadata records (``{name: engine_speed, ...}``)."""
-    if (
-        not isinstance(spec, dict)
-        or spec.get("name") != NAME
-        or not set(spec) <= {"name", "low_rpm", "high_rpm"}
-    ):
+    if not isinstance(spec, dict) or spec.get("name") != NAME:
         raise ValueError(f"action_map must be {{name: {NAME}, low_rpm, high_rpm}}, got action_map={spec!r}")
-    for key in ("low_rpm", "high_rpm"):
-        v = spec.get(key)
-        if v is not None and (isinstance(v, bool) or not isinstance(v, int | float)):
-            raise ValueError(
-                f"action_map's {key} must be a number of rpm or null (the default), got {key}={v!r}"
-            )
-    return EngineSpeedAction(params, spec.get("low_rpm"), spec.get("high_rpm"))
+    try:
+        checked = action_map_spec({k: v for k, v in spec.items() if k != "name"})
+    except ValueError as exc:
+        raise ValueError(f"action_map {exc}") from None
+    return EngineSpeedAction(params, checked["low_rpm"], checked["high_rpm"])
 
 
-class EngineSpeedWrapper(gym.Wrapper[np.ndarray, np.ndarray, np.ndarray, np.ndarray]):
+class EngineSpeedWrapper(ComposedActionWrapper):
     """One env whose first action is a target engine speed (module docstring): rl-zoo3's ``env_wrapper``.
 
     The observation, reward and action space are the env's; the env receives
@@ -155,24 +170,5 @@ class EngineSpeedWrapper(gym.Wrapper[np.ndarray, np.ndarray, np.ndarray, np.ndar
 
     def __init__(self, env: gym.Env, low_rpm: float | None = None, high_rpm: float | None = None) -> None:
         """Wrap ``env`` (a cvpst env: its ``unwrapped.params`` build the map)."""
-        super().__init__(env)
         self.action_map = EngineSpeedAction(env.unwrapped.params, low_rpm, high_rpm)  # type: ignore[attr-defined]
-        self._obs: np.ndarray | None = None
-        self.env_action: np.ndarray | None = None
-
-    def reset(
-        self, *, seed: int | None = None, options: dict[str, Any] | None = None
-    ) -> tuple[np.ndarray, dict[str, Any]]:
-        """Reset the env and remember its observation."""
-        obs, info = self.env.reset(seed=seed, options=options)
-        self._obs = np.asarray(obs)
-        return obs, info
-
-    def step(self, action: np.ndarray) -> tuple[np.ndarray, SupportsFloat, bool, bool, dict[str, Any]]:
-        """Step the env with the rate toward the target engine speed and the pedal of ``action``."""
-        if self._obs is None:
-            raise RuntimeError("EngineSpeedWrapper: reset() before step()")
-        self.env_action = self.action_map.compose(self._obs[None], np.asarray(action)[None])[0]
-        obs, reward, terminated, truncated, info = self.env.step(self.env_action)
-        self._obs = np.asarray(obs)
-        return obs, reward, terminated, truncated, info
+        super().__init__(env, self.action_map)

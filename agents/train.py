@@ -211,21 +211,12 @@ def _wrapper(value: Any, where: str) -> tuple[dict[str, Any] | None, dict[str, A
         )
     name, kwargs = entries[0]
     if name == SETPOINT_WRAPPER:
-        if not set(kwargs) <= {"low_rpm", "high_rpm"}:
-            raise ValueError(f"{where}: {SETPOINT_WRAPPER} takes low_rpm and high_rpm, got {sorted(kwargs)}")
-        for key, v in kwargs.items():
-            if v is None:  # the default (as a run's config.yml records it)
-                continue
-            if isinstance(v, bool) or not isinstance(v, int | float) or not 0 < v < float("inf"):
-                raise ValueError(
-                    f"{where}: {SETPOINT_WRAPPER}'s {key} must be a number > 0 (rpm), got {key}={v!r}"
-                )
-        low, high = kwargs.get("low_rpm"), kwargs.get("high_rpm")
-        if low is not None and high is not None and not low < high:
-            raise ValueError(
-                f"{where}: {SETPOINT_WRAPPER} needs low_rpm < high_rpm, got low_rpm={low}, high_rpm={high}"
-            )
-        return None, {"name": "engine_speed", "low_rpm": low, "high_rpm": high}
+        from agents.setpoint import action_map_spec
+
+        try:
+            return None, action_map_spec(kwargs)
+        except ValueError as exc:
+            raise ValueError(f"{where}: {SETPOINT_WRAPPER} {exc}") from None
     if "base" not in kwargs or not set(kwargs) <= {"base", "scale"}:
         raise ValueError(f"{where}: {RESIDUAL_WRAPPER} takes base (and scale), got {sorted(kwargs)}")
     return kwargs, None
@@ -285,22 +276,22 @@ def make_vec_env(
     env = VecMonitor(SB3VecEnv(venv))
     if seed is not None:
         env.seed(seed)
+    params = getattr(venv, "unwrapped", venv).params
     if residual is not None:
         from agents.residual import Residual, ResidualVecEnv
 
         # The baseline acts on the registered task definition (its time budget, target), which
         # env_kwargs that only reshape the reward leave unchanged.
-        params = getattr(venv, "unwrapped", venv).params
         env = ResidualVecEnv(env, Residual(residual, params, residual_scale or (0.5, 0.5)))
     if action_map is not None:
         from agents.residual import ResidualVecEnv
         from agents.setpoint import make_action_map
 
-        env = ResidualVecEnv(env, make_action_map(action_map, getattr(venv, "unwrapped", venv).params))
+        env = ResidualVecEnv(env, make_action_map(action_map, params))
     if policy_params is not None:
         from agents.obs_map import MappedObservationVecEnv, ObservationMap
 
-        mapping = ObservationMap(getattr(venv, "unwrapped", venv).params, policy_params)
+        mapping = ObservationMap(params, policy_params)
         if not mapping.identity:
             env = MappedObservationVecEnv(env, mapping)
     return env

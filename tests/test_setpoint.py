@@ -255,7 +255,8 @@ def test_a_non_finite_action_or_a_bad_recorded_value_is_refused():
     with pytest.raises(ValueError, match="non-finite observation or action"):
         amap.compose(obs[None], np.array([[np.nan, 0.0]]))  # at rest the kernel's output would be finite
     with pytest.raises(
-        ValueError, match=r"low_rpm must be a number of rpm or null \(the default\), got low_rpm=True"
+        ValueError,
+        match=r"action_map low_rpm must be a number > 0 \(rpm\) or null \(the default\), got low_rpm=True",
     ):
         make_action_map({"name": "engine_speed", "low_rpm": True}, env.unwrapped.params)
 
