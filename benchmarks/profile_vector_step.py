@@ -24,6 +24,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from pathlib import Path
 
 N_CARS = 4096
 
@@ -79,11 +80,29 @@ def main() -> None:
     args = ap.parse_args()
     if shutil.which("perf") is None:
         sys.exit("profile_vector_step: needs Linux perf on the PATH")
-    cache = tempfile.mkdtemp(prefix="cvpst-profile-")
+    _remove_stale_caches()
+    cache = tempfile.mkdtemp(prefix=f"cvpst-profile-{os.getpid()}-")
     try:
         _profile(cache, args.steps)
     finally:
         shutil.rmtree(cache, ignore_errors=True)
+
+
+def _remove_stale_caches() -> None:
+    """Remove the empty-cache directories of earlier runs that were killed (their pid is gone).
+
+    A run removes its own cache when it ends; a SIGKILL skips that, so the next run cleans up.
+    """
+    for old in Path(tempfile.gettempdir()).glob("cvpst-profile-*-*"):
+        pid = old.name.split("-")[2]
+        if not pid.isdigit():
+            continue
+        try:
+            os.kill(int(pid), 0)
+        except ProcessLookupError:
+            shutil.rmtree(old, ignore_errors=True)
+        except PermissionError:
+            pass  # another user's live process
 
 
 def _timed(env, actions, steps: int) -> float:  # noqa: ANN001
