@@ -752,15 +752,17 @@ def export_model(run: str | Path, dest: str | Path, which: str = "best") -> Path
 def _shipped_config_name(config_file: Any) -> str | None:
     """``es.yml`` for a run's ``config_file`` that is a path into the shipped configs, else None.
 
-    A run records the path it read (``/home/me/cvpst-gym/cvpst_gym/configs/es.yml``); a model
-    exported to be shipped records the name, which ``--config`` resolves in any install.
+    A run records the path it read (``/home/me/cvpst-gym/cvpst_gym/configs/es.yml``, or
+    ``cvpst_gym/configs/es.yml`` relative to the directory it was started in, which the export is
+    run from too); a model exported to be shipped records the name, which ``--config`` resolves in
+    any install.
     """
     from cvpst_gym.config import configs_dir
 
     if not isinstance(config_file, str):
         return None
-    path = Path(config_file)
-    if path.is_absolute() and path.parent.resolve() == configs_dir().resolve():
+    path = Path(config_file).resolve()
+    if path.is_file() and path.parent == configs_dir().resolve():
         return path.name
     return None
 

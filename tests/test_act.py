@@ -70,12 +70,13 @@ def test_model_agent_fast_path_is_predict():
     kw = {"vectorization_mode": "vector_entry_point", "cycle": "udds"}
     venv = gym.make_vec("cvpst_gym/Cycle-v0", num_envs=3, **kw)
     agent = ModelAgent(MODELS / "ppo_cycle.zip", venv.unwrapped.params)
+    assert agent.action_map is not None  # ppo_cycle.zip acts in engine-speed coordinates
     obs, _ = venv.reset(seed=0)
     for _ in range(30):
         a, _ = agent.predict(obs)
         x = agent.normalize(agent._map(obs.astype(np.float32)))
         expected, _ = agent.model.predict(x, deterministic=True)
-        assert np.array_equal(np.clip(expected, -1, 1), a)
+        assert np.array_equal(agent.action_map.compose(obs, np.clip(expected, -1, 1)), a)
         obs, *_ = venv.step(a)
 
 

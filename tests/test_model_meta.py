@@ -64,7 +64,8 @@ def test_evaluate_a_run_directory_model_equals_its_exported_model(run_dir, tmp_p
     assert results[0] == results[1]
 
 
-def test_an_exported_model_names_its_shipped_config_not_this_machines_path(run_dir, tmp_path):
+def test_an_exported_model_names_its_shipped_config_not_this_machines_path(run_dir, tmp_path, monkeypatch):
+    import os
     import shutil
 
     import yaml
@@ -75,7 +76,12 @@ def test_an_exported_model_names_its_shipped_config_not_this_machines_path(run_d
     copy = tmp_path / "run"
     shutil.copytree(run_dir, copy)
     cfg = yaml.safe_load((copy / "config.yml").read_text())
-    for recorded, exported in ((str(configs_dir() / "ppo.yml"), "ppo.yml"), ("/elsewhere/ppo.yml", None)):
+    root = configs_dir().parents[1]  # a run started from the project root records a relative path
+    monkeypatch.chdir(root)
+    relative = os.path.relpath(configs_dir() / "ppo.yml", root)
+    cases = ((str(configs_dir() / "ppo.yml"), "ppo.yml"), (relative, "ppo.yml"), ("/elsewhere/ppo.yml", None),
+             ("ppo.yml", None))  # fmt: skip  # the last: no such file in the project root
+    for recorded, exported in cases:
         (copy / "config.yml").write_text(yaml.safe_dump({**cfg, "config_file": recorded}, sort_keys=False))
         export_model(copy, tmp_path / "m.zip")
         record = yaml.safe_load((tmp_path / "m.yml").read_text())

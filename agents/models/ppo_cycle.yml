@@ -1,5 +1,5 @@
 env_id: cvpst_gym/Cycle-v0
-seed: 2
+seed: 3
 algo: ppo
 policy: MlpPolicy
 n_envs: 16
@@ -19,19 +19,31 @@ policy_kwargs:
   - 64
   log_std_init: -0.5
 callback: agents.callbacks.PhysicsMetricsCallback
-n_timesteps: 1000000
+n_timesteps: 4000000
 env_kwargs:
   cycle:
   - udds
   - hwfet
   window_s: 150.0
   random_offset: true
+  reward:
+    fuel: 0.4
+env_wrapper: agents.setpoint.EngineSpeedWrapper
 residual: null
 residual_scale:
 - 0.5
 - 0.5
+action_map:
+  name: engine_speed
+  low_rpm: null
+  high_rpm: null
 eval_env_kwargs:
   cycle: udds
-config_file: ppo_scratch.yml  # the shipped config, its Cycle section (the sweep set 1M steps); trained at commit 3a2f862 by cvpst sweep (runs/sweep-ppo-cycle, trial 00001), seed 2, the best whole-UDDS evaluation (1M steps)
-wall_time_s: 352.3
-timesteps_done: 1003520
+config_file: ppo_scratch.yml
+hyperparams:
+- env_wrapper:agents.setpoint.EngineSpeedWrapper
+- 'env_kwargs:{cycle: [udds, hwfet], window_s: 150.0, random_offset: true, reward:
+  {fuel: 0.4}}'
+eval_freq: 1000000
+wall_time_s: 801.1
+timesteps_done: 4001792

@@ -55,9 +55,16 @@ cvpst_gym/EcoAccel-v0:
 
 cvpst_gym/Cycle-v0:
   <<: *default
-  n_timesteps: !!float 1e6    # ~14 min on one core shared with another training run
+  n_timesteps: !!float 4e6    # 14-22 min a seed, two side by side on the 2 cores (--eval-freq 1000000)
+  # The policy's first action is a target engine speed (agents/setpoint.py, as es.yml's Cycle
+  # section), and fuel is priced at 0.4/g as there: three seeds reached 0.928 and 0.918 of the DP
+  # optimum on the held-out US06 and WLTC 3b, against 0.908 and 0.857 on the rate action with the
+  # registered reward at 1 M steps (docs/results.md). That recipe: --timesteps 1000000
+  # --hyperparams env_wrapper:null "env_kwargs:{cycle: [udds, hwfet], window_s: 150.0, random_offset: true}".
+  env_wrapper: agents.setpoint.EngineSpeedWrapper
   env_kwargs:
     # As ppo.yml: 150 s windows from random offsets of UDDS and HWFET (US06 and WLTC 3b held out).
     cycle: [udds, hwfet]
     window_s: 150.0
     random_offset: true
+    reward: {fuel: 0.4}
