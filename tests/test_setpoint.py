@@ -277,6 +277,31 @@ def test_the_shipped_es_config_gives_the_rate_action_back_with_env_wrapper_null(
     assert load_config(configs_dir() / "es.yml", CYCLE, "es", rec)["action_map"]["high_rpm"] == 3000
 
 
+def test_the_shipped_ppo_scratch_config_documents_its_rate_action_recipe():
+    """ppo_scratch.yml's Cycle section: engine-speed action, fuel 0.4/g, 4 M steps.
+
+    Its comment's recipe gives back the rate-action section of before (registered reward, 1 M steps).
+    """
+    import re
+
+    from agents.train import parse_hyperparams
+
+    path = configs_dir() / "ppo_scratch.yml"
+    cfg = load_config(path, CYCLE)
+    assert cfg["action_map"] == {"name": "engine_speed", "low_rpm": None, "high_rpm": None}
+    assert cfg["env_kwargs"]["reward"] == {"fuel": 0.4} and cfg["n_timesteps"] == 4e6
+    text = path.read_text()
+    hp = re.search(r'--hyperparams env_wrapper:null "(env_kwargs:\{[^"]+\})"', text)
+    assert hp is not None, "the comment's recipe moved"
+    old = load_config(
+        path, CYCLE, "ppo", parse_hyperparams(["env_wrapper:null", hp.group(1), "n_timesteps:1e6"])
+    )
+    assert old["action_map"] is None and "reward" not in old["env_kwargs"]
+    assert old["env_kwargs"] == {"cycle": ["udds", "hwfet"], "window_s": 150.0, "random_offset": True}
+    same = ("env_wrapper", "action_map", "env_kwargs", "n_timesteps")
+    assert {k: v for k, v in old.items() if k not in same} == {k: v for k, v in cfg.items() if k not in same}
+
+
 def test_one_end_against_the_others_default_is_checked_before_anything_is_written(tmp_path):
     hp = ["env_wrapper:{agents.setpoint.EngineSpeedWrapper: {low_rpm: 3500}}"]  # above 0.97 x the redline
     with pytest.raises(
