@@ -388,7 +388,7 @@ def check_inputs(
             checks.int_at_least(option, value, 1)
     overrides = parse_hyperparams(hyperparams, algo)
     cfg = load_config(config, env_id, algo, overrides)
-    cfg["config_file"] = str(config)  # recorded in the run's config.yml
+    cfg["config_file"] = str(Path(config).absolute())  # recorded in the run's config.yml
     if overrides:
         cfg["hyperparams"] = list(hyperparams or [])  # recorded too: the file alone no longer says it
     if algo == "es":
@@ -752,10 +752,11 @@ def export_model(run: str | Path, dest: str | Path, which: str = "best") -> Path
 def _shipped_config_name(config_file: Any) -> str | None:
     """``es.yml`` for a run's ``config_file`` that is a path into the shipped configs, else None.
 
-    A run records the path it read (``/home/me/cvpst-gym/cvpst_gym/configs/es.yml``, or
-    ``cvpst_gym/configs/es.yml`` relative to the directory it was started in, which the export is
-    run from too); a model exported to be shipped records the name, which ``--config`` resolves in
-    any install.
+    A run records the absolute path it read (``/home/me/cvpst-gym/cvpst_gym/configs/es.yml``); a
+    model exported to be shipped records the name, which ``--config`` resolves in any install. Runs
+    written before 2026-12-21 may record a path relative to the directory they were started in
+    (``cvpst_gym/configs/es.yml``): it is resolved against the directory the export runs in, so
+    export those from there.
     """
     from cvpst_gym.config import configs_dir
 

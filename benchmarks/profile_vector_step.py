@@ -95,14 +95,14 @@ def _remove_stale_caches() -> None:
     """
     for old in Path(tempfile.gettempdir()).glob("cvpst-profile-*-*"):
         pid = old.name.split("-")[2]
-        if not pid.isdigit():
-            continue
+        if not (pid.isascii() and pid.isdigit() and len(pid) <= 10):
+            continue  # not a directory of this script's
         try:
             os.kill(int(pid), 0)
         except ProcessLookupError:
             shutil.rmtree(old, ignore_errors=True)
-        except PermissionError:
-            pass  # another user's live process
+        except (PermissionError, OverflowError):
+            pass  # another user's live process, or no pid at all
 
 
 def _timed(env, actions, steps: int) -> float:  # noqa: ANN001

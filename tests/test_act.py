@@ -63,21 +63,40 @@ def test_deterministic_actor_equals_predict(source):
         assert np.array_equal(got, expected), source
 
 
-def test_model_agent_fast_path_is_predict():
-    """cvpst evaluate's model agent acts as model.predict would, deterministic or not asked for a state."""
+@pytest.mark.parametrize(
+    ("model", "env_id", "kw"),
+    [("ppo_cycle.zip", "cvpst_gym/Cycle-v0", {"cycle": "udds", "window_s": 150.0, "random_offset": True}),
+     ("ppo_accel.zip", "cvpst_gym/Accel-v0", {})],
+)  # fmt: skip
+def test_model_agent_fast_path_is_predict(model, env_id, kw):
+    """cvpst evaluate's model agent acts as model.predict would (through its action map, if any).
+
+    On env steps of moving cars (random window offsets) and on random observations of the space.
+    """
     from agents.load import ModelAgent
 
-    kw = {"vectorization_mode": "vector_entry_point", "cycle": "udds"}
-    venv = gym.make_vec("cvpst_gym/Cycle-v0", num_envs=3, **kw)
-    agent = ModelAgent(MODELS / "ppo_cycle.zip", venv.unwrapped.params)
-    assert agent.action_map is not None  # ppo_cycle.zip acts in engine-speed coordinates
+    venv = gym.make_vec(env_id, num_envs=3, vectorization_mode="vector_entry_point", **kw)
+    agent = ModelAgent(MODELS / model, venv.unwrapped.params)
+    assert (agent.action_map is not None) == (model == "ppo_cycle.zip")  # ppo_cycle.zip: engine-speed action
+
+    def expected(obs):
+        x = agent.normalize(agent._map(obs.astype(np.float32)))
+        a, _ = agent.model.predict(x, deterministic=True)
+        a = np.clip(a, -1, 1)
+        return a if agent.action_map is None else agent.action_map.compose(obs, a)
+
     obs, _ = venv.reset(seed=0)
+    moving = 0
     for _ in range(30):
         a, _ = agent.predict(obs)
-        x = agent.normalize(agent._map(obs.astype(np.float32)))
-        expected, _ = agent.model.predict(x, deterministic=True)
-        assert np.array_equal(agent.action_map.compose(obs, np.clip(expected, -1, 1)), a)
-        obs, *_ = venv.step(a)
+        assert np.array_equal(expected(obs), a)
+        obs, _, _, _, info = venv.step(a)
+        moving += int(np.sum(info["speed_kmh"] > 5.0))
+    assert moving > 30  # not only cars at rest, where the map's ratio action is 0 whatever a₀ is
+    space = venv.single_observation_space
+    batch = np.random.default_rng(1).uniform(space.low, space.high, (200, space.shape[0])).astype(np.float32)
+    a, _ = agent.predict(batch)
+    assert np.array_equal(expected(batch), a)
 
 
 def test_a_batch_of_the_wrong_shape_is_refused_not_reshaped():

@@ -86,7 +86,7 @@ def test_config_file_in_the_cwd_wins_over_the_shipped_name(tmp_path, monkeypatch
     monkeypatch.chdir(tmp_path)
     (tmp_path / "ppo.yml").write_text("cvpst_gym/Accel-v0: {n_steps: 64, n_timesteps: 1024}\n")
     cfg = check_inputs("cvpst_gym/Accel-v0", "ppo.yml", *ARGS)
-    assert cfg["config_file"] == "ppo.yml" and cfg["n_steps"] == 64
+    assert cfg["config_file"] == str(tmp_path / "ppo.yml") and cfg["n_steps"] == 64  # recorded absolute
 
 
 def test_hyperparams_override_the_section_as_rl_zoo3s_option(tmp_path, monkeypatch):

@@ -1,7 +1,8 @@
 # Plain PPO from scratch on Accel-v0 (no residual baseline), rl-zoo3's format as ppo.yml.
 #   cvpst train --config ppo_scratch.yml --env cvpst_gym/Accel-v0 --out runs/scratch-accel
 #   python -m rl_zoo3.train --algo ppo --env cvpst_gym/Accel-v0 --gym-packages cvpst_gym --conf-file cvpst_gym/configs/ppo_scratch.yml
-# No `env_wrapper`: the policy's action is the env action. Evaluation (agents.evaluate, the
+# No `env_wrapper` on Accel and EcoAccel: the policy's action is the env action (Cycle-v0's section
+# acts in engine-speed coordinates, below). Evaluation (agents.evaluate, the
 # EvalCallback) uses the registered default task; `env_kwargs` only change the training episodes.
 # Results and the runs that were tried: docs/results.md, "PPO from scratch (Accel-v0)".
 default: &default
@@ -55,9 +56,9 @@ cvpst_gym/EcoAccel-v0:
 
 cvpst_gym/Cycle-v0:
   <<: *default
-  n_timesteps: !!float 4e6    # 14-22 min a seed, two side by side on the 2 cores (--eval-freq 1000000)
+  n_timesteps: !!float 4e6    # 13-14 min a seed, two runs side by side on the 2 cores (--eval-freq 1000000)
   # The policy's first action is a target engine speed (agents/setpoint.py, as es.yml's Cycle
-  # section), and fuel is priced at 0.4/g as there: three seeds reached 0.928 and 0.918 of the DP
+  # section), and fuel is priced at 0.4/g as there: three seeds reached 0.929 and 0.918 of the DP
   # optimum on the held-out US06 and WLTC 3b, against 0.908 and 0.857 on the rate action with the
   # registered reward at 1 M steps (docs/results.md). That recipe: --timesteps 1000000
   # --hyperparams env_wrapper:null "env_kwargs:{cycle: [udds, hwfet], window_s: 150.0, random_offset: true}".
