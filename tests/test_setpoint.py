@@ -292,10 +292,15 @@ def test_the_shipped_ppo_scratch_config_documents_its_rate_action_recipe():
     assert cfg["env_kwargs"]["reward"] == {"fuel": 0.4} and cfg["n_timesteps"] == 4e6
     text = path.read_text()
     hp = re.search(r'--hyperparams env_wrapper:null "(env_kwargs:\{[^"]+\})"', text)
-    assert hp is not None, "the comment's recipe moved"
+    steps = re.search(r"--timesteps (\d+)\n", text)
+    assert hp is not None and steps is not None, "the comment's recipe moved"
     old = load_config(
-        path, CYCLE, "ppo", parse_hyperparams(["env_wrapper:null", hp.group(1), "n_timesteps:1e6"])
+        path,
+        CYCLE,
+        "ppo",
+        parse_hyperparams(["env_wrapper:null", hp.group(1), f"n_timesteps:{steps.group(1)}"]),
     )
+    assert old["n_timesteps"] == 1e6
     assert old["action_map"] is None and "reward" not in old["env_kwargs"]
     assert old["env_kwargs"] == {"cycle": ["udds", "hwfet"], "window_s": 150.0, "random_offset": True}
     same = ("env_wrapper", "action_map", "env_kwargs", "n_timesteps")
