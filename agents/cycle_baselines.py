@@ -73,8 +73,8 @@ X_SPEED, X_RC, X_GEAR, X_TARGET, X_GRADE, X_TARGET_1S = range(6)
 
 # The tracker's parameter vector (built once by CycleTracker; layout T_*).
 T_KP, T_KI, T_LIMIT, T_HYSTERESIS, T_AIM_LOW, T_AIM_HIGH, T_DT, T_RATE_MAX = range(8)
-T_RATE_STEP, T_MASS, T_WIND, T_FULL_BRAKE, T_INPUT_INERTIA, T_SLIP_SPEED = range(8, 14)
-N_T = 14
+T_RATE_STEP, T_MASS, T_WIND, T_FULL_BRAKE, T_INPUT_INERTIA, T_SLIP_SPEED, T_HYSTERESIS_UP = range(8, 15)
+N_T = 15
 
 
 class CycleTracker(ObservationPolicy):
@@ -136,7 +136,7 @@ class CycleTracker(ObservationPolicy):
         mass = v_p.total_mass + p.payload
         t = np.zeros(N_T)
         t[T_KP], t[T_KI], t[T_LIMIT] = self.kp, self.ki, self.integral_limit
-        t[T_HYSTERESIS] = self.shift_hysteresis
+        t[T_HYSTERESIS] = t[T_HYSTERESIS_UP] = self.shift_hysteresis
         # The line sits at idle (= the clutch's lock-up speed) below ~10 kW; aim a margin above it so
         # that the locked clutch is never read as slipping (which asked for rc_max on every other
         # step: the ratio and pedal hunted 0.7 ↔ 1.1 and 0.9 ↔ 0 at 0.1 s on HWFET's cruise), and a
@@ -327,9 +327,8 @@ def ratio_toward_k(
     n_gears = int(P[P_N_GEARS])
     rtf_lo = transmission_ratio_k(P, gear, rc_min) * rf
     rtf_hi = transmission_ratio_k(P, gear, rc_max) * rf
-    h = T[T_HYSTERESIS]
-    up_ok = gear < n_gears - 1 and rtf_want < rtf_lo * (1.0 - h)
-    down_ok = gear > 0 and rtf_want > rtf_hi * (1.0 + h)
+    up_ok = gear < n_gears - 1 and rtf_want < rtf_lo * (1.0 - T[T_HYSTERESIS_UP])
+    down_ok = gear > 0 and rtf_want > rtf_hi * (1.0 + T[T_HYSTERESIS])
     rtf_goal = rtf_want if (up_ok or down_ok) else _clip_k(rtf_want, rtf_lo, rtf_hi)
     rc_goal = variator_ratio_for_total_k(P, gear, rtf_goal)
     input_speed = rtf * speed / r

@@ -18,6 +18,16 @@ throttle, also while the 3 % hysteresis holds the variator at its stop before a 
 UDDS's closed-throttle steps at 10–25 km/h). ``high_rpm`` 0.97 × the redline (the tracker's
 margin, which ratio transients otherwise cross).
 
+``lookahead`` (off by default, and in every model shipped before it) removes the map's one-step lag:
+the total ratio is the one that gives ``ω*`` at the speed the car will have at the end of the step
+(``V + a·dt``, at the acceleration of the observation), and the step-up gearbox shifts up as soon
+as ``ω*`` lies beyond the current gear's span (the 3 % hysteresis stays on the downshift). Without
+it, a hard launch at full throttle holds the variator at its largest ratio until the engine is
+*already* past ``ω*``, and the step that follows overshoots: a constant ``ω*`` of 3,395 rpm on
+Accel-v0 reached the rev limiter (3,570 rpm) on 23 steps, and every upshift at the first gear's
+stop needs ``ω*/0.97``. With it the same constant action holds the engine within 6 rpm of ``ω*``
+(the in-step peak of a constant-rate step) with no violation (``tests/test_setpoint.py``).
+
 :class:`EngineSpeedWrapper` is the same on one Gymnasium env (rl-zoo3's ``env_wrapper``).
 """
 
@@ -28,7 +38,14 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from agents.cycle_baselines import N_T, T_HYSTERESIS, T_RATE_STEP, T_SLIP_SPEED, ratio_toward_k
+from agents.cycle_baselines import (
+    N_T,
+    T_HYSTERESIS,
+    T_HYSTERESIS_UP,
+    T_RATE_STEP,
+    T_SLIP_SPEED,
+    ratio_toward_k,
+)
 from agents.residual import ComposedActionWrapper
 from cvpst_gym.envs import observation as obs_mod
 from cvpst_gym.envs.params import EnvParams
@@ -40,7 +57,7 @@ from cvpst_gym.units import RAD_S_PER_RPM as RPM
 NAME = "engine_speed"
 """The action map's name in configs and model metadata."""
 
-_COLS = ("speed", "variator_ratio", "step_up_gear")
+_COLS = ("speed", "variator_ratio", "step_up_gear", "acceleration")
 
 
 class EngineSpeedAction:
@@ -50,10 +67,16 @@ class EngineSpeedAction:
         params: The env's parameters (``env.unwrapped.params``).
         low_rpm: Target engine speed at ``a₀ = −1``; None: 1.08 × the clutch's lock-up speed.
         high_rpm: Target engine speed at ``a₀ = +1``; None: 0.97 × the redline.
+        lookahead: Aim at the speed at the end of the step, and shift up at the span's end
+            (module docstring).
     """
 
     def __init__(
-        self, params: EnvParams, low_rpm: float | None = None, high_rpm: float | None = None
+        self,
+        params: EnvParams,
+        low_rpm: float | None = None,
+        high_rpm: float | None = None,
+        lookahead: bool = False,
     ) -> None:
         """The map for the env described by ``params``."""
         pt = params.powertrain
@@ -66,6 +89,8 @@ class EngineSpeedAction:
                 f"1.08 × the clutch's lock-up speed, 0.97 × the redline)"
             )
         self.low, self.high = low, high
+        self.lookahead = bool(lookahead)
+        self._dt = params.dt
         entries = params.observation_table()
         names = [e.name for e in entries]
         self._cols = np.array([names.index(n) for n in _COLS], dtype=np.int64)
@@ -77,13 +102,14 @@ class EngineSpeedAction:
         self._P = pt.packed
         t = np.zeros(N_T)
         t[T_HYSTERESIS] = 0.03
+        t[T_HYSTERESIS_UP] = 0.0 if self.lookahead else 0.03
         t[T_RATE_STEP] = params.rc_rate_max * params.dt
         t[T_SLIP_SPEED] = pt.clutch_speed * (1.0 - 1e-6)
         self._T = t
 
     def kwargs(self) -> dict[str, float]:
         """The map's keywords as a config or the model metadata records them (rpm)."""
-        return {"low_rpm": self.low / RPM, "high_rpm": self.high / RPM}
+        return {"low_rpm": self.low / RPM, "high_rpm": self.high / RPM, "lookahead": self.lookahead}
 
     def target_speed(self, action: np.ndarray) -> np.ndarray:
         """The target engine speed (rad/s) of policy actions ``(n, 2)``."""
@@ -107,14 +133,17 @@ class EngineSpeedAction:
                 f"got {a.shape}"
             )
         out = np.empty((o.shape[0], 2))
-        setpoint_k(self._P, self._T, self._cols, self._half, self._centre, o, a, self.low, self.high, out)
+        setpoint_k(
+            self._P, self._T, self._cols, self._half, self._centre, o, a, self.low, self.high,
+            self._dt if self.lookahead else 0.0, out,
+        )  # fmt: skip
         if not np.all(np.isfinite(out)):
             raise ValueError("engine-speed action: a non-finite observation or action reached the map")
         return out.astype(np.float32)
 
 
 @njit
-def setpoint_k(P, T, cols, half, centre, obs, action, low, high, out) -> None:  # type: ignore[no-untyped-def]
+def setpoint_k(P, T, cols, half, centre, obs, action, low, high, ahead, out) -> None:  # type: ignore[no-untyped-def]
     """Every row: the rate toward ``ω* r / V`` (:func:`~agents.cycle_baselines.ratio_toward_k`), the pedal."""
     r, rf = P[V_RADIUS], P[V_RF]
     for i in range(obs.shape[0]):
@@ -125,21 +154,32 @@ def setpoint_k(P, T, cols, half, centre, obs, action, low, high, out) -> None:  
         )
         rtf = transmission_ratio_k(P, gear, rc) * rf
         w_set = low + 0.5 * (action[i, 0] + 1.0) * (high - low)
-        a0, _, _ = ratio_toward_k(P, T, speed, rc, gear, rtf, w_set * r / max(speed, 0.1))
+        if ahead > 0.0:  # the speed at the end of the step, at the last step's acceleration
+            accel = obs[i, cols[3]] * half[cols[3]] + centre[cols[3]]
+            reach = max(speed + accel * ahead, 0.0)
+        else:
+            reach = speed
+        a0, _, _ = ratio_toward_k(P, T, speed, rc, gear, rtf, w_set * r / max(reach, 0.1))
         out[i, 0] = a0
         out[i, 1] = action[i, 1]
 
 
 def action_map_spec(kwargs: dict[str, Any]) -> dict[str, Any]:
-    """The recorded form ``{name: engine_speed, low_rpm, high_rpm}`` of the wrapper's keywords.
+    """The recorded form ``{name: engine_speed, low_rpm, high_rpm, lookahead}`` of the wrapper's keywords.
 
     ``ValueError`` naming the keyword for an unknown one, a value that is not a number > 0 (rpm)
-    or null (the default), or ``low_rpm >= high_rpm``. A given end against the other's default is
-    checked on the car (:class:`EngineSpeedAction`).
+    or null (the default), ``low_rpm >= high_rpm``, or a ``lookahead`` that is not a bool. A given
+    end against the other's default is checked on the car (:class:`EngineSpeedAction`). A record
+    without ``lookahead`` (every one before it existed) reads as ``false``.
     """
-    if not set(kwargs) <= {"low_rpm", "high_rpm"}:
-        raise ValueError(f"takes low_rpm and high_rpm, got {sorted(kwargs)}")
+    if not set(kwargs) <= {"low_rpm", "high_rpm", "lookahead"}:
+        raise ValueError(f"takes low_rpm, high_rpm and lookahead, got {sorted(kwargs)}")
+    lookahead = kwargs.get("lookahead", False)
+    if not isinstance(lookahead, bool):
+        raise ValueError(f"lookahead must be true or false, got lookahead={lookahead!r}")
     for key, v in kwargs.items():
+        if key == "lookahead":
+            continue
         if v is not None and (
             isinstance(v, bool) or not isinstance(v, int | float) or not 0 < v < float("inf")
         ):
@@ -147,18 +187,20 @@ def action_map_spec(kwargs: dict[str, Any]) -> dict[str, Any]:
     low, high = kwargs.get("low_rpm"), kwargs.get("high_rpm")
     if low is not None and high is not None and not low < high:
         raise ValueError(f"needs low_rpm < high_rpm, got low_rpm={low}, high_rpm={high}")
-    return {"name": NAME, "low_rpm": low, "high_rpm": high}
+    return {"name": NAME, "low_rpm": low, "high_rpm": high, "lookahead": lookahead}
 
 
 def make_action_map(spec: dict[str, Any], params: EnvParams) -> EngineSpeedAction:
     """The action map a resolved config or a model's metadata records (``{name: engine_speed, ...}``)."""
     if not isinstance(spec, dict) or spec.get("name") != NAME:
-        raise ValueError(f"action_map must be {{name: {NAME}, low_rpm, high_rpm}}, got action_map={spec!r}")
+        raise ValueError(
+            f"action_map must be {{name: {NAME}, low_rpm, high_rpm, lookahead}}, got action_map={spec!r}"
+        )
     try:
         checked = action_map_spec({k: v for k, v in spec.items() if k != "name"})
     except ValueError as exc:
         raise ValueError(f"action_map {exc}") from None
-    return EngineSpeedAction(params, checked["low_rpm"], checked["high_rpm"])
+    return EngineSpeedAction(params, checked["low_rpm"], checked["high_rpm"], checked["lookahead"])
 
 
 class EngineSpeedWrapper(ComposedActionWrapper):
@@ -168,7 +210,13 @@ class EngineSpeedWrapper(ComposedActionWrapper):
     :meth:`EngineSpeedAction.compose` of the previous observation (of the reset on the first step).
     """
 
-    def __init__(self, env: gym.Env, low_rpm: float | None = None, high_rpm: float | None = None) -> None:
+    def __init__(
+        self,
+        env: gym.Env,
+        low_rpm: float | None = None,
+        high_rpm: float | None = None,
+        lookahead: bool = False,
+    ) -> None:
         """Wrap ``env`` (a cvpst env: its ``unwrapped.params`` build the map)."""
-        self.action_map = EngineSpeedAction(env.unwrapped.params, low_rpm, high_rpm)  # type: ignore[attr-defined]
+        self.action_map = EngineSpeedAction(env.unwrapped.params, low_rpm, high_rpm, lookahead)  # type: ignore[attr-defined]
         super().__init__(env, self.action_map)

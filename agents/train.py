@@ -66,8 +66,9 @@ RESIDUAL_WRAPPER = "agents.residual.ResidualWrapper"
 ``{base: NAME, scale: [s0, s1]}``."""
 SETPOINT_WRAPPER = "agents.setpoint.EngineSpeedWrapper"
 """rl-zoo3's ``env_wrapper`` that makes the policy's first action a target engine speed
-(:mod:`agents.setpoint`): ``{low_rpm: X, high_rpm: Y}``, both optional. The resolved config and the
-model's metadata record it as ``action_map: {name: engine_speed, low_rpm, high_rpm}``."""
+(:mod:`agents.setpoint`): ``{low_rpm: X, high_rpm: Y, lookahead: B}``, each optional. The resolved
+config and the model's metadata record it as
+``action_map: {name: engine_speed, low_rpm, high_rpm, lookahead}``."""
 PHYSICS_CALLBACK = "agents.callbacks.PhysicsMetricsCallback"
 """rl-zoo3's ``callback`` that logs the ``cvpst/*`` physics metrics."""
 AGENT_KEYS = ("residual", "residual_scale", "eval_env_kwargs")
@@ -198,7 +199,7 @@ def _wrapper(value: Any, where: str) -> tuple[dict[str, Any] | None, dict[str, A
     """``(residual keywords, action map)`` of ``env_wrapper`` (None, None: no wrapper).
 
     The residual's keywords are ``base`` (and ``scale``); the action map is
-    ``{name: engine_speed, low_rpm, high_rpm}`` (None for a default). Any other wrapper is refused.
+    ``{name: engine_speed, low_rpm, high_rpm, lookahead}`` (None for a default). Any other wrapper is refused.
     """
     if value is None:
         return None, None

@@ -22,6 +22,7 @@ from cvpst_gym.config import configs_dir
 from cvpst_gym.units import RAD_S_PER_RPM as RPM
 
 CYCLE = "cvpst_gym/Cycle-v0"
+DEFAULT_SPEC = {"name": "engine_speed", "low_rpm": None, "high_rpm": None, "lookahead": False}
 
 
 def _drive(cycle: str, a0: float, seconds: float | None = None):
@@ -138,9 +139,13 @@ def test_the_wrapper_steps_the_env_with_the_composed_action():
 @pytest.mark.parametrize(
     "wrapper, match",
     [
-        ("{agents.setpoint.EngineSpeedWrapper: {low_rpm: 900, idle: 1}}", "takes low_rpm and high_rpm, got"),
+        (
+            "{agents.setpoint.EngineSpeedWrapper: {low_rpm: 900, idle: 1}}",
+            "takes low_rpm, high_rpm and lookahead, got",
+        ),
         ("{agents.setpoint.EngineSpeedWrapper: {low_rpm: 0}}", "low_rpm must be a number > 0"),
         ("{agents.setpoint.EngineSpeedWrapper: {low_rpm: 3000, high_rpm: 2000}}", "needs low_rpm < high_rpm"),
+        ("{agents.setpoint.EngineSpeedWrapper: {lookahead: 1}}", "lookahead must be true or false, got"),
         ("gymnasium.wrappers.ClipAction", "env_wrapper must be one of"),
     ],
 )
@@ -173,7 +178,7 @@ def test_an_es_run_records_the_map_and_its_model_composes_it_as_the_wrapper_does
         checkpoint_freq=10**9, eval_freq=10**9, eval_episodes=1,
     )  # fmt: skip
     cfg = yaml.safe_load((run / "config.yml").read_text())
-    assert cfg["action_map"] == {"name": "engine_speed", "low_rpm": None, "high_rpm": None}
+    assert cfg["action_map"] == DEFAULT_SPEC
     model = run / "final_model.zip"
     # the training env's own keywords (without its draws): the observation the policy saw in training
     kwargs = {k: v for k, v in cfg["env_kwargs"].items() if k != "randomize"}
@@ -201,7 +206,7 @@ def test_a_ppo_run_with_the_map_exports_a_model_that_composes_it(tmp_path):
         CYCLE, config=cfg, out=tmp_path / "run", timesteps=256, n_envs=2, eval_freq=10**9,
         eval_episodes=1, progress_bar=False, tensorboard=False, export=tmp_path / "m.zip",
     )  # fmt: skip
-    expected = {"name": "engine_speed", "low_rpm": 1100, "high_rpm": 3000}
+    expected = {"name": "engine_speed", "low_rpm": 1100, "high_rpm": 3000, "lookahead": False}
     assert yaml.safe_load((run / "config.yml").read_text())["action_map"] == expected
     params = gym.make(CYCLE).unwrapped.params
     agent = ModelAgent(tmp_path / "m.zip", params)
@@ -213,7 +218,7 @@ def test_the_training_vec_env_steps_the_cars_with_the_composed_action():
     from agents.train import make_vec_env
 
     kwargs = {"cycle": "udds"}
-    spec = {"name": "engine_speed", "low_rpm": None, "high_rpm": None}
+    spec = DEFAULT_SPEC
     wrapped = make_vec_env(CYCLE, 3, kwargs, 7, action_map=spec)
     plain = make_vec_env(CYCLE, 3, kwargs, 7)
     obs, plain_obs = wrapped.reset(), plain.reset()
@@ -265,7 +270,7 @@ def test_the_shipped_es_config_gives_the_rate_action_back_with_env_wrapper_null(
     from agents.train import parse_hyperparams
 
     cfg = load_config(configs_dir() / "es.yml", CYCLE, "es")
-    assert cfg["action_map"] == {"name": "engine_speed", "low_rpm": None, "high_rpm": None}
+    assert cfg["action_map"] == DEFAULT_SPEC
     rate = load_config(configs_dir() / "es.yml", CYCLE, "es", parse_hyperparams(["env_wrapper:null"], "es"))
     assert rate["action_map"] is None and {
         k: v for k, v in rate.items() if k not in ("env_wrapper", "action_map")
@@ -288,7 +293,7 @@ def test_the_shipped_ppo_scratch_config_documents_its_rate_action_recipe():
 
     path = configs_dir() / "ppo_scratch.yml"
     cfg = load_config(path, CYCLE)
-    assert cfg["action_map"] == {"name": "engine_speed", "low_rpm": None, "high_rpm": None}
+    assert cfg["action_map"] == DEFAULT_SPEC
     assert cfg["env_kwargs"]["reward"] == {"fuel": 0.4} and cfg["n_timesteps"] == 4e6
     text = path.read_text()
     hp = re.search(r'--hyperparams env_wrapper:null "(env_kwargs:\{[^"]+\})"', text)
@@ -331,3 +336,26 @@ def test_a_resume_goes_on_in_the_action_coordinates_it_was_trained_in(tmp_path):
         train(CYCLE, algo="es", out=tmp_path / "on", seed=1, timesteps=9_000, progress_bar=False,
               hyperparams=tiny, resume=run / "final_model.zip", eval_episodes=1)  # fmt: skip
     assert not (tmp_path / "on").exists()
+
+
+def _full_launch(lookahead: bool) -> tuple[float, float, int]:
+    """Accel-v0's nominal run, full throttle, constant target 3,490 rpm: time, top rpm, violations."""
+    env = EngineSpeedWrapper(gym.make("cvpst_gym/Accel-v0"), high_rpm=3490.0, lookahead=lookahead)
+    env.reset(seed=0)
+    top, violations = 0.0, 0
+    while True:
+        _, _, term, trunc, info = env.step(np.ones(2, dtype=np.float32))
+        top = max(top, info["engine_speed_max_rpm"])
+        violations += info["constraint_overspeed"] > 0
+        if term or trunc:
+            return info["target_time_s"], top, violations
+
+
+def test_lookahead_holds_a_constant_target_through_the_launch_and_the_upshift():
+    # Without it the variator stays at its largest ratio until the engine is past the target, the
+    # next step runs into the rev limiter (3,570 rpm), and the upshift at the first gear's stop
+    # waits for 3 % more than the target; with it the engine stays within the in-step peak of it.
+    time_la, top_la, violations_la = _full_launch(True)
+    time_lag, top_lag, violations_lag = _full_launch(False)
+    assert top_la <= 3490.0 + 10.0 and violations_la == 0 and time_la < 8.9
+    assert top_lag >= 3560.0 and violations_lag > 10 and time_lag > time_la + 0.5
