@@ -220,3 +220,72 @@ class EngineSpeedWrapper(ComposedActionWrapper):
         """Wrap ``env`` (a cvpst env: its ``unwrapped.params`` build the map)."""
         self.action_map = EngineSpeedAction(env.unwrapped.params, low_rpm, high_rpm, lookahead)  # type: ignore[attr-defined]
         super().__init__(env, self.action_map)
+
+
+def full_launch(
+    high_rpm: float,
+    lookahead: bool,
+    dump_kmh: float | None = None,
+    dump_to: float = -1.0,
+    dump_over_kmh: float = 0.0,
+) -> dict[str, float]:
+    """Accel-v0's nominal episode at full throttle with the constant target ``high_rpm``.
+
+    ``dump_kmh``: from that speed on the target drops, the end-of-run energy dump written as a
+    rule: ``a₀`` goes from +1 to ``dump_to`` (−1: the floor) at once, or linearly over the next
+    ``dump_over_kmh``. Returns the time to 100 km/h (s), the highest engine speed (rpm) and the
+    overspeed violation steps.
+    """
+    env = EngineSpeedWrapper(gym.make("cvpst_gym/Accel-v0"), high_rpm=high_rpm, lookahead=lookahead)
+    _, info = env.reset(seed=0)
+    top, violations, speed = 0.0, 0, 0.0
+    while True:
+        a0 = 1.0
+        if dump_kmh is not None and speed >= dump_kmh:
+            past = 1.0 if dump_over_kmh <= 0 else min((speed - dump_kmh) / dump_over_kmh, 1.0)
+            a0 = 1.0 - (1.0 - dump_to) * past
+        _, _, term, trunc, info = env.step(np.array([a0, 1.0], dtype=np.float32))
+        speed = float(info["speed_kmh"])
+        top = max(top, float(info["engine_speed_max_rpm"]))
+        violations += int(info["constraint_overspeed"] > 0)
+        if term or trunc:
+            return {"time_s": float(info["target_time_s"]), "top_rpm": top, "violations": violations}
+
+
+def main(argv: list[str] | None = None) -> None:
+    """``python -m agents.setpoint``: constant-target launches on Accel-v0 (:func:`full_launch`), a table."""
+    import argparse
+
+    ap = argparse.ArgumentParser(description="Constant-target full-throttle launches on Accel-v0.")
+    ap.add_argument("--high-rpm", type=float, nargs="+", default=[3395.0, 3490.0], help="targets (rpm)")
+    ap.add_argument(
+        "--dump-kmh", type=float, nargs="*", default=[], help="also with the dump from these speeds"
+    )
+    ap.add_argument("--dump-to", type=float, default=-1.0, help="a0 of the dump (default -1: the floor)")
+    ap.add_argument("--dump-over", type=float, default=0.0, help="km/h over which a0 ramps to it (default 0)")
+    args = ap.parse_args(argv)
+    if not (-1.0 <= args.dump_to <= 1.0 and args.dump_over >= 0.0):
+        ap.error(
+            f"needs -1 <= --dump-to <= 1 and --dump-over >= 0, got {args.dump_to:g} and {args.dump_over:g}"
+        )
+    print(
+        f"{'target rpm':>10} {'lookahead':>9} {'dump from':>10} {'to a0':>6} {'over':>8} {'time s':>8} "
+        f"{'top rpm':>8} {'violations':>10}"
+    )
+    for high in args.high_rpm:
+        for lookahead in (False, True):
+            for dump in [None, *args.dump_kmh]:
+                r = full_launch(high, lookahead, dump, args.dump_to, args.dump_over)
+                where, to, over = (
+                    ("-", "-", "-")
+                    if dump is None
+                    else (f"{dump:g} km/h", f"{args.dump_to:g}", f"{args.dump_over:g} km/h")
+                )
+                print(
+                    f"{high:10.0f} {str(lookahead).lower():>9} {where:>10} {to:>6} {over:>8} "
+                    f"{r['time_s']:8.3f} {r['top_rpm']:8.1f} {r['violations']:10d}"
+                )
+
+
+if __name__ == "__main__":
+    main()

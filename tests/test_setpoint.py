@@ -16,7 +16,7 @@ import yaml
 import cvpst_gym  # noqa: F401
 from agents.cycle_baselines import CycleTracker
 from agents.fuel_cut import closed_throttle_by_speed
-from agents.setpoint import EngineSpeedAction, EngineSpeedWrapper, make_action_map
+from agents.setpoint import EngineSpeedAction, EngineSpeedWrapper, full_launch, make_action_map
 from agents.train import load_config, train
 from cvpst_gym.config import configs_dir
 from cvpst_gym.units import RAD_S_PER_RPM as RPM
@@ -338,24 +338,28 @@ def test_a_resume_goes_on_in_the_action_coordinates_it_was_trained_in(tmp_path):
     assert not (tmp_path / "on").exists()
 
 
-def _full_launch(lookahead: bool) -> tuple[float, float, int]:
-    """Accel-v0's nominal run, full throttle, constant target 3,490 rpm: time, top rpm, violations."""
-    env = EngineSpeedWrapper(gym.make("cvpst_gym/Accel-v0"), high_rpm=3490.0, lookahead=lookahead)
-    env.reset(seed=0)
-    top, violations = 0.0, 0
-    while True:
-        _, _, term, trunc, info = env.step(np.ones(2, dtype=np.float32))
-        top = max(top, info["engine_speed_max_rpm"])
-        violations += info["constraint_overspeed"] > 0
-        if term or trunc:
-            return info["target_time_s"], top, violations
-
-
 def test_lookahead_holds_a_constant_target_through_the_launch_and_the_upshift():
     # Without it the variator stays at its largest ratio until the engine is past the target, the
     # next step runs into the rev limiter (3,570 rpm), and the upshift at the first gear's stop
     # waits for 3 % more than the target; with it the engine stays within the in-step peak of it.
-    time_la, top_la, violations_la = _full_launch(True)
-    time_lag, top_lag, violations_lag = _full_launch(False)
-    assert top_la <= 3490.0 + 10.0 and violations_la == 0 and time_la < 8.9
-    assert top_lag >= 3560.0 and violations_lag > 10 and time_lag > time_la + 0.5
+    ahead, lag = full_launch(3490.0, True), full_launch(3490.0, False)
+    assert ahead["top_rpm"] <= 3490.0 + 10.0 and ahead["violations"] == 0 and ahead["time_s"] < 8.9
+    assert lag["top_rpm"] >= 3560.0 and lag["violations"] > 10 and lag["time_s"] > ahead["time_s"] + 0.5
+    # the end-of-run dump as a rule: the target to the floor for the last ~2.5 km/h gains ~0.1 s
+    dumped = full_launch(3490.0, True, 97.5)
+    assert dumped["violations"] == 0 and dumped["time_s"] < ahead["time_s"] - 0.05
+
+
+def test_the_launch_table_refuses_a_dump_outside_the_action_range(capsys):
+    from agents.setpoint import main
+
+    with pytest.raises(SystemExit) as exc:
+        main(["--dump-to", "2"])
+    assert exc.value.code == 2 and "--dump-to" in capsys.readouterr().err
+
+
+def test_a_shallow_dump_ramp_gains_where_a_deep_dump_one_step_early_loses():
+    # docs/results.md: the floor from 97.2 km/h (one step before 97.4) costs ~1 s; a ramp to 0 does not
+    hold = full_launch(3490.0, True)["time_s"]
+    assert full_launch(3490.0, True, 97.2)["time_s"] > hold + 0.5
+    assert full_launch(3490.0, True, 97.0, 0.0, 3.0)["time_s"] < hold - 0.03
