@@ -319,8 +319,9 @@ def ratio_toward_k(
     Inside the current step-up gear's span the rate reaches it in one step; beyond the span by more
     than the hysteresis ``T[T_HYSTERESIS]`` it runs into the stop and shifts
     (:func:`_shift_rate_k`); while the launch clutch slips the variator goes to its largest ratio.
-    Reads ``T[T_HYSTERESIS]``, ``T[T_RATE_STEP]`` and ``T[T_SLIP_SPEED]`` only (also the engine-speed
-    action of :mod:`agents.setpoint`).
+    Reads ``T[T_HYSTERESIS_UP]`` (the upshift's), ``T[T_HYSTERESIS]`` (the downshift's),
+    ``T[T_RATE_STEP]`` and ``T[T_SLIP_SPEED]`` only (also the engine-speed action of
+    :mod:`agents.setpoint`, which builds its own ``T``).
     """
     r, rf = P[V_RADIUS], P[V_RF]
     rc_min, rc_max = P[C_RC_MIN], P[C_RC_MAX]

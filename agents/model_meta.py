@@ -122,9 +122,20 @@ def _from_sidecar(model: Path, sidecar: Path) -> ModelMeta:
         env_kwargs=dict(env_kwargs or {}),
         residual=meta.get("residual"),
         residual_scale=tuple(meta.get("residual_scale") or (0.5, 0.5)),
-        action_map=meta.get("action_map"),
+        action_map=recorded_action_map(meta.get("action_map")),
         obs_normalization=meta.get("obs_normalization"),
     )
+
+
+def recorded_action_map(value: Any) -> Any:
+    """An ``action_map`` record as it reads today (``lookahead`` added as false where it is missing).
+
+    The engine-speed action's ``lookahead`` (:mod:`agents.setpoint`) did not exist when the first
+    models were recorded; they ran without it, and read so they compare equal to a config's record.
+    """
+    if isinstance(value, dict) and value.get("name") == "engine_speed" and "lookahead" not in value:
+        return {**value, "lookahead": False}
+    return value
 
 
 def _from_run_dir(model: Path, config: Path) -> ModelMeta:
@@ -148,7 +159,7 @@ def _from_run_dir(model: Path, config: Path) -> ModelMeta:
         env_kwargs=dict(cfg.get("env_kwargs") or {}),
         residual=cfg.get("residual"),
         residual_scale=tuple(cfg.get("residual_scale") or (0.5, 0.5)),
-        action_map=cfg.get("action_map"),
+        action_map=recorded_action_map(cfg.get("action_map")),
         obs_normalization=stats,
     )
 

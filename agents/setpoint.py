@@ -107,7 +107,7 @@ class EngineSpeedAction:
         t[T_SLIP_SPEED] = pt.clutch_speed * (1.0 - 1e-6)
         self._T = t
 
-    def kwargs(self) -> dict[str, float]:
+    def kwargs(self) -> dict[str, float | bool]:
         """The map's keywords as a config or the model metadata records them (rpm)."""
         return {"low_rpm": self.low / RPM, "high_rpm": self.high / RPM, "lookahead": self.lookahead}
 
@@ -144,7 +144,11 @@ class EngineSpeedAction:
 
 @njit
 def setpoint_k(P, T, cols, half, centre, obs, action, low, high, ahead, out) -> None:  # type: ignore[no-untyped-def]
-    """Every row: the rate toward ``ω* r / V`` (:func:`~agents.cycle_baselines.ratio_toward_k`), the pedal."""
+    """Every row: the rate toward ``ω* r / V`` (:func:`~agents.cycle_baselines.ratio_toward_k`), the pedal.
+
+    ``ahead`` (s; 0: off) is the lookahead: ``V`` is then the speed at the end of the step,
+    ``max(V + a·ahead, 0)`` at the observation's acceleration ``a`` (0.1 m/s at least, as ``V``).
+    """
     r, rf = P[V_RADIUS], P[V_RF]
     for i in range(obs.shape[0]):
         speed = max(obs[i, cols[0]] * half[cols[0]] + centre[cols[0]], 0.0)
@@ -168,15 +172,17 @@ def action_map_spec(kwargs: dict[str, Any]) -> dict[str, Any]:
     """The recorded form ``{name: engine_speed, low_rpm, high_rpm, lookahead}`` of the wrapper's keywords.
 
     ``ValueError`` naming the keyword for an unknown one, a value that is not a number > 0 (rpm)
-    or null (the default), ``low_rpm >= high_rpm``, or a ``lookahead`` that is not a bool. A given
+    or null (the default), ``low_rpm >= high_rpm``, or a ``lookahead`` that is not a bool or null. A given
     end against the other's default is checked on the car (:class:`EngineSpeedAction`). A record
     without ``lookahead`` (every one before it existed) reads as ``false``.
     """
     if not set(kwargs) <= {"low_rpm", "high_rpm", "lookahead"}:
         raise ValueError(f"takes low_rpm, high_rpm and lookahead, got {sorted(kwargs)}")
-    lookahead = kwargs.get("lookahead", False)
+    lookahead = kwargs.get("lookahead")
+    if lookahead is None:
+        lookahead = False
     if not isinstance(lookahead, bool):
-        raise ValueError(f"lookahead must be true or false, got lookahead={lookahead!r}")
+        raise ValueError(f"lookahead must be true, false or null (false), got lookahead={lookahead!r}")
     for key, v in kwargs.items():
         if key == "lookahead":
             continue
@@ -237,19 +243,22 @@ def full_launch(
     overspeed violation steps.
     """
     env = EngineSpeedWrapper(gym.make("cvpst_gym/Accel-v0"), high_rpm=high_rpm, lookahead=lookahead)
-    _, info = env.reset(seed=0)
-    top, violations, speed = 0.0, 0, 0.0
-    while True:
-        a0 = 1.0
-        if dump_kmh is not None and speed >= dump_kmh:
-            past = 1.0 if dump_over_kmh <= 0 else min((speed - dump_kmh) / dump_over_kmh, 1.0)
-            a0 = 1.0 - (1.0 - dump_to) * past
-        _, _, term, trunc, info = env.step(np.array([a0, 1.0], dtype=np.float32))
-        speed = float(info["speed_kmh"])
-        top = max(top, float(info["engine_speed_max_rpm"]))
-        violations += int(info["constraint_overspeed"] > 0)
-        if term or trunc:
-            return {"time_s": float(info["target_time_s"]), "top_rpm": top, "violations": violations}
+    try:
+        _, info = env.reset(seed=0)
+        top, violations, speed = 0.0, 0, 0.0
+        while True:
+            a0 = 1.0
+            if dump_kmh is not None and speed >= dump_kmh:
+                past = 1.0 if dump_over_kmh <= 0 else min((speed - dump_kmh) / dump_over_kmh, 1.0)
+                a0 = 1.0 - (1.0 - dump_to) * past
+            _, _, term, trunc, info = env.step(np.array([a0, 1.0], dtype=np.float32))
+            speed = float(info["speed_kmh"])
+            top = max(top, float(info["engine_speed_max_rpm"]))
+            violations += int(info["constraint_overspeed"] > 0)
+            if term or trunc:
+                return {"time_s": float(info["target_time_s"]), "top_rpm": top, "violations": violations}
+    finally:
+        env.close()
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -264,10 +273,10 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--dump-to", type=float, default=-1.0, help="a0 of the dump (default -1: the floor)")
     ap.add_argument("--dump-over", type=float, default=0.0, help="km/h over which a0 ramps to it (default 0)")
     args = ap.parse_args(argv)
-    if not (-1.0 <= args.dump_to <= 1.0 and args.dump_over >= 0.0):
-        ap.error(
-            f"needs -1 <= --dump-to <= 1 and --dump-over >= 0, got {args.dump_to:g} and {args.dump_over:g}"
-        )
+    if not -1.0 <= args.dump_to <= 1.0:
+        ap.error(f"--dump-to must lie in [-1, 1] (an action), got --dump-to {args.dump_to:g}")
+    if not args.dump_over >= 0.0:
+        ap.error(f"--dump-over must be >= 0 (km/h), got --dump-over {args.dump_over:g}")
     print(
         f"{'target rpm':>10} {'lookahead':>9} {'dump from':>10} {'to a0':>6} {'over':>8} {'time s':>8} "
         f"{'top rpm':>8} {'violations':>10}"

@@ -450,13 +450,13 @@ def _check_action_map(env_id: str, cfg: dict[str, Any], where: str) -> None:
 
 def _check_resume_action_map(path: Path, cfg: dict[str, Any]) -> None:
     """A ``--resume`` goes on in the action coordinates it was trained in (its run's ``action_map``)."""
-    from agents.model_meta import read_model_meta
+    from agents.model_meta import read_model_meta, recorded_action_map
 
     try:
         meta = read_model_meta(path)
     except ValueError:  # a checkpoint without its run's record: nothing to compare
         return
-    if meta.action_map != cfg.get("action_map"):
+    if meta.action_map != recorded_action_map(cfg.get("action_map")):
         raise ValueError(
             f"--resume {path} was trained with action_map={meta.action_map} ({meta.source}); the section's "
             f"env_wrapper must give the same, got action_map={cfg.get('action_map')}"

@@ -8,6 +8,8 @@ it, its model composes it in ``cvpst evaluate`` as the zoo's wrapper does on one
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -145,7 +147,7 @@ def test_the_wrapper_steps_the_env_with_the_composed_action():
         ),
         ("{agents.setpoint.EngineSpeedWrapper: {low_rpm: 0}}", "low_rpm must be a number > 0"),
         ("{agents.setpoint.EngineSpeedWrapper: {low_rpm: 3000, high_rpm: 2000}}", "needs low_rpm < high_rpm"),
-        ("{agents.setpoint.EngineSpeedWrapper: {lookahead: 1}}", "lookahead must be true or false, got"),
+        ("{agents.setpoint.EngineSpeedWrapper: {lookahead: 1}}", "lookahead must be true, false or null"),
         ("gymnasium.wrappers.ClipAction", "env_wrapper must be one of"),
     ],
 )
@@ -235,18 +237,12 @@ def test_the_training_vec_env_steps_the_cars_with_the_composed_action():
 
 def test_the_shipped_cycle_model_through_the_wrapper_drives_the_episode_cvpst_evaluate_drives():
     """README's plain-SB3 use of ``es_cycle.zip`` (through the wrapper) against the runner."""
-    from pathlib import Path
-
     from agents.load import make_agent
     from agents.model_meta import read_model_meta
     from agents.runner import run_episodes
 
     path = Path(__file__).resolve().parent.parent / "agents" / "models" / "es_cycle.zip"
-    assert read_model_meta(path, "es").action_map == {
-        "name": "engine_speed",
-        "low_rpm": None,
-        "high_rpm": None,
-    }
+    assert read_model_meta(path, "es").action_map == DEFAULT_SPEC  # recorded before lookahead: off
     kwargs = {"cycle": "udds", "window_s": 50.0}
     info = _plain_episode(path, kwargs, 0)
     summary = run_episodes(CYCLE, lambda p: make_agent("es", str(path), p), 1, 0, kwargs)[0].summary()
@@ -355,7 +351,9 @@ def test_the_launch_table_refuses_a_dump_outside_the_action_range(capsys):
 
     with pytest.raises(SystemExit) as exc:
         main(["--dump-to", "2"])
-    assert exc.value.code == 2 and "--dump-to" in capsys.readouterr().err
+    assert exc.value.code == 2 and "--dump-to must lie in [-1, 1] (an action), got --dump-to 2" in (
+        capsys.readouterr().err
+    )
 
 
 def test_a_shallow_dump_ramp_gains_where_a_deep_dump_one_step_early_loses():
@@ -363,3 +361,23 @@ def test_a_shallow_dump_ramp_gains_where_a_deep_dump_one_step_early_loses():
     hold = full_launch(3490.0, True)["time_s"]
     assert full_launch(3490.0, True, 97.2)["time_s"] > hold + 0.5
     assert full_launch(3490.0, True, 97.0, 0.0, 3.0)["time_s"] < hold - 0.03
+
+
+def test_lookahead_travels_with_the_record_and_an_old_record_reads_as_without_it(tmp_path):
+    from agents.model_meta import read_model_meta, recorded_action_map
+    from agents.setpoint import action_map_spec
+
+    params = gym.make(CYCLE).unwrapped.params
+    spec = action_map_spec({"lookahead": True, "high_rpm": 3490})
+    assert make_action_map(spec, params).lookahead and make_action_map(spec, params).kwargs()["lookahead"]
+    old = {"name": "engine_speed", "low_rpm": None, "high_rpm": None}
+    assert not make_action_map(old, params).lookahead and recorded_action_map(old) == DEFAULT_SPEC
+    assert action_map_spec({"lookahead": None}) == DEFAULT_SPEC
+    # a shipped model recorded before the key existed compares equal to today's config (a --resume)
+    path = Path(__file__).resolve().parent.parent / "agents" / "models" / "es_cycle.zip"
+    assert read_model_meta(path, "es").action_map == DEFAULT_SPEC
+    from agents.train import _check_resume_action_map
+
+    _check_resume_action_map(path, load_config(configs_dir() / "es.yml", CYCLE, "es"))
+    with pytest.raises(ValueError, match="was trained with action_map"):
+        _check_resume_action_map(path, {"action_map": spec})
