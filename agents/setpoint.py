@@ -90,7 +90,7 @@ class EngineSpeedAction:
             )
         self.low, self.high = low, high
         self.lookahead = bool(lookahead)
-        self._dt = params.dt
+        self._ahead = params.dt if self.lookahead else 0.0  # setpoint_k's lookahead (s; 0: off)
         entries = params.observation_table()
         names = [e.name for e in entries]
         self._cols = np.array([names.index(n) for n in _COLS], dtype=np.int64)
@@ -135,7 +135,7 @@ class EngineSpeedAction:
         out = np.empty((o.shape[0], 2))
         setpoint_k(
             self._P, self._T, self._cols, self._half, self._centre, o, a, self.low, self.high,
-            self._dt if self.lookahead else 0.0, out,
+            self._ahead, out,
         )  # fmt: skip
         if not np.all(np.isfinite(out)):
             raise ValueError("engine-speed action: a non-finite observation or action reached the map")
