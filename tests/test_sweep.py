@@ -213,9 +213,10 @@ def test_tiny_local_sweep_writes_the_tables_and_matches_a_direct_run(tmp_path):
     cfg = _write(tmp_path, "tiny.yml", TINY)
     out = tmp_path / "out"
     t0 = time.perf_counter()
-    # The first sweep of a fresh clone's suite: its Ray trials compile the kernels into an empty
-    # cache (194 s for this sweep alone on an idle host, 12-21; beside the other xdist worker it
-    # passed 300 s twice). The timeout only guards against a hang; the wall is printed, not asserted.
+    # On an empty cache without the suite's warm-up (tests/warm_kernels.py: -n 0, or
+    # CVPST_TEST_WARMUP=0) its Ray trials compile the kernels themselves: 194 s for this sweep
+    # alone on an idle host, 12-21, over 300 s beside the other xdist worker (29 s with the
+    # warm-up). The timeout only guards against a hang; the wall is printed, not asserted.
     proc = subprocess.run([*CVPST, "sweep", "--config", str(cfg), "--out", str(out), "--no-progress"],
                           capture_output=True, text=True, timeout=900)  # fmt: skip
     wall = time.perf_counter() - t0
