@@ -15,7 +15,6 @@ worker, CLI subprocess and Ray trial would otherwise compile the same kernels it
 """
 
 import contextlib
-import importlib.util
 import os
 import subprocess
 import sys
@@ -36,21 +35,21 @@ WARMUP_TIMEOUT_S = 1800
 def _warmup_wanted(session) -> bool:
     if not session.config.pluginmanager.has_plugin("dsession"):
         return False  # no xdist workers to start: a worker itself, -n 0, --collect-only, -p no:xdist
-    jit_off = os.environ.get("NUMBA_DISABLE_JIT", "0") not in ("", "0")
-    return os.environ.get("CVPST_TEST_WARMUP", "1") != "0" and not jit_off
+    from cvpst_gym.physics.jit import DISABLED  # NUMBA_DISABLE_JIT=1: nothing to compile
+
+    return os.environ.get("CVPST_TEST_WARMUP", "1") != "0" and not DISABLED
 
 
 def _warm_up() -> str:
     """Run ``warm_kernels.GROUPS`` in two processes at once; what they printed, and their failures."""
-    script = Path(__file__).with_name("warm_kernels.py")
-    spec = importlib.util.spec_from_file_location("warm_kernels", script)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)  # only its names: the first uses run in the subprocesses
+    from tests import warm_kernels  # only its names: the first uses run in the subprocesses
+
+    script = Path(warm_kernels.__file__)
     t0 = time.perf_counter()
     lines, failed = [], []
     with contextlib.ExitStack() as stack:
         runs = []  # (process, its stdout, its stderr): files, so that neither can fill a pipe and stall
-        for group in module.GROUPS:
+        for group in warm_kernels.GROUPS:
             out, err = (
                 stack.enter_context(tempfile.TemporaryFile("w+", encoding="utf-8", errors="replace"))
                 for _ in range(2)

@@ -1,24 +1,17 @@
 """The suite's warm-up (``tests/warm_kernels.py``, run by ``tests/conftest.py``) runs every first use."""
 
-import importlib.util
-from pathlib import Path
+from tests import warm_kernels
 
 
 def test_every_first_use_of_the_warm_up_runs(capsys):
     """A first use that raises would leave its kernels to compile in every worker: exit 0, each timed."""
-    spec = importlib.util.spec_from_file_location("warm_kernels", Path(__file__).with_name("warm_kernels.py"))
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    assert module.main() == 0, capsys.readouterr().err
+    assert warm_kernels.main() == 0, capsys.readouterr().err
     printed = capsys.readouterr().out.splitlines()
-    names = [name for name, _ in module.FIRST_USES]
+    names = [name for name, _ in warm_kernels.FIRST_USES]
     assert [line.split(":")[0] for line in printed] == names
-    assert sorted(name for group in module.GROUPS for name in group) == sorted(names)  # each once
+    assert sorted(name for group in warm_kernels.GROUPS for name in group) == sorted(names)  # each once
 
 
 def test_the_warm_up_refuses_a_name_it_does_not_have(capsys):
-    spec = importlib.util.spec_from_file_location("warm_kernels", Path(__file__).with_name("warm_kernels.py"))
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    assert module.main(["no such use"]) == 2
+    assert warm_kernels.main(["no such use"]) == 2
     assert "no first use named 'no such use'" in capsys.readouterr().err
