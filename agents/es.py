@@ -183,8 +183,17 @@ class MLP:
         return np.concatenate(parts).astype(np.float64)
 
 
-def make_policy(observation_space: Any, action_space: Any, net_arch: list[int]) -> Any:
+def make_policy(
+    observation_space: Any,
+    action_space: Any,
+    net_arch: list[int],
+    features: dict[str, list[Any]] | None = None,
+) -> Any:
     """SB3's ``ActorCriticPolicy`` with a tanh actor of ``net_arch`` (the value head: linear, unused).
+
+    ``features`` (:func:`agents.features.symlog_spec`) makes the policy's input the observation with
+    the symlog of those entries appended (:class:`agents.features.SymlogFeatures`); None: the
+    observation itself.
 
     Torch initialises the layers from a fixed seed (the process's generator is left as it was): the
     actor's weights are always overwritten from θ, and the unused value head is then the same in
@@ -194,6 +203,11 @@ def make_policy(observation_space: Any, action_space: Any, net_arch: list[int]) 
     import torch
     from stable_baselines3.common.policies import ActorCriticPolicy
 
+    extractor: dict[str, Any] = {}
+    if features is not None:
+        from agents.features import SymlogFeatures
+
+        extractor = {"features_extractor_class": SymlogFeatures, "features_extractor_kwargs": features}
     with torch.random.fork_rng(devices=[]):
         torch.default_generator.manual_seed(0)  # the CPU generator only, restored by fork_rng
         return ActorCriticPolicy(
@@ -203,7 +217,33 @@ def make_policy(observation_space: Any, action_space: Any, net_arch: list[int]) 
             net_arch={"pi": list(net_arch), "vf": []},
             activation_fn=torch.nn.Tanh,
             ortho_init=False,
+            **extractor,
         )
+
+
+def features_spec(env_id: str, cfg: dict[str, Any]) -> dict[str, list[Any]] | None:
+    """The policy's symlog inputs (:func:`agents.features.symlog_spec`) on the training env's scaling.
+
+    None without ``policy_kwargs.symlog``. The population's observations come from the training
+    env, and the evaluations map theirs to its scaling (:mod:`agents.obs_map`), so one spec serves
+    both.
+    """
+    names = settings(cfg)["policy_kwargs"].get("symlog")
+    if names is None:
+        return None
+    from agents.features import symlog_spec
+    from agents.obs_map import training_params
+
+    return symlog_spec(training_params(env_id, cfg["env_kwargs"]), names)
+
+
+def policy_input(features: dict[str, list[Any]] | None) -> Any:
+    """``f(obs)``: the population's MLP input for scaled observations (the observation without features)."""
+    if features is None:
+        return lambda obs: obs
+    from agents.features import symlog_features
+
+    return lambda obs: symlog_features(obs, **features)
 
 
 def es_state_path(model: str | Path) -> Path:
@@ -239,9 +279,17 @@ def check_settings(cfg: dict[str, Any], where: str) -> None:
         and all(isinstance(u, int) and not isinstance(u, bool) and u >= 1 for u in arch)
     ):
         raise ValueError(f"{where}: policy_kwargs.net_arch must be a list of integers >= 1, got {arch!r}")
-    extra = sorted(set(s["policy_kwargs"]) - {"net_arch"})
+    extra = sorted(set(s["policy_kwargs"]) - {"net_arch", "symlog"})
     if extra:
-        raise ValueError(f"{where}: es's policy_kwargs may only set net_arch, got {extra}")
+        raise ValueError(f"{where}: es's policy_kwargs may only set net_arch and symlog, got {extra}")
+    symlog = s["policy_kwargs"].get("symlog")
+    if symlog is not None and not (
+        isinstance(symlog, list) and symlog and all(isinstance(n, str) for n in symlog)
+    ):
+        raise ValueError(
+            f"{where}: policy_kwargs.symlog must be a non-empty list of observation entry names, "
+            f"got symlog={symlog!r}"
+        )
     if cfg.get("policy", "MlpPolicy") != "MlpPolicy":
         raise ValueError(f"{where}: es trains an MlpPolicy, got policy={cfg['policy']!r}")
     if s["sigma_final"] is not None and s["sigma_final"] > s["sigma"]:
@@ -305,18 +353,23 @@ class Population:
         self.observation_space = first.single_observation_space
         self.action_space = first.single_action_space
 
-    def returns(self, mlp: MLP, thetas: np.ndarray, seeds: list[int]) -> tuple[np.ndarray, int]:
+    def returns(
+        self, mlp: MLP, thetas: np.ndarray, seeds: list[int], inputs: Any = None
+    ) -> tuple[np.ndarray, int]:
         """Each policy's mean undiscounted return over the generation's episodes, and the env steps.
 
         ``seeds`` are the seeds of the ``episodes`` drawn episodes, the same for every member (the
-        nominal episode is the registered start, seeded 0).
+        nominal episode is the registered start, seeded 0). ``inputs(obs)`` is the MLP's input
+        (:func:`policy_input`; None: the observation).
         """
+        feed = inputs if inputs is not None else (lambda obs: obs)
         total = np.zeros(self.members)
         steps = count = 0
         for (env, per, drawn), amap in zip(self.envs, self.maps, strict=True):
             episode_seeds = [seeds[j] if drawn else 0 for _ in range(self.members) for j in range(per)]
             repeated = np.repeat(thetas, per, axis=0)
-            r, n = _rollout(env, lambda obs, th=repeated, m=amap: m(obs, mlp.act(th, obs)), episode_seeds)
+            act = lambda obs, th=repeated, m=amap: m(obs, mlp.act(th, feed(obs)))  # noqa: E731
+            r, n = _rollout(env, act, episode_seeds)
             total += r.reshape(self.members, per).sum(axis=1)
             steps += n
             count += per
@@ -461,8 +514,10 @@ def policy_sizes(env_id: str, cfg: dict[str, Any]) -> tuple[int, ...]:
             raise ValueError(f"{key} must be keywords of {env_id}'s env, got {cfg[key]!r} ({exc})") from None
         if not sizes:
             n_obs, n_act = env.single_observation_space.shape[0], env.single_action_space.shape[0]
-            sizes = (int(n_obs), *settings(cfg)["policy_kwargs"]["net_arch"], int(n_act))
+            n_in = int(n_obs) + len(settings(cfg)["policy_kwargs"].get("symlog") or ())
+            sizes = (n_in, *settings(cfg)["policy_kwargs"]["net_arch"], int(n_act))
         env.close()
+    features_spec(env_id, cfg)  # the symlog entries' names, before anything is written
     return sizes
 
 
@@ -551,10 +606,11 @@ def train_es(
     eval_env = gym.make_vec(
         env_id, num_envs=eval_episodes, vectorization_mode="vector_entry_point", **cfg["eval_env_kwargs"]
     ).unwrapped
-    mlp = MLP(
-        (int(pop.observation_space.shape[0]), *s["policy_kwargs"]["net_arch"], int(pop.action_space.shape[0]))
-    )
-    policy = make_policy(pop.observation_space, pop.action_space, s["policy_kwargs"]["net_arch"])
+    features = features_spec(env_id, cfg)
+    inputs = policy_input(features)
+    n_in = int(pop.observation_space.shape[0]) + len(s["policy_kwargs"].get("symlog") or ())
+    mlp = MLP((n_in, *s["policy_kwargs"]["net_arch"], int(pop.action_space.shape[0])))
+    policy = make_policy(pop.observation_space, pop.action_space, s["policy_kwargs"]["net_arch"], features)
     if resume is not None:  # checked against net_arch by check_resume (agents.train.check_inputs)
         opt = Optimizer.load(es_state_path(resume))
     else:
@@ -576,7 +632,7 @@ def train_es(
             eps = opt.rng.standard_normal((pairs, mlp.size))
             seeds = [int(x) for x in opt.rng.integers(0, 2**31 - 1, size=max(int(s["episodes"]), 1))]
             thetas = np.concatenate([opt.theta + sigma * eps, opt.theta - sigma * eps, opt.theta[None]])
-            fitness, steps = pop.returns(mlp, thetas, seeds)
+            fitness, steps = pop.returns(mlp, thetas, seeds, inputs)
             grad = es_gradient(fitness[:-1], eps, sigma) - float(s["weight_decay"]) * opt.theta
             with atomic.uninterrupted():  # the generation's update, evaluation, row and saves, whole
                 opt.timesteps += steps
