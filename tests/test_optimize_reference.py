@@ -99,3 +99,36 @@ def test_evaluate_reports_the_optimal_agent_and_every_fraction(tmp_path):
     rnd = data["sets"]["randomized"]["agents"]["redline"]["episodes"][0]
     assert rnd["fraction_of_optimum"] is None and "randomised" in rnd["fraction_of_optimum_reason"]
     assert "| optimal | 8.73 |" in res_["markdown"] and "of optimum" in res_["markdown"]
+
+
+def _nominal(env_id, name, cycle=None):
+    """The summary of agent ``name`` on the nominal episode (the whole ``cycle`` on Cycle-v0)."""
+    from agents.load import make_agent
+
+    kwargs = {} if cycle is None else {"cycle": cycle}
+    (rec,) = run_episodes(env_id, lambda p: make_agent(name, None, p), 1, 0, kwargs)
+    return rec.summary()
+
+
+@pytest.mark.parametrize("env_id", [ACCEL, ECO])
+def test_the_optimal_agent_is_never_worse_than_a_baseline_on_its_episode(env_id):
+    """Accel: no baseline reaches 100 km/h sooner; EcoAccel: none that reaches it burns less fuel."""
+    from agents.baselines import BASELINES
+
+    best = _nominal(env_id, "optimal")
+    assert best["success"] == 1.0 and best["violation_steps"] == 0
+    metric = "time_to_target_s" if env_id == ACCEL else "fuel_g"
+    for name in BASELINES:
+        s = _nominal(env_id, name)
+        assert s["success"] == 1.0, name  # every baseline reaches the target on the nominal episode
+        assert best[metric] <= s[metric], (name, best[metric], s[metric])
+
+
+@pytest.mark.parametrize("cycle", ["udds", "hwfet", "us06", "wltc_3b"])
+def test_the_optimal_agent_burns_no_more_than_the_cycle_tracker_on_a_whole_cycle(cycle):
+    best, tracker = (
+        _nominal("cvpst_gym/Cycle-v0", "optimal", cycle),
+        _nominal("cvpst_gym/Cycle-v0", "cycle-tracker", cycle),
+    )
+    assert best["violation_steps"] == 0 and best["time_in_band"] >= 0.98
+    assert best["fuel_g"] < tracker["fuel_g"], (best["fuel_g"], tracker["fuel_g"])
