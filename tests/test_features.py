@@ -60,6 +60,9 @@ def test_the_numpy_features_and_forward_pass_are_the_saved_policys_action(tmp_pa
     ours = mlp.act(np.repeat(theta[None], 40, axis=0), symlog_features(obs, **spec))
     theirs, _ = loaded.predict(obs, deterministic=True)
     np.testing.assert_allclose(ours, theirs, atol=1e-5)
+    from agents.act import DeterministicActor  # cvpst evaluate's forward pass: the same bits
+
+    np.testing.assert_array_equal(DeterministicActor(loaded)(obs), theirs)
     with th.no_grad():
         torch_feats = loaded.features_extractor(th.as_tensor(obs)).numpy()
     np.testing.assert_allclose(torch_feats, symlog_features(obs, **spec), rtol=1e-5, atol=1e-6)
@@ -105,3 +108,19 @@ def test_an_es_run_with_symlog_inputs_saves_a_model_cvpst_evaluate_drives(tmp_pa
     assert cli.main(["evaluate", "--env", ACCEL, "--agents", f"es:{run}", "--episodes", "1",
                      "--random-episodes", "0", "--no-plots", "--out", str(tmp_path / "ev")]) == 0  # fmt: skip
     assert "es (" in capsys.readouterr().out
+
+
+def test_the_shipped_accel_model_reads_the_symlog_input_and_dumps_at_the_end():
+    """``es_accel.zip`` (docs/results.md): its symlog input loaded with it, the end-of-run dump, ≥ 0.99."""
+    from pathlib import Path
+
+    from agents.load import make_agent
+    from agents.optimize import reference as ref
+    from agents.runner import run_episodes
+
+    path = Path(__file__).resolve().parent.parent / "agents" / "models" / "es_accel.zip"
+    assert isinstance(es.ES.load(path).features_extractor, SymlogFeatures)
+    (rec,) = run_episodes(ACCEL, lambda p: make_agent("es", str(path), p), 1, 0)
+    s, tr = rec.summary(), rec.trace()
+    assert s["violation_steps"] == 0 and ref.fraction_of_optimum("accel", s) >= 0.99
+    assert tr["engine_speed_rpm"][-1] < 2_000 < 3_400 < tr["engine_speed_rpm"][-5]  # the ratio dropped

@@ -1,5 +1,5 @@
 env_id: cvpst_gym/Accel-v0
-seed: 3
+seed: 1
 algo: es
 policy: MlpPolicy
 normalize: false
@@ -13,8 +13,14 @@ policy_kwargs:
   net_arch:
   - 32
   - 32
+  symlog:
+  - speed_gap
 n_timesteps: 40000000
 sigma_final: 0.002
+env_wrapper:
+  agents.setpoint.EngineSpeedWrapper:
+    lookahead: true
+    high_rpm: 3490
 env_kwargs:
   randomize:
     grade_percent:
@@ -35,13 +41,17 @@ env_kwargs:
     belt: 0.0
   constraints:
     overspeed_margin: 0.002
-n_envs: 16
 residual: null
 residual_scale:
 - 0.5
 - 0.5
+action_map:
+  name: engine_speed
+  low_rpm: null
+  high_rpm: 3490
+  lookahead: true
 eval_env_kwargs: {}
-config_file: es.yml  # the shipped config (the run recorded its path): its Accel section as shipped; runs/es-accel-sf-seed3 (seed 3); final model
-eval_freq: 10000
-wall_time_s: 300.3
-timesteps_done: 40005025
+config_file: es.yml
+eval_freq: 10000000
+wall_time_s: 397.6
+timesteps_done: 40000814

@@ -26,8 +26,19 @@ cvpst_gym/EcoAccel-v0:
 
 cvpst_gym/Accel-v0:
   <<: *default
-  n_timesteps: !!float 4e7
+  n_timesteps: !!float 4e7  # ~6 min a seed (docs/results.md: 0.999 of the optimum for each of 3 seeds)
   sigma_final: 0.002        # the overspeed penalty is a cliff: a shrinking sigma lets the hold near it
+  # The first action is a target engine speed (agents/setpoint.py, its lookahead on, +1 = 3490 rpm:
+  # the redline hold is one constant action), and the policy's input carries the symlog of the gap
+  # to the target (agents/features.py): the last 3 km/h, where the optimum drops the ratio, are
+  # 1 % of that entry's scaled range. With both, every seed learns the end-of-run dump (0.999);
+  # with the action alone, 0.988 (no dump); the rate-action recipe (0.983) is
+  # --hyperparams env_wrapper:null "policy_kwargs:{net_arch: [32, 32]}".
+  env_wrapper:
+    agents.setpoint.EngineSpeedWrapper: {lookahead: true, high_rpm: 3490}
+  policy_kwargs:
+    net_arch: [32, 32]
+    symlog: [speed_gap]
   # Time paid at 1.0/s, overspeed sharply (as ppo_scratch.yml), and the belt's warning zone free:
   # the target prices time and violations, not the zone (docs/results.md).
   env_kwargs:
