@@ -30,7 +30,9 @@ then a target engine speed, turned into the env's rate action by the ratio contr
 reads it from the run's ``action_map``). No residual: the policy is trained from scratch.
 
 The policy is stable-baselines3's ``ActorCriticPolicy`` (``MlpPolicy``: a tanh MLP of
-``policy_kwargs.net_arch`` and a linear output; its value head is not trained), saved with SB3's
+``policy_kwargs.net_arch`` and a linear output; its value head is not trained; ``policy_kwargs.symlog``,
+a list of observation entries, appends their symlog in physical units to its input:
+:mod:`agents.features`), saved with SB3's
 ``policy.save``: ``ActorCriticPolicy.load(path)`` reads a model, and ``cvpst evaluate --agents
 es:PATH`` evaluates its deterministic action (the Gaussian's mean clipped to the box) as it does
 PPO's. The observation is not normalised (the env scales it to [-1, 1]). The population's actions
@@ -243,7 +245,23 @@ def policy_input(features: dict[str, list[Any]] | None) -> Any:
         return lambda obs: obs
     from agents.features import symlog_features
 
-    return lambda obs: symlog_features(obs, **features)
+    cols, half, centre = features["columns"], features["half"], features["centre"]
+    return lambda obs: symlog_features(obs, cols, half, centre)
+
+
+def input_size(n_obs: int, cfg: dict[str, Any]) -> int:
+    """The MLP's input width: ``n_obs`` observation entries and one per ``policy_kwargs.symlog`` entry."""
+    return int(n_obs) + len(settings(cfg)["policy_kwargs"].get("symlog") or ())
+
+
+def _recorded_features(model: Any) -> dict[str, Any] | None:
+    """The symlog inputs a loaded ES model was saved with (None: the observation alone)."""
+    from agents.features import SymlogFeatures
+
+    ext = getattr(model, "features_extractor", None)
+    if not isinstance(ext, SymlogFeatures):
+        return None
+    return {"names": ext.names, "columns": ext.columns, "half": ext.half, "centre": ext.centre}
 
 
 def es_state_path(model: str | Path) -> Path:
@@ -514,8 +532,7 @@ def policy_sizes(env_id: str, cfg: dict[str, Any]) -> tuple[int, ...]:
             raise ValueError(f"{key} must be keywords of {env_id}'s env, got {cfg[key]!r} ({exc})") from None
         if not sizes:
             n_obs, n_act = env.single_observation_space.shape[0], env.single_action_space.shape[0]
-            n_in = int(n_obs) + len(settings(cfg)["policy_kwargs"].get("symlog") or ())
-            sizes = (n_in, *settings(cfg)["policy_kwargs"]["net_arch"], int(n_act))
+            sizes = (input_size(n_obs, cfg), *settings(cfg)["policy_kwargs"]["net_arch"], int(n_act))
         env.close()
     features_spec(env_id, cfg)  # the symlog entries' names, before anything is written
     return sizes
@@ -524,7 +541,8 @@ def policy_sizes(env_id: str, cfg: dict[str, Any]) -> tuple[int, ...]:
 def check_resume(path: Path, cfg: dict[str, Any], env_id: str) -> None:
     """A ``--resume`` of ``es`` must be one of its models with the optimiser state beside it, steps left.
 
-    Its parameters must fit the section's ``net_arch`` on ``env_id``, and the state's θ must be the
+    Its parameters must fit the section's ``net_arch`` and ``symlog`` inputs on ``env_id``, its
+    saved symlog inputs must be the section's (entries and scaling), and the state's θ must be the
     model's actor (θ is float64, the saved policy float32).
     """
     from cvpst_gym.cli import checks
@@ -541,16 +559,27 @@ def check_resume(path: Path, cfg: dict[str, Any], env_id: str) -> None:
     except (OSError, KeyError, ValueError, EOFError, zipfile.BadZipFile) as exc:
         raise ValueError(f"--resume {path}: its state {state.name} cannot be read ({exc})") from None
     mlp = MLP(policy_sizes(env_id, cfg))
+    pk = settings(cfg)["policy_kwargs"]
     if opt.theta.size != mlp.size:
-        arch = settings(cfg)["policy_kwargs"]["net_arch"]
         raise ValueError(
-            f"--resume {path} has {opt.theta.size} parameters; policy_kwargs.net_arch must give as many, "
-            f"got net_arch={arch} ({mlp.size} parameters)"
+            f"--resume {path} has {opt.theta.size} parameters; policy_kwargs.net_arch and symlog must give "
+            f"as many, got net_arch={pk['net_arch']}, symlog={pk.get('symlog')} ({mlp.size} parameters)"
         )
     try:
         model = ES.load(path)
     except Exception as exc:  # torch's and zipfile's errors: whatever keeps the model from loading
         raise ValueError(f"--resume {path} cannot be loaded as an es model ({exc})") from None
+    recorded, wanted = _recorded_features(model), features_spec(env_id, cfg)
+    if (recorded is None) != (wanted is None) or (
+        recorded is not None
+        and wanted is not None
+        and any(recorded[k] != wanted[k] for k in ("columns", "half", "centre"))
+    ):
+        was = None if recorded is None else recorded["names"] or recorded["columns"]
+        raise ValueError(
+            f"--resume {path} was trained with policy_kwargs.symlog={was}; the section's policy_kwargs."
+            f"symlog={pk.get('symlog')} must read the same entries on the same scaling"
+        )
     saved = mlp.from_policy(model)
     if saved.shape != opt.theta.shape:
         raise ValueError(
@@ -608,7 +637,7 @@ def train_es(
     ).unwrapped
     features = features_spec(env_id, cfg)
     inputs = policy_input(features)
-    n_in = int(pop.observation_space.shape[0]) + len(s["policy_kwargs"].get("symlog") or ())
+    n_in = input_size(pop.observation_space.shape[0], cfg)
     mlp = MLP((n_in, *s["policy_kwargs"]["net_arch"], int(pop.action_space.shape[0])))
     policy = make_policy(pop.observation_space, pop.action_space, s["policy_kwargs"]["net_arch"], features)
     if resume is not None:  # checked against net_arch by check_resume (agents.train.check_inputs)

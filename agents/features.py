@@ -2,13 +2,13 @@
 
 The env scales every observation entry affinely from its physical range to [-1, 1]
 (:func:`cvpst_gym.envs.params.observation_table`). For the gap to the target speed that range is
-about ±250 km/h, so the last 3 km/h of an Accel run — where the optimum drops the ratio to hand
+[−297.8, 200] km/h, so the last 3 km/h of an Accel run — where the optimum drops the ratio to hand
 the engine's kinetic energy to the car — span 0.012 of the input. A policy then needs a weight of
 ~100 to act on them, and neither PPO nor ES grew one (docs/results.md, "Accel: the end-of-run
 dump"). The symmetric log of DreamerV3 (Hafner et al. 2023, "Mastering Diverse Domains through
 World Models"), ``symlog(x) = sign(x) ln(1 + |x|)``, of the entry in SI units (the gap in m/s)
 keeps the whole range and gives its last metres per second a slope of ~1: symlog of a 3 km/h gap
-is 0.59, of 100 km/h 3.36.
+is 0.61, of 100 km/h 3.36.
 
 :class:`SymlogFeatures` is an SB3 features extractor: the observation with the symlog of the
 listed columns appended, ``(n, n_obs + k)``. It is saved and loaded with the policy (SB3 records
@@ -38,8 +38,8 @@ __all__ = ["SymlogFeatures", "symlog_features", "symlog_spec"]
 def symlog_spec(params: EnvParams, names: Sequence[str]) -> dict[str, list[Any]]:
     """The keyword arguments of :class:`SymlogFeatures` for entries ``names`` of ``params``' observation.
 
-    One ``ValueError`` naming the entry and the observation's entries for a name it does not have,
-    or for a name given twice.
+    ``{"names", "columns", "half", "centre"}``. One ``ValueError`` naming the entry and the
+    observation's entries for a name it does not have, or for a name given twice.
     """
     entries = params.observation_table()
     known = [e.name for e in entries]
@@ -57,6 +57,7 @@ def symlog_spec(params: EnvParams, names: Sequence[str]) -> dict[str, list[Any]]
     sc = obs_mod.scaling(entries)
     cols = [known.index(n) for n in names]
     return {
+        "names": list(names),
         "columns": cols,
         "half": [float(sc.half[c]) for c in cols],
         "centre": [float(sc.centre[c]) for c in cols],
@@ -80,6 +81,7 @@ class SymlogFeatures(BaseFeaturesExtractor):
         columns: Observation columns to append on the symlog scale.
         half: Each column's half range (physical value = scaled · half + centre).
         centre: Each column's centre.
+        names: The columns' entry names (recorded with the model, for a resume's check).
     """
 
     def __init__(
@@ -88,6 +90,7 @@ class SymlogFeatures(BaseFeaturesExtractor):
         columns: Sequence[int],
         half: Sequence[float],
         centre: Sequence[float],
+        names: Sequence[str] = (),
     ) -> None:
         """The extractor for ``observation_space``."""
         n = int(observation_space.shape[0])
@@ -98,6 +101,8 @@ class SymlogFeatures(BaseFeaturesExtractor):
             )
         super().__init__(observation_space, features_dim=n + len(columns))
         self.columns = [int(c) for c in columns]
+        self.names = list(names)
+        self.half, self.centre = [float(h) for h in half], [float(c) for c in centre]
         self.register_buffer("_cols", th.as_tensor(self.columns, dtype=th.long), persistent=False)
         self.register_buffer("_half", th.as_tensor(list(half), dtype=th.float32), persistent=False)
         self.register_buffer("_centre", th.as_tensor(list(centre), dtype=th.float32), persistent=False)

@@ -415,7 +415,10 @@ def check_inputs(
     if algo == "es":
         from agents.es import check_resume, policy_sizes
 
-        policy_sizes(env_id, cfg)  # the env keywords, before anything is written
+        try:
+            policy_sizes(env_id, cfg)  # the env keywords and symlog entries, before anything is written
+        except ValueError as exc:
+            raise ValueError(f"{where}: {exc}") from None
         if resume is not None:
             check_resume(Path(resume), cfg, env_id)
     else:

@@ -43,12 +43,12 @@ def _fresh(kind: str):
 
 
 @pytest.mark.parametrize(
-    "source", ["ppo_accel.zip", "ppo_cycle.zip", "sac_accel.zip", "es_ecoaccel.zip", "sac", "td3", "ppo-gsde",
-               "ppo-gsde-squashed"],
+    "source", ["ppo_accel.zip", "ppo_cycle.zip", "sac_accel.zip", "es_ecoaccel.zip", "es_accel.zip", "sac",
+               "td3", "ppo-gsde", "ppo-gsde-squashed"],
 )  # fmt: skip
 def test_deterministic_actor_equals_predict(source):
     """Shipped PPO, SAC and ES models and fresh SAC/TD3/gSDE policies: the same actions as predict()."""
-    if source == "es_ecoaccel.zip":
+    if source.startswith("es_"):  # es_accel.zip has a features extractor (agents.features)
         policy = ES.load(MODELS / source)
     elif source.endswith(".zip"):
         cls = SAC if source.startswith("sac") else PPO

@@ -267,7 +267,7 @@ def test_resume_needs_the_state_beside_the_model_and_the_same_net_arch(run, tmp_
             run / "final_model.zip",
             [*TINY, "policy_kwargs:{net_arch: [16]}"],
             10**6,
-            r"net_arch must give as many",
+            r"net_arch and symlog must give as many, got net_arch=\[16\], symlog=None",
         ),
     ]
     for resume, hyper, steps, match in cases:

@@ -35,7 +35,7 @@ def test_the_feature_is_the_symlog_of_the_gap_in_metres_per_second():
     names = [e.name for e in env.params.observation_table()]
     assert spec["columns"] == [names.index("speed_gap")]
     obs, _ = env.reset(seed=0)  # standstill, target 100 km/h: a gap of 27.78 m/s
-    feats = symlog_features(obs, **spec)
+    feats = es.policy_input(spec)(obs)
     assert feats.shape == (1, obs.shape[1] + 1)
     np.testing.assert_array_equal(feats[:, :-1], obs)
     assert feats[0, -1] == pytest.approx(np.log1p(100 / 3.6), rel=1e-5)  # float32 observation
@@ -57,7 +57,7 @@ def test_the_numpy_features_and_forward_pass_are_the_saved_policys_action(tmp_pa
     loaded = es.ES.load(tmp_path / "p.zip")
     assert isinstance(loaded.features_extractor, SymlogFeatures)
     obs = rng.uniform(-1, 1, size=(40, obs_space.shape[0])).astype(np.float32)
-    ours = mlp.act(np.repeat(theta[None], 40, axis=0), symlog_features(obs, **spec))
+    ours = mlp.act(np.repeat(theta[None], 40, axis=0), es.policy_input(spec)(obs))
     theirs, _ = loaded.predict(obs, deterministic=True)
     np.testing.assert_allclose(ours, theirs, atol=1e-5)
     from agents.act import DeterministicActor  # cvpst evaluate's forward pass: the same bits
@@ -65,7 +65,7 @@ def test_the_numpy_features_and_forward_pass_are_the_saved_policys_action(tmp_pa
     np.testing.assert_array_equal(DeterministicActor(loaded)(obs), theirs)
     with th.no_grad():
         torch_feats = loaded.features_extractor(th.as_tensor(obs)).numpy()
-    np.testing.assert_allclose(torch_feats, symlog_features(obs, **spec), rtol=1e-5, atol=1e-6)
+    np.testing.assert_allclose(torch_feats, es.policy_input(spec)(obs), rtol=1e-5, atol=1e-6)
 
 
 @pytest.mark.parametrize(
@@ -90,7 +90,7 @@ def test_a_bad_entry_name_is_one_error_naming_it(names, match):
 )
 def test_bad_symlog_settings_stop_an_es_run_before_anything_is_written(kwargs, match, tmp_path):
     out = tmp_path / "run"
-    with pytest.raises(ValueError, match=match):
+    with pytest.raises(ValueError, match=rf"section 'cvpst_gym/Accel-v0' with --hyperparams .*: .*{match}"):
         train(ACCEL, algo="es", out=out, timesteps=1000, hyperparams=[*TINY, f"policy_kwargs:{kwargs}"],
               progress_bar=False)  # fmt: skip
     assert not out.exists()
@@ -124,3 +124,49 @@ def test_the_shipped_accel_model_reads_the_symlog_input_and_dumps_at_the_end():
     s, tr = rec.summary(), rec.trace()
     assert s["violation_steps"] == 0 and ref.fraction_of_optimum("accel", s) >= 0.99
     assert tr["engine_speed_rpm"][-1] < 2_000 < 3_400 < tr["engine_speed_rpm"][-5]  # the ratio dropped
+
+
+def test_the_populations_return_is_the_saved_policys_on_the_nominal_episode(tmp_path):
+    """End to end: the NumPy features and forward pass ES ranks against the saved policy's evaluation."""
+    import gymnasium as gym
+
+    cfg = {"env_kwargs": {}, "policy_kwargs": {"net_arch": [8], "symlog": ["speed_gap"]}}
+    spec = es.features_spec(ACCEL, cfg)
+    s = es.settings({**cfg, "episodes": 0, "nominal_episode": True})
+    pop = es.Population(ACCEL, {}, 1, s)
+    mlp = es.MLP((es.input_size(pop.observation_space.shape[0], cfg), 8, 2))
+    theta = np.random.default_rng(2).normal(size=mlp.size)
+    theta[-2:] = [1.0, 1.0]  # output biases: full ratio rate and throttle, so the car gets going
+    ours, _ = pop.returns(mlp, theta[None], [0], es.policy_input(spec))
+    pop.close()
+    policy = mlp.to_policy(theta, es.make_policy(pop.observation_space, pop.action_space, [8], spec))
+    env = gym.make_vec(ACCEL, num_envs=1, vectorization_mode="vector_entry_point").unwrapped
+    theirs = es._evaluate(policy, env, ACCEL, {}, 0)
+    env.close()
+    assert np.isfinite(ours[0]) and ours[0] == pytest.approx(theirs, rel=1e-6)
+    features = es.policy_input({**spec, "columns": [0]})  # the speed's column instead of the gap's
+    wrong, _ = es.Population(ACCEL, {}, 1, s).returns(mlp, theta[None], [0], features)
+    assert wrong[0] != pytest.approx(theirs, rel=1e-6)
+
+
+def test_a_resume_must_read_the_same_symlog_inputs(tmp_path):
+    hp = [*TINY, "policy_kwargs:{net_arch: [8], symlog: [speed_gap]}"]
+    run = train(ACCEL, algo="es", out=tmp_path / "run", seed=1, timesteps=2_000, hyperparams=hp,
+                checkpoint_freq=10**9, eval_freq=10**9, eval_episodes=1, progress_bar=False)  # fmt: skip
+    model = run / "final_model.zip"
+
+    def resume(symlog):
+        kw = "{net_arch: [8]}" if symlog is None else f"{{net_arch: [8], symlog: [{symlog}]}}"
+        return train(ACCEL, algo="es", out=tmp_path / "again", seed=1, timesteps=20_000, resume=model,
+                     hyperparams=[*TINY, f"policy_kwargs:{kw}"], progress_bar=False)  # fmt: skip
+
+    with pytest.raises(
+        ValueError, match=r"trained with policy_kwargs.symlog=\['speed_gap'\]; .*symlog=\['acceleration'\]"
+    ):
+        resume("acceleration")
+    with pytest.raises(
+        ValueError, match=r"net_arch and symlog must give as many, got net_arch=\[8\], symlog=None"
+    ):
+        resume(None)
+    assert not (tmp_path / "again").exists()
+    assert (resume("speed_gap") / "final_model.zip").is_file()  # the same inputs resume

@@ -112,7 +112,7 @@ def _nominal(env_id, name, cycle=None):
 
 @pytest.mark.parametrize("env_id", [ACCEL, ECO])
 def test_the_optimal_agent_is_never_worse_than_a_baseline_on_its_episode(env_id):
-    """Accel: no baseline reaches 100 km/h sooner; EcoAccel: none that reaches it burns less fuel."""
+    """Every baseline reaches 100 km/h; on Accel none sooner than optimal, on EcoAccel none with less fuel."""
     from agents.baselines import BASELINES
 
     best = _nominal(env_id, "optimal")
@@ -125,7 +125,7 @@ def test_the_optimal_agent_is_never_worse_than_a_baseline_on_its_episode(env_id)
 
 
 @pytest.mark.parametrize("cycle", ["udds", "hwfet", "us06", "wltc_3b"])
-def test_the_optimal_agent_burns_no_more_than_the_cycle_tracker_on_a_whole_cycle(cycle):
+def test_the_optimal_agent_burns_less_than_the_cycle_tracker_on_a_whole_cycle(cycle):
     best, tracker = (
         _nominal("cvpst_gym/Cycle-v0", "optimal", cycle),
         _nominal("cvpst_gym/Cycle-v0", "cycle-tracker", cycle),

@@ -31,7 +31,7 @@ cvpst_gym/Accel-v0:
   # The first action is a target engine speed (agents/setpoint.py, its lookahead on, +1 = 3490 rpm:
   # the redline hold is one constant action), and the policy's input carries the symlog of the gap
   # to the target (agents/features.py): the last 3 km/h, where the optimum drops the ratio, are
-  # 1 % of that entry's scaled range. With both, every seed learns the end-of-run dump (0.999);
+  # 0.6 % of that entry's scaled range. With both, every seed learns the end-of-run dump (0.999);
   # with the action alone, 0.988 (no dump); the rate-action recipe (0.983) is
   # --hyperparams env_wrapper:null "policy_kwargs:{net_arch: [32, 32]}".
   env_wrapper:
