@@ -48,7 +48,7 @@ cvpst_gym/EcoAccel-v0:
   <<: *default
   n_timesteps: !!float 2e5
   # Does not learn the task from scratch yet (docs/results.md): after 100k steps no seed reached
-  # 100 km/h within the budget, with this section (2 seeds), with gamma 0.999 (1 seed) or with
+  # 100 km/h within the budget, with this section (3 seeds), with gamma 0.999 (1 seed) or with
   # gamma 0.999 and miss 20 (1 seed). The residual PPO of ppo.yml starts on the E-line instead.
   env_kwargs:
     # As ppo.yml: fuel 0.1/g, the miss of the 15 s budget at 5 so that missing it never pays.
