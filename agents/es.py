@@ -341,7 +341,11 @@ def _nominal_kwargs(env_kwargs: dict[str, Any]) -> dict[str, Any]:
 
 
 class Population:
-    """The cars of one generation: ``members`` policies × the generation's episodes, in vector envs."""
+    """The cars of one generation: ``members`` policies × the generation's episodes, in vector envs.
+
+    ``features`` (:func:`features_spec`; None: none) are the symlog inputs the policies' MLP reads
+    beside the observation (:func:`policy_input`).
+    """
 
     def __init__(
         self,
@@ -350,6 +354,7 @@ class Population:
         members: int,
         s: dict[str, Any],
         action_map: dict[str, Any] | None = None,
+        features: dict[str, list[Any]] | None = None,
     ) -> None:
         import gymnasium as gym
 
@@ -367,20 +372,18 @@ class Population:
             env = gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point", **env_kwargs)
             self.envs.append((env.unwrapped, self.k, True))
         self.maps = [_action_map(action_map, env) for env, _, _ in self.envs]
+        self.inputs = policy_input(features)
         first = self.envs[0][0]
         self.observation_space = first.single_observation_space
         self.action_space = first.single_action_space
 
-    def returns(
-        self, mlp: MLP, thetas: np.ndarray, seeds: list[int], inputs: Any = None
-    ) -> tuple[np.ndarray, int]:
+    def returns(self, mlp: MLP, thetas: np.ndarray, seeds: list[int]) -> tuple[np.ndarray, int]:
         """Each policy's mean undiscounted return over the generation's episodes, and the env steps.
 
         ``seeds`` are the seeds of the ``episodes`` drawn episodes, the same for every member (the
-        nominal episode is the registered start, seeded 0). ``inputs(obs)`` is the MLP's input
-        (:func:`policy_input`; None: the observation).
+        nominal episode is the registered start, seeded 0).
         """
-        feed = inputs if inputs is not None else (lambda obs: obs)
+        feed = self.inputs
         total = np.zeros(self.members)
         steps = count = 0
         for (env, per, drawn), amap in zip(self.envs, self.maps, strict=True):
@@ -631,12 +634,11 @@ def train_es(
     rate = learning_rate(s["learning_rate"])  # a number, or rl-zoo3's lin_<x> as a schedule
     pairs = int(s["pairs"])
     members = 2 * pairs + 1  # the last member is θ itself (its fitness is logged)
-    pop = Population(env_id, cfg["env_kwargs"], members, s, cfg.get("action_map"))
+    features = features_spec(env_id, cfg)
+    pop = Population(env_id, cfg["env_kwargs"], members, s, cfg.get("action_map"), features)
     eval_env = gym.make_vec(
         env_id, num_envs=eval_episodes, vectorization_mode="vector_entry_point", **cfg["eval_env_kwargs"]
     ).unwrapped
-    features = features_spec(env_id, cfg)
-    inputs = policy_input(features)
     n_in = input_size(pop.observation_space.shape[0], cfg)
     mlp = MLP((n_in, *s["policy_kwargs"]["net_arch"], int(pop.action_space.shape[0])))
     policy = make_policy(pop.observation_space, pop.action_space, s["policy_kwargs"]["net_arch"], features)
@@ -661,7 +663,7 @@ def train_es(
             eps = opt.rng.standard_normal((pairs, mlp.size))
             seeds = [int(x) for x in opt.rng.integers(0, 2**31 - 1, size=max(int(s["episodes"]), 1))]
             thetas = np.concatenate([opt.theta + sigma * eps, opt.theta - sigma * eps, opt.theta[None]])
-            fitness, steps = pop.returns(mlp, thetas, seeds, inputs)
+            fitness, steps = pop.returns(mlp, thetas, seeds)
             grad = es_gradient(fitness[:-1], eps, sigma) - float(s["weight_decay"]) * opt.theta
             with atomic.uninterrupted():  # the generation's update, evaluation, row and saves, whole
                 opt.timesteps += steps

@@ -133,19 +133,20 @@ def test_the_populations_return_is_the_saved_policys_on_the_nominal_episode(tmp_
     cfg = {"env_kwargs": {}, "policy_kwargs": {"net_arch": [8], "symlog": ["speed_gap"]}}
     spec = es.features_spec(ACCEL, cfg)
     s = es.settings({**cfg, "episodes": 0, "nominal_episode": True})
-    pop = es.Population(ACCEL, {}, 1, s)
+    pop = es.Population(ACCEL, {}, 1, s, features=spec)
     mlp = es.MLP((es.input_size(pop.observation_space.shape[0], cfg), 8, 2))
     theta = np.random.default_rng(2).normal(size=mlp.size)
     theta[-2:] = [1.0, 1.0]  # output biases: full ratio rate and throttle, so the car gets going
-    ours, _ = pop.returns(mlp, theta[None], [0], es.policy_input(spec))
+    ours, _ = pop.returns(mlp, theta[None], [0])
     pop.close()
     policy = mlp.to_policy(theta, es.make_policy(pop.observation_space, pop.action_space, [8], spec))
     env = gym.make_vec(ACCEL, num_envs=1, vectorization_mode="vector_entry_point").unwrapped
     theirs = es._evaluate(policy, env, ACCEL, {}, 0)
     env.close()
     assert np.isfinite(ours[0]) and ours[0] == pytest.approx(theirs, rel=1e-6)
-    features = es.policy_input({**spec, "columns": [0]})  # the speed's column instead of the gap's
-    wrong, _ = es.Population(ACCEL, {}, 1, s).returns(mlp, theta[None], [0], features)
+    other = es.Population(ACCEL, {}, 1, s, features={**spec, "columns": [0]})  # the speed's, not the gap's
+    wrong, _ = other.returns(mlp, theta[None], [0])
+    other.close()
     assert wrong[0] != pytest.approx(theirs, rel=1e-6)
 
 
