@@ -103,11 +103,10 @@ def test_evaluate_reports_the_optimal_agent_and_every_fraction(tmp_path):
 
 def _nominal(env_id, name, cycle=None):
     """The summary of agent ``name`` on the nominal episode (the whole ``cycle`` on Cycle-v0)."""
-    from agents.load import make_agent
+    from agents.runner import run_agent  # what cvpst evaluate runs for a row
 
-    kwargs = {} if cycle is None else {"cycle": cycle}
-    (rec,) = run_episodes(env_id, lambda p: make_agent(name, None, p), 1, 0, kwargs)
-    return rec.summary()
+    _, (summary,) = run_agent(env_id, name, None, 1, 0, {} if cycle is None else {"cycle": cycle})
+    return summary
 
 
 @pytest.mark.parametrize("env_id", [ACCEL, ECO])
