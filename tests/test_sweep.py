@@ -234,22 +234,27 @@ def test_tiny_local_sweep_writes_the_tables_and_matches_a_direct_run(tmp_path):
     print(f"tiny sweep: {wall:.1f} s")  # the issue's target is < 60 s (not a timed assert)
 
 
-SLOW_SIX = """\
+# Twenty trials of one CPU each, one at a time, on all four tasks: ~0.3 s a trial warm here (about
+# half that on a faster CI machine), so the 18 left after the second record take seconds, far longer
+# than the SIGINT takes to arrive. With five trials of ~0.1 s the last three could finish inside the
+# poll interval and the sweep exit 0 before the signal was handled (CI, stop 36).
+SLOW_SWEEP = """\
 kind: design
-num_samples: 5
+num_samples: 20
 include_thesis: false
 max_concurrent_trials: 1
 trials_per_task: 1
 search:
   belt_share: {uniform: [0.3, 0.6]}
 controllers: [redline]
-tasks: [accel, udds]
+tasks: [accel, ecoaccel, udds, hwfet]
 """
+SLOW_SWEEP_TRIALS = 20
 
 
 @pytest.mark.skipif(sys.platform == "win32", reason="POSIX signals")
 def test_interrupted_sweep_resumes_without_rerunning_finished_trials(tmp_path):
-    cfg = _write(tmp_path, "six.yml", SLOW_SIX)
+    cfg = _write(tmp_path, "slow.yml", SLOW_SWEEP)
     out = tmp_path / "out"
     argv = [*CVPST, "sweep", "--config", str(cfg), "--out", str(out), "--no-progress"]
     proc = subprocess.Popen(
@@ -257,21 +262,21 @@ def test_interrupted_sweep_resumes_without_rerunning_finished_trials(tmp_path):
     )
     deadline = time.time() + 240
     while time.time() < deadline and len(list((out / "trials").glob("*.json"))) < 2:
-        time.sleep(0.2)
+        time.sleep(0.02)
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 130, err[-3000:]
     assert "--resume" in err
     before = {p.name: p.read_bytes() for p in (out / "trials").glob("*.json")}
-    assert 2 <= len(before) < 5
+    assert 2 <= len(before) < SLOW_SWEEP_TRIALS
     assert not (out / "results.json").exists()
     done = subprocess.run([*argv, "--resume"], capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr[-3000:]
     after = {p.name: p.read_bytes() for p in (out / "trials").glob("*.json")}
-    assert len(after) == 5
+    assert len(after) == SLOW_SWEEP_TRIALS
     for name, data in before.items():  # a rerun would write a new pid and trial time
         assert after[name] == data
-    assert len(json.loads((out / "results.json").read_text())) == 5
+    assert len(json.loads((out / "results.json").read_text())) == SLOW_SWEEP_TRIALS
 
 
 def test_an_address_without_a_cluster_is_one_error_and_writes_nothing(tmp_path, monkeypatch):
