@@ -369,3 +369,17 @@ def test_a_key_es_does_not_use_in_the_default_section_is_blamed_on_that_section(
         train(ECO, algo="es", config=cfg, out=tmp_path / "run", timesteps=1000, hyperparams=TINY,
               progress_bar=False)  # fmt: skip
     assert not (tmp_path / "run").exists()
+
+
+def test_a_sweep_draw_with_a_symlog_entry_the_observation_lacks_is_refused_at_load(tmp_path):
+    """The merged section a trial would train is checked on the env when the sweep is read."""
+    from agents.sweep.config import load_sweep
+
+    path = tmp_path / "s.yml"
+    body = "kind: train\nenv: cvpst_gym/Accel-v0\nseeds: [1]\ntimesteps: 1000\nalgos: {es: {}}\n"
+    search = "search: {es: {policy_kwargs: {choice: [{net_arch: [8], symlog: [%s]}]}}}\n"
+    path.write_text(body + search % "speed_gap")
+    assert len(load_sweep(path).trials) == 1  # a name the observation has loads
+    path.write_text(body + search % "warp")
+    with pytest.raises(ValueError, match=r"search\.es \(draw 0\): policy_kwargs\.symlog: 'warp' is not"):
+        load_sweep(path)

@@ -324,11 +324,9 @@ def train_trials(raw: Mapping[str, Any], path: Path, num_samples: int | None = N
                 )
         for k in range(n):
             hyper = {name: _round(_draw(spec, rng)) for name, spec in space.items()}
-            check_section(hyper, f"{path}: search.{algo} (draw {k})", algo)
-            if algo == "es":
-                from agents.es import check_settings
-
-                check_settings(hyper, f"{path}: search.{algo} (draw {k})")
+            where = f"{path}: search.{algo} (draw {k})"
+            check_section(hyper, where, algo)
+            _check_trial_section(cfg_file, env, algo, hyper, where)
             for s in seeds:
                 trials.append({
                     "kind": "train", "env": env, "algo": algo, "config_file": str(cfg_file), "seed": int(s),
@@ -336,6 +334,30 @@ def train_trials(raw: Mapping[str, Any], path: Path, num_samples: int | None = N
                     "n_envs": n_envs, "checkpoint_freq": checkpoint_freq,
                 })  # fmt: skip
     return trials
+
+
+def _check_trial_section(cfg_file: Path, env: str, algo: str, hyper: dict[str, Any], where: str) -> None:
+    """The section a trial trains (``hyper`` over the config file's) as ``cvpst train`` checks it.
+
+    An es draw's settings are checked merged with the file's (:func:`agents.es.check_settings`), and
+    its env keywords and symlog entries on the env (:func:`agents.es.policy_sizes`), so that a name
+    the observation does not have is one error at load, not one failure in every trial.
+    """
+    from agents.train import load_config
+
+    try:
+        cfg = load_config(cfg_file, env, algo, overrides=hyper)
+    except ValueError as exc:
+        raise ValueError(f"{where}: {exc}") from None
+    if algo != "es":
+        return
+    from agents.es import check_settings, policy_sizes
+
+    check_settings(cfg, where)
+    try:
+        policy_sizes(env, cfg)
+    except ValueError as exc:
+        raise ValueError(f"{where}: {exc}") from None
 
 
 def load_sweep(path: str | Path, num_samples: int | None = None) -> SweepConfig:
