@@ -277,6 +277,18 @@ def observe_k(
 
 
 @njit_inline
+def pedal_k(task: float, pedal: float, full_brake: float) -> tuple[float, float]:
+    """``(throttle, brake force)`` of a pedal action in [-1, 1] on task ``task`` (``TASK_*``).
+
+    Reach-speed tasks: the whole range is the throttle, ``(pedal + 1) / 2``, and no brake. Drive
+    cycles: ``pedal > 0`` is the throttle, ``pedal < 0`` the brake, ``full_brake`` (N) at -1.
+    """
+    if task == TASK_CYCLE:
+        return max(pedal, 0.0), max(-pedal, 0.0) * full_brake
+    return 0.5 * (pedal + 1.0), 0.0
+
+
+@njit_inline
 def brake_fraction_k(E: np.ndarray, brake: float, mass: float) -> float:
     """Brake force as a fraction of the full-pedal force (0 when the brake is disabled)."""
     full = E[E_BRAKE_DECEL] * mass
@@ -426,12 +438,7 @@ def step_car_k(
     a1 = min(max(actions[i, 1], -1.0), 1.0)
     rc_rate = a0 * E[E_RATE_MAX]
     mass = S[S_MASS, i]
-    if E[E_TASK] == TASK_CYCLE:
-        throttle = max(a1, 0.0)
-        brake = max(-a1, 0.0) * (E[E_BRAKE_DECEL] * mass)
-    else:
-        throttle = 0.5 * (a1 + 1.0)
-        brake = 0.0
+    throttle, brake = pedal_k(E[E_TASK], a1, E[E_BRAKE_DECEL] * mass)
     speed0 = S[itg.SPEED, i]
     time0 = S[S_TIME, i]
     fuel0 = S[itg.FUEL, i]
