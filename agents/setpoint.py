@@ -19,20 +19,31 @@ UDDS's closed-throttle steps at 10–25 km/h). ``high_rpm`` 0.97 × the redline 
 margin, which ratio transients otherwise cross).
 
 ``lookahead`` (off by default, and in every model shipped before it) removes the map's one-step lag:
-the total ratio is the one that gives ``ω*`` at the speed the car will have at the end of the step
-(``V + a·dt``, at the acceleration of the observation), and the step-up gearbox shifts up as soon
-as ``ω*`` lies beyond the current gear's span (the 3 % hysteresis stays on the downshift). Without
-it, a hard launch at full throttle holds the variator at its largest ratio until the engine is
-*already* past ``ω*``, and the step that follows overshoots: a constant ``ω*`` of 3,395 rpm on
-Accel-v0 reached the rev limiter (3,570 rpm) on 23 steps, and every upshift at the first gear's
-stop needs ``ω*/0.97``. With it the same constant action holds the engine within 6 rpm of ``ω*``
-(the in-step peak of a constant-rate step) with no violation (``tests/test_setpoint.py``).
+the total ratio is the one that gives ``ω*`` at the speed the car will have at the end of the step,
+``V + a·dt``, and the step-up gearbox shifts up as soon as ``ω*`` lies beyond the current gear's
+span (the 3 % hysteresis stays on the downshift). Without it, a hard launch at full throttle holds
+the variator at its largest ratio until the engine is *already* past ``ω*``, and the step that
+follows overshoots: a constant ``ω*`` of 3,395 rpm on Accel-v0 reached the rev limiter (3,570 rpm)
+on 23 steps, and every upshift at the first gear's stop needs ``ω*/0.97``. With it the same
+constant action holds the engine within 6 rpm of ``ω*`` (the in-step peak of a constant-rate step)
+with no violation (``tests/test_setpoint.py``).
+
+The acceleration ``a`` is the one the car will have with its engine *at* ``ω*``: the powertrain in
+hold mode (:func:`held_acceleration_k`) at the observed speed, ratio, gear and grade, under this
+action's pedal, with the car's own mass and no wind (the map observes neither). Until 2026-12-21
+it was the observation's, and a rolling start overshot: the reset leaves the car coasting at
+2,250 rpm, the ratio rises at its full rate while the engine's inertia takes power from the
+wheels, the observed acceleration is low (2.0–2.5 m/s² against 4.1–4.5 m/s² once the engine is
+held), the end-of-step speed came out ~0.6 km/h low, the ratio high, and the engine ran into the
+rev limiter (3,566–3,570 rpm) on three of the ten randomised starts of ``cvpst evaluate`` with
+the ``es_accel.zip`` of that day. The held acceleration holds those starts at 3,493–3,496 rpm.
 
 :class:`EngineSpeedWrapper` is the same on one Gymnasium env (rl-zoo3's ``env_wrapper``).
 """
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import gymnasium as gym
@@ -48,16 +59,17 @@ from agents.cycle_baselines import (
 )
 from agents.residual import ComposedActionWrapper
 from cvpst_gym.envs import observation as obs_mod
+from cvpst_gym.envs.kernel import pedal_k
 from cvpst_gym.envs.params import EnvParams
 from cvpst_gym.physics.jit import njit
-from cvpst_gym.physics.vehicle import V_RADIUS, V_RF
-from cvpst_gym.powertrain import P_N_GEARS, transmission_ratio_k
+from cvpst_gym.physics.vehicle import V_MASS, V_PAYLOAD, V_RADIUS, V_RF
+from cvpst_gym.powertrain import CLUTCH_FROM_SPEEDS, N_OUT, P_N_GEARS, evaluate_k, transmission_ratio_k
 from cvpst_gym.units import RAD_S_PER_RPM as RPM
 
 NAME = "engine_speed"
 """The action map's name in configs and model metadata."""
 
-_COLS = ("speed", "variator_ratio", "step_up_gear", "acceleration")
+_COLS = ("speed", "variator_ratio", "step_up_gear", "acceleration", "grade")
 
 
 class EngineSpeedAction:
@@ -106,6 +118,9 @@ class EngineSpeedAction:
         t[T_RATE_STEP] = params.rc_rate_max * params.dt
         t[T_SLIP_SPEED] = pt.clutch_speed * (1.0 - 1e-6)
         self._T = t
+        # The pedal as the env reads it (cvpst_gym.envs.kernel.pedal_k), on the car's own mass.
+        self._task = float(params.task.kind)
+        self._full_brake = params.task.max_brake_decel * (self._P[V_MASS] + self._P[V_PAYLOAD])
 
     def kwargs(self) -> dict[str, float | bool]:
         """The map's keywords as a config or the model metadata records them (rpm)."""
@@ -135,7 +150,7 @@ class EngineSpeedAction:
         out = np.empty((o.shape[0], 2))
         setpoint_k(
             self._P, self._T, self._cols, self._half, self._centre, o, a, self.low, self.high,
-            self._ahead, out,
+            self._ahead, self._task, self._full_brake, out,
         )  # fmt: skip
         if not np.all(np.isfinite(out)):
             raise ValueError("engine-speed action: a non-finite observation or action reached the map")
@@ -143,13 +158,30 @@ class EngineSpeedAction:
 
 
 @njit
-def setpoint_k(P, T, cols, half, centre, obs, action, low, high, ahead, out) -> None:  # type: ignore[no-untyped-def]
+def held_acceleration_k(P, speed, rc, gear, w_set, throttle, brake, grade, out) -> float:  # type: ignore[no-untyped-def]
+    """The car's acceleration once its engine runs at ``w_set`` (rad/s): the powertrain in hold mode.
+
+    The state is the observation's (speed, variator ratio, step-up gear, grade) with the car's own
+    mass and no wind (the map does not observe them); a held ratio beyond a stop is the rate-mode
+    acceleration at that stop (:func:`cvpst_gym.powertrain.evaluate_k`, its outputs into ``out``).
+    """
+    return evaluate_k(
+        P, speed, rc, gear, 0.0, throttle, w_set, grade, np.nan, np.nan, False, CLUTCH_FROM_SPEEDS, brake, out
+    )  # fmt: skip
+
+
+@njit
+def setpoint_k(P, T, cols, half, centre, obs, action, low, high, ahead, task, full_brake, out) -> None:  # type: ignore[no-untyped-def]
     """Every row: the rate toward ``ω* r / V`` (:func:`~agents.cycle_baselines.ratio_toward_k`), the pedal.
 
     ``ahead`` (s; 0: off) is the lookahead: ``V`` is then the speed at the end of the step,
-    ``max(V + a·ahead, 0)`` at the observation's acceleration ``a`` (0.1 m/s at least, as ``V``).
+    ``max(V + a·ahead, 0)`` (0.1 m/s at least, as ``V``), at the acceleration ``a`` the car will have
+    with its engine at ``ω*`` (:func:`held_acceleration_k`, under this action's pedal read as the
+    env reads it for ``task``: :func:`cvpst_gym.envs.kernel.pedal_k`); at standstill, or where that
+    is not finite, at the observation's acceleration.
     """
     r, rf = P[V_RADIUS], P[V_RF]
+    outputs = np.empty(N_OUT)
     for i in range(obs.shape[0]):
         speed = max(obs[i, cols[0]] * half[cols[0]] + centre[cols[0]], 0.0)
         rc = obs[i, cols[1]] * half[cols[1]] + centre[cols[1]]
@@ -158,8 +190,14 @@ def setpoint_k(P, T, cols, half, centre, obs, action, low, high, ahead, out) -> 
         )
         rtf = transmission_ratio_k(P, gear, rc) * rf
         w_set = low + 0.5 * (action[i, 0] + 1.0) * (high - low)
-        if ahead > 0.0:  # the speed at the end of the step, at the last step's acceleration
+        if ahead > 0.0:  # the speed at the end of the step
             accel = obs[i, cols[3]] * half[cols[3]] + centre[cols[3]]
+            if speed > 0.0:
+                grade = obs[i, cols[4]] * half[cols[4]] + centre[cols[4]]
+                throttle, brake = pedal_k(task, action[i, 1], full_brake)
+                held = held_acceleration_k(P, speed, rc, gear, w_set, throttle, brake, grade, outputs)
+                if math.isfinite(held):
+                    accel = held
             reach = max(speed + accel * ahead, 0.0)
         else:
             reach = speed

@@ -346,6 +346,27 @@ def test_lookahead_holds_a_constant_target_through_the_launch_and_the_upshift():
     assert dumped["violations"] == 0 and dumped["time_s"] < ahead["time_s"] - 0.05
 
 
+@pytest.mark.parametrize("kmh", [20.0, 24.2, 26.1, 28.3])
+def test_lookahead_holds_the_target_from_a_rolling_start(kmh):
+    # A rolling start leaves the car coasting with the engine at 2,250 rpm; at full pedal the map
+    # raises the ratio at its full rate while the engine's inertia takes power from the wheels. At
+    # the observation's acceleration the speed at the end of the step came out low, the ratio high,
+    # and the engine ran into the rev limiter (3,570 rpm) on these starts; at the acceleration the
+    # car has with the engine held at the target it stays at the in-step peak of it.
+    env = EngineSpeedWrapper(gym.make("cvpst_gym/Accel-v0"), high_rpm=3490.0, lookahead=True)
+    _, info = env.reset(seed=0, options={"initial_speed_kmh": kmh})
+    assert info["engine_speed_rpm"] < 2300.0
+    top, violations = 0.0, 0
+    for _ in range(20):
+        _, _, term, trunc, info = env.step(np.array([1.0, 1.0], dtype=np.float32))
+        top = max(top, float(info["engine_speed_max_rpm"]))
+        violations += int(info["constraint_overspeed"] > 0)
+        assert not (term or trunc)
+    env.close()
+    assert top <= 3490.0 + 10.0 and violations == 0
+    assert info["engine_speed_rpm"] == pytest.approx(3490.0, abs=3.0)  # and it holds it (3,488-3,489 at 2 s)
+
+
 def test_the_launch_table_refuses_a_dump_outside_the_action_range(capsys):
     from agents.setpoint import main
 

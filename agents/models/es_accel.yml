@@ -53,5 +53,5 @@ action_map:
 eval_env_kwargs: {}
 config_file: es.yml
 eval_freq: 10000000
-wall_time_s: 397.6
-timesteps_done: 40000814
+wall_time_s: 541.0
+timesteps_done: 40014026
