@@ -272,6 +272,7 @@ def test_sequence_agent_replays_rows_and_refuses_bad_actions():
         (["--env", ACCEL, "--start", "bogus"], "--start"),
         (["--env", ACCEL, "--start", ","], "--start"),
         (["--env", "cvpst_gym/Cycle-v0", "--cycle", "udds", "--start", "redline"], "--start"),
+        (["--env", "cvpst_gym/Cycle-v0", "--cycle", "udds", "--budget-s", "20"], "--budget-s"),
         (["--env", ACCEL, "--start", "es:no/such/model.zip"], "no/such/model.zip"),
     ],
 )

@@ -81,6 +81,11 @@ def check_inputs(
             raise ValueError(f"--cycle must be one of {list(CYCLE_NAMES)}, got {cycle!r}")
     elif cycle is not None:
         raise ValueError(f"--cycle applies to cvpst_gym/Cycle-v0 only, got --cycle {cycle} for {env_id}")
+    if budget_s is not None and task == "cycle":
+        raise ValueError(
+            f"--budget-s applies to the shooting of Accel-v0 and EcoAccel-v0 (the cycle DP runs over its "
+            f"whole grid, ~4 min for UDDS on 2 cores), got --budget-s {budget_s:g} for {env_id}"
+        )
     if budget_s is not None and not (math.isfinite(budget_s) and budget_s > 0):
         raise ValueError(f"--budget-s must be a finite number > 0, got {budget_s}")
     if out is not None:
@@ -246,9 +251,9 @@ def front_points(
 
 
 def optimize_cycle(
-    env_id: str, cycle: str, budget_s: float | None, progress: bool
+    env_id: str, cycle: str, progress: bool
 ) -> tuple[dict[str, Any], np.ndarray, dict[str, Any]]:
-    """Cycle-v0: the DP optimum of one whole cycle, replayed."""
+    """Cycle-v0: the DP optimum of one whole cycle, replayed (over its whole grid: no time budget)."""
     from agents.optimize import cycle_dp
 
     t0 = time.perf_counter()
@@ -304,7 +309,7 @@ def optimize(
         raise ValueError(f"effort must be a finite number > 0, got effort={effort}")
     if task == "cycle":
         assert cycle is not None
-        optimum, actions, extra = optimize_cycle(env_id, cycle, budget_s, progress)
+        optimum, actions, extra = optimize_cycle(env_id, cycle, progress)
     else:
         starts = agent_starts(env_id, start)  # models loaded and checked before the search
         optimum, actions, extra = optimize_shooting(
@@ -326,7 +331,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--budget-s",
         type=float,
         default=None,
-        help="cap on the search's wall time, s (default: none; the result is then machine-independent)",
+        help="cap on the shooting's wall time on Accel-v0 and EcoAccel-v0, s (default: none; the result is "
+        "then machine-independent; the Cycle-v0 DP has no cap)",
     )
     p.add_argument(
         "--start",
