@@ -247,6 +247,12 @@ def main(argv: list[str] | None = None) -> int:
             p.error(f"--from-json {args.from_json} holds curves of {old['env_id']!r}, not --env {args.env}")
         curves = rescore(old["runs"], args.env)
     else:
+        for r in args.runs:  # each run must have a curve to draw before any episode is driven
+            if not checkpoints(Path(r)):
+                p.error(
+                    f"run {r} has no checkpoints ({Path(r) / 'checkpoints'}/<algo>_<steps>_steps.zip): "
+                    f"train it with --checkpoint-freq below its --timesteps"
+                )
         curves = [run_curve(Path(r), args.env) for r in args.runs]
     finals = [c["checkpoints"][-1] for c in curves if c["checkpoints"]]
     summary = {

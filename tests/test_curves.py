@@ -102,3 +102,14 @@ def test_from_json_refuses_a_file_that_is_not_a_curves_json_and_writes_nothing(
         curves.main(["--env", ECO, "--from-json", str(src), "--out", str(tmp_path / "out")])
     assert exc.value.code == 2 and match in capsys.readouterr().err
     assert not (tmp_path / "out").exists()
+
+
+def test_a_run_without_checkpoints_is_one_error_and_writes_nothing(tmp_path, capsys):
+    run = tmp_path / "run"
+    (run / "checkpoints").mkdir(parents=True)  # a run shorter than its --checkpoint-freq
+    with pytest.raises(SystemExit) as exc:
+        curves.main([str(run), "--env", ECO, "--out", str(tmp_path / "out")])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert exc.value.code == 2 and f"run {run} has no checkpoints" in err[-1]
+    assert "--checkpoint-freq" in err[-1]
+    assert not (tmp_path / "out").exists()
