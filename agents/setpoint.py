@@ -30,7 +30,7 @@ with no violation (``tests/test_setpoint.py``).
 
 The acceleration ``a`` is the one the car will have with its engine *at* ``ω*``: the powertrain in
 hold mode (:func:`held_acceleration_k`) at the observed speed, ratio, gear and grade, under this
-action's pedal, with the car's own mass and no wind (the map observes neither). Until 2026-12-21
+action's pedal, with the env's nominal mass and headwind (the map observes neither). Until 2026-12-21
 it was the observation's, and a rolling start overshot: the reset leaves the car coasting at
 2,250 rpm, the ratio rises at its full rate while the engine's inertia takes power from the
 wheels, the observed acceleration is low (2.0–2.5 m/s² against 4.1–4.5 m/s² once the engine is
@@ -62,7 +62,7 @@ from cvpst_gym.envs import observation as obs_mod
 from cvpst_gym.envs.kernel import pedal_k
 from cvpst_gym.envs.params import EnvParams
 from cvpst_gym.physics.jit import njit
-from cvpst_gym.physics.vehicle import V_MASS, V_PAYLOAD, V_RADIUS, V_RF
+from cvpst_gym.physics.vehicle import V_RADIUS, V_RF
 from cvpst_gym.powertrain import CLUTCH_FROM_SPEEDS, N_OUT, P_N_GEARS, evaluate_k, transmission_ratio_k
 from cvpst_gym.units import RAD_S_PER_RPM as RPM
 
@@ -118,9 +118,12 @@ class EngineSpeedAction:
         t[T_RATE_STEP] = params.rc_rate_max * params.dt
         t[T_SLIP_SPEED] = pt.clutch_speed * (1.0 - 1e-6)
         self._T = t
-        # The pedal as the env reads it (cvpst_gym.envs.kernel.pedal_k), on the car's own mass.
+        # The env's nominal car (its mass with the task's payload, its headwind: the tracker's too),
+        # and the pedal as the env reads it (cvpst_gym.envs.kernel.pedal_k).
+        self._mass = pt.vehicle.total_mass + params.payload
+        self._wind = params.wind
         self._task = float(params.task.kind)
-        self._full_brake = params.task.max_brake_decel * (self._P[V_MASS] + self._P[V_PAYLOAD])
+        self._full_brake = params.task.max_brake_decel * self._mass
 
     def kwargs(self) -> dict[str, float | bool]:
         """The map's keywords as a config or the model metadata records them (rpm)."""
@@ -150,7 +153,7 @@ class EngineSpeedAction:
         out = np.empty((o.shape[0], 2))
         setpoint_k(
             self._P, self._T, self._cols, self._half, self._centre, o, a, self.low, self.high,
-            self._ahead, self._task, self._full_brake, out,
+            self._ahead, self._task, self._full_brake, self._mass, self._wind, out,
         )  # fmt: skip
         if not np.all(np.isfinite(out)):
             raise ValueError("engine-speed action: a non-finite observation or action reached the map")
@@ -158,20 +161,23 @@ class EngineSpeedAction:
 
 
 @njit
-def held_acceleration_k(P, speed, rc, gear, w_set, throttle, brake, grade, out) -> float:  # type: ignore[no-untyped-def]
+def held_acceleration_k(P, speed, rc, gear, w_set, throttle, brake, grade, mass, wind, out) -> float:  # type: ignore[no-untyped-def]
     """The car's acceleration once its engine runs at ``w_set`` (rad/s): the powertrain in hold mode.
 
-    The state is the observation's (speed, variator ratio, step-up gear, grade) with the car's own
-    mass and no wind (the map does not observe them); a held ratio beyond a stop is the rate-mode
-    acceleration at that stop (:func:`cvpst_gym.powertrain.evaluate_k`, its outputs into ``out``).
+    The state is the observation's (speed, variator ratio, step-up gear, grade); ``mass`` (kg) and
+    ``wind`` (m/s) are the env's nominal car's (the map observes neither). Where the ratio that
+    holds ``w_set`` lies beyond a stop, :func:`cvpst_gym.powertrain.evaluate_k` gives the
+    acceleration at the observed ratio held still (its outputs into ``out``).
     """
     return evaluate_k(
-        P, speed, rc, gear, 0.0, throttle, w_set, grade, np.nan, np.nan, False, CLUTCH_FROM_SPEEDS, brake, out
+        P, speed, rc, gear, 0.0, throttle, w_set, grade, wind, mass, False, CLUTCH_FROM_SPEEDS, brake, out
     )  # fmt: skip
 
 
 @njit
-def setpoint_k(P, T, cols, half, centre, obs, action, low, high, ahead, task, full_brake, out) -> None:  # type: ignore[no-untyped-def]
+def setpoint_k(
+    P, T, cols, half, centre, obs, action, low, high, ahead, task, full_brake, mass, wind, out
+) -> None:  # type: ignore[no-untyped-def]
     """Every row: the rate toward ``ω* r / V`` (:func:`~agents.cycle_baselines.ratio_toward_k`), the pedal.
 
     ``ahead`` (s; 0: off) is the lookahead: ``V`` is then the speed at the end of the step,
@@ -195,7 +201,9 @@ def setpoint_k(P, T, cols, half, centre, obs, action, low, high, ahead, task, fu
             if speed > 0.0:
                 grade = obs[i, cols[4]] * half[cols[4]] + centre[cols[4]]
                 throttle, brake = pedal_k(task, action[i, 1], full_brake)
-                held = held_acceleration_k(P, speed, rc, gear, w_set, throttle, brake, grade, outputs)
+                held = held_acceleration_k(
+                    P, speed, rc, gear, w_set, throttle, brake, grade, mass, wind, outputs
+                )
                 if math.isfinite(held):
                     accel = held
             reach = max(speed + accel * ahead, 0.0)
