@@ -383,3 +383,17 @@ def test_a_sweep_draw_with_a_symlog_entry_the_observation_lacks_is_refused_at_lo
     path.write_text(body + search % "warp")
     with pytest.raises(ValueError, match=r"search\.es \(draw 0\): policy_kwargs\.symlog: 'warp' is not"):
         load_sweep(path)
+
+
+def test_a_training_sweep_loads_a_config_with_only_a_default_section(tmp_path):
+    """A trial writes its hyperparameters over ``default:`` when the file has no env section; load agrees."""
+    from agents.sweep.config import load_sweep
+
+    cfg = tmp_path / "ppo_default_only.yml"
+    cfg.write_text("default:\n  learning_rate: 1.0e-4\n  n_steps: 64\n  batch_size: 64\n")
+    path = tmp_path / "s.yml"
+    path.write_text(
+        "kind: train\nenv: cvpst_gym/Accel-v0\nseeds: [1]\ntimesteps: 1000\n"
+        f"algos: {{ppo: {{config: {cfg}}}}}\nsearch: {{ppo: {{gamma: {{uniform: [0.9, 0.99]}}}}}}\n"
+    )
+    assert len(load_sweep(path).trials) == 1
