@@ -51,10 +51,13 @@ import numpy as np
 
 from agents.cycle_baselines import (
     N_T,
+    T_FULL_BRAKE,
     T_HYSTERESIS,
     T_HYSTERESIS_UP,
+    T_MASS,
     T_RATE_STEP,
     T_SLIP_SPEED,
+    T_WIND,
     ratio_toward_k,
 )
 from agents.residual import ComposedActionWrapper
@@ -117,13 +120,12 @@ class EngineSpeedAction:
         t[T_HYSTERESIS_UP] = 0.0 if self.lookahead else 0.03
         t[T_RATE_STEP] = params.rc_rate_max * params.dt
         t[T_SLIP_SPEED] = pt.clutch_speed * (1.0 - 1e-6)
+        # The env's nominal car (its mass with the task's payload, its headwind), as the tracker's
+        # vector holds it, for the lookahead's held acceleration; the pedal as the env reads it.
+        t[T_MASS], t[T_WIND] = pt.vehicle.total_mass + params.payload, params.wind
+        t[T_FULL_BRAKE] = params.task.max_brake_decel * t[T_MASS]
         self._T = t
-        # The env's nominal car (its mass with the task's payload, its headwind: the tracker's too),
-        # and the pedal as the env reads it (cvpst_gym.envs.kernel.pedal_k).
-        self._mass = pt.vehicle.total_mass + params.payload
-        self._wind = params.wind
         self._task = float(params.task.kind)
-        self._full_brake = params.task.max_brake_decel * self._mass
 
     def kwargs(self) -> dict[str, float | bool]:
         """The map's keywords as a config or the model metadata records them (rpm)."""
@@ -153,7 +155,7 @@ class EngineSpeedAction:
         out = np.empty((o.shape[0], 2))
         setpoint_k(
             self._P, self._T, self._cols, self._half, self._centre, o, a, self.low, self.high,
-            self._ahead, self._task, self._full_brake, self._mass, self._wind, out,
+            self._ahead, self._task, out,
         )  # fmt: skip
         if not np.all(np.isfinite(out)):
             raise ValueError("engine-speed action: a non-finite observation or action reached the map")
@@ -175,16 +177,15 @@ def held_acceleration_k(P, speed, rc, gear, w_set, throttle, brake, grade, mass,
 
 
 @njit
-def setpoint_k(
-    P, T, cols, half, centre, obs, action, low, high, ahead, task, full_brake, mass, wind, out
-) -> None:  # type: ignore[no-untyped-def]
+def setpoint_k(P, T, cols, half, centre, obs, action, low, high, ahead, task, out) -> None:  # type: ignore[no-untyped-def]
     """Every row: the rate toward ``ω* r / V`` (:func:`~agents.cycle_baselines.ratio_toward_k`), the pedal.
 
     ``ahead`` (s; 0: off) is the lookahead: ``V`` is then the speed at the end of the step,
     ``max(V + a·ahead, 0)`` (0.1 m/s at least, as ``V``), at the acceleration ``a`` the car will have
     with its engine at ``ω*`` (:func:`held_acceleration_k`, under this action's pedal read as the
-    env reads it for ``task``: :func:`cvpst_gym.envs.kernel.pedal_k`); at standstill, or where that
-    is not finite, at the observation's acceleration.
+    env reads it for ``task``: :func:`cvpst_gym.envs.kernel.pedal_k`, with ``T``'s mass, headwind
+    and full-pedal brake force); at standstill, or where that is not finite, at the observation's
+    acceleration.
     """
     r, rf = P[V_RADIUS], P[V_RF]
     outputs = np.empty(N_OUT)
@@ -200,9 +201,9 @@ def setpoint_k(
             accel = obs[i, cols[3]] * half[cols[3]] + centre[cols[3]]
             if speed > 0.0:
                 grade = obs[i, cols[4]] * half[cols[4]] + centre[cols[4]]
-                throttle, brake = pedal_k(task, action[i, 1], full_brake)
+                throttle, brake = pedal_k(task, action[i, 1], T[T_FULL_BRAKE])
                 held = held_acceleration_k(
-                    P, speed, rc, gear, w_set, throttle, brake, grade, mass, wind, outputs
+                    P, speed, rc, gear, w_set, throttle, brake, grade, T[T_MASS], T[T_WIND], outputs
                 )
                 if math.isfinite(held):
                     accel = held
