@@ -111,15 +111,24 @@ def parse_hyperparams(items: list[str] | None, algo: str = "ppo") -> dict[str, A
 def load_config(
     path: str | Path, env_id: str, algo: str = "ppo", overrides: dict[str, Any] | None = None
 ) -> dict[str, Any]:
-    """The resolved section for ``env_id``: ``default:`` updated by the env's own section.
+    """The resolved section for ``env_id`` of the config file ``path`` (:func:`resolve_config`)."""
+    path = Path(path)
+    with path.open(encoding="utf-8") as fh:
+        raw = yaml.safe_load(fh)
+    return resolve_config(raw, path, env_id, algo, overrides)
 
+
+def resolve_config(
+    raw: Any, path: str | Path, env_id: str, algo: str = "ppo", overrides: dict[str, Any] | None = None
+) -> dict[str, Any]:
+    """The resolved section for ``env_id`` of a config's content ``raw``: ``default:`` updated by the env's.
+
+    ``path`` is the file ``raw`` comes from, which the errors name.
     The section may set the run keys and ``algo``'s keys (:func:`agents.algos.allowed_keys`).
     ``overrides`` (checked by :func:`parse_hyperparams`) replace the section's values last; a
     ``policy_kwargs`` or ``env_kwargs`` override replaces the whole mapping, as in rl-zoo3.
     """
     path = Path(path)
-    with path.open(encoding="utf-8") as fh:
-        raw = yaml.safe_load(fh)
     if not isinstance(raw, dict) or env_id not in raw:
         keys = sorted(raw) if isinstance(raw, dict) else []
         raise ValueError(f"{path}: no section for env {env_id!r} (sections: {keys})")

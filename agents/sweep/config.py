@@ -337,28 +337,23 @@ def train_trials(raw: Mapping[str, Any], path: Path, num_samples: int | None = N
 
 
 def _check_trial_section(cfg_file: Path, env: str, algo: str, hyper: dict[str, Any], where: str) -> None:
-    """The config a trial trains, written as the trial writes it, checked as ``cvpst train`` checks it.
+    """The config a trial trains, resolved as ``cvpst train`` resolves it, and checked.
 
-    The trial's file is :func:`agents.sweep.train_trial.trial_config_file`'s (``hyper`` over the
-    env's section, or over ``default:`` where the file has none), written to a temporary folder and
-    read by :func:`agents.train.load_config`. An es draw's settings are checked merged
+    The trial's config is :func:`agents.sweep.train_trial.trial_config`'s (``hyper`` over the env's
+    section, or over ``default:`` where the file has none), resolved by
+    :func:`agents.train.resolve_config`. An es draw's settings are checked merged
     (:func:`agents.es.check_settings`), and its env keywords and symlog entries on the env
     (:func:`agents.es.policy_sizes`), so that a name the observation does not have is one error at
     load, not one failure in every trial.
     """
-    import tempfile
-
-    from agents.sweep.train_trial import trial_config_file
-    from agents.train import load_config
+    from agents.sweep.train_trial import trial_config
+    from agents.train import resolve_config
 
     trial = {"config_file": str(cfg_file), "env": env, "hyperparameters": hyper}
-    with tempfile.TemporaryDirectory(prefix="cvpst-sweep-check-") as tmp:
-        try:
-            cfg = load_config(trial_config_file(trial, Path(tmp) / "trial.yml"), env, algo)
-        except ValueError as exc:
-            raise ValueError(
-                f"{where}: {str(exc).replace(str(Path(tmp) / 'trial.yml'), str(cfg_file))}"
-            ) from None
+    try:
+        cfg = resolve_config(trial_config(trial), cfg_file, env, algo)
+    except ValueError as exc:
+        raise ValueError(f"{where}: {exc}") from None
     if algo != "es":
         return
     from agents.es import check_settings, policy_sizes

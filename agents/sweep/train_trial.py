@@ -34,16 +34,24 @@ CYCLE_TRIAL_KEYS = ("fuel_g", "fuel_l_per_100km", "time_in_band", "tracking_rms_
 """Metrics of a trial on Cycle-v0 (the whole selection cycle: :func:`run_train_trial`)."""
 
 
-def trial_config_file(trial: dict[str, Any], path: Path) -> Path:
-    """Write the trial's config (the algorithm's file, its hyperparameters over the env's section)."""
-    from cvpst_gym import atomic
+def trial_config(trial: dict[str, Any]) -> dict[str, Any]:
+    """The trial's config: the algorithm's file with its hyperparameters over the env's section.
 
+    Where the file has no section for the env, over ``default:``.
+    """
     data = yaml.safe_load(Path(trial["config_file"]).read_text()) or {}
     env = trial["env"]
     section = dict(data.get(env) or data.get("default") or {})
     section.update(trial["hyperparameters"])
     data[env] = section
-    atomic.write_text(path, yaml.safe_dump(data, sort_keys=False))
+    return data
+
+
+def trial_config_file(trial: dict[str, Any], path: Path) -> Path:
+    """Write the trial's config (:func:`trial_config`) to ``path``."""
+    from cvpst_gym import atomic
+
+    atomic.write_text(path, yaml.safe_dump(trial_config(trial), sort_keys=False))
     return path
 
 
