@@ -26,7 +26,7 @@ cvpst_gym/EcoAccel-v0:
 
 cvpst_gym/Accel-v0:
   <<: *default
-  n_timesteps: !!float 4e7  # ~6 min a seed (docs/results.md: 0.999 of the optimum for each of 3 seeds)
+  n_timesteps: !!float 4e7  # 4.5-9 min a seed (docs/results.md: 0.999 of the optimum for each of 3 seeds)
   sigma_final: 0.002        # the overspeed penalty is a cliff: a shrinking sigma lets the hold near it
   # The first action is a target engine speed (agents/setpoint.py, its lookahead on, +1 = 3490 rpm:
   # the redline hold is one constant action), and the policy's input carries the symlog of the gap
